@@ -1,0 +1,28 @@
+# Two commands on a fresh machine with Python 3.11 and pip: `make demo`, `make test`.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+## Runs the default scenario (the paper's experiment) into out/kawasaki_experiment.
+demo: $(STAMP)
+	$(BIN)/coop simulate --scenario kawasaki_experiment --out out/kawasaki_experiment
+
+## Runs the test suite.
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+## Benchmarks (wall-time ratios; not part of the tests).
+bench: $(STAMP)
+	$(BIN)/python -m benchmarks.run
+
+clean:
+	rm -rf $(VENV) out

@@ -1,0 +1,82 @@
+"""The whole run as one Diagram: station, controllers, loggers, visualizer."""
+
+import dataclasses as dc
+
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+from pydrake.systems.framework import DiagramBuilder, PortDataType
+from pydrake.systems.primitives import LogVectorOutput
+
+from diagrams.controllers import AddControllers
+from diagrams.station import OBJECT_NAME, MakeStation
+
+
+@dc.dataclass
+class CooperativeDiagram:
+    """The built diagram and handles into it."""
+
+    diagram: object
+    station: object
+    model: object
+    controllers: dict
+    loggers: dict
+    visualizer: object = None
+
+
+def station_signals(scenario):
+    """Names of the station outputs that are logged."""
+    names = []
+    for arm in scenario.arm_names():
+        names += [f"{arm}.state_estimated", f"{arm}.wrench_measured"]
+    names.append(f"{OBJECT_NAME}.state_estimated")
+    return names
+
+
+def MakeCooperativeDiagram(scenario, *, meshcat=None):
+    """Builds the run's diagram; ``meshcat`` (optional) gets a visualizer.
+
+    Every station output and every controller output port is logged (by a
+    ``VectorLogSink`` at ``scenario.log_period``, default the control period),
+    keyed "{system}.{port}" for controllers' outputs and by the station's
+    exported name otherwise.
+    """
+    builder = DiagramBuilder()
+    station_diagram, model = MakeStation(scenario)
+    station = builder.AddNamedSystem("station", station_diagram)
+    controllers = AddControllers(builder, scenario, station, model)
+    period = scenario.log_period or scenario.controller.control_period
+    loggers = {}
+    for name in station_signals(scenario):
+        loggers[name] = _log(builder, station.GetOutputPort(name), name, period)
+    for system_name, system in controllers.items():
+        for i in range(system.num_output_ports()):
+            port = system.get_output_port(i)
+            if port.get_data_type() != PortDataType.kVectorValued:
+                continue
+            key = f"{system_name}.{port.get_name()}"
+            if system_name.endswith(".controller") and port.get_name() == "actuation":
+                key = f"{system_name[: -len('.controller')]}.actuation"
+            loggers[key] = _log(builder, port, key, period)
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder,
+            station.GetOutputPort("query_object"),
+            meshcat,
+            MeshcatVisualizerParams(publish_period=scenario.visualization.publish_period),
+        )
+    diagram = builder.Build()
+    diagram.set_name("cooperative_manipulation")
+    return CooperativeDiagram(
+        diagram=diagram,
+        station=station,
+        model=model,
+        controllers=controllers,
+        loggers=loggers,
+        visualizer=visualizer,
+    )
+
+
+def _log(builder, port, name, period):
+    logger = LogVectorOutput(port, builder, period)
+    logger.set_name(f"log[{name}]")
+    return logger

@@ -1,0 +1,1 @@
+name: kawasaki_experiment

@@ -1,0 +1,152 @@
+"""Runs a scenario and writes its results.
+
+``simulate(scenario, out_dir=...)`` builds the diagram, simulates it, and
+writes into ``out_dir``: ``log.npz``, ``summary.json``, ``recording.html`` (and
+figures where the controller has them). Everything is written into a
+temporary sibling folder first and moved into place at the end, so a failed
+run never leaves a folder that looks complete.
+"""
+
+import json
+import math
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from diagrams.analysis import grasp_violation
+from diagrams.build import MakeCooperativeDiagram
+from diagrams.station import MakeStation
+
+# Simulated time advanced between progress checks.
+_PROGRESS_CHUNK_S = 0.25
+
+
+def run(scenario, *, meshcat=None, record=False, progress=None):
+    """Simulates ``scenario``; returns (log dict, summary dict, built diagram).
+
+    Args:
+        meshcat: a Meshcat to draw in, or None.
+        record: record a meshcat replay (needs ``meshcat``).
+        progress: a text stream for progress lines, or None.
+    """
+    built = MakeCooperativeDiagram(scenario, meshcat=meshcat)
+    simulator = Simulator(built.diagram)
+    simulator.Initialize()
+    if record and built.visualizer is not None:
+        built.visualizer.StartRecording(set_transforms_while_recording=False)
+    wall_start = time.perf_counter()
+    last_report = wall_start
+    t = 0.0
+    while t < scenario.duration - 1e-12:
+        t = min(scenario.duration, t + _PROGRESS_CHUNK_S)
+        simulator.AdvanceTo(t)
+        now = time.perf_counter()
+        if progress is not None and now - last_report > 2.0:
+            rtf = t / (now - wall_start)
+            left = (scenario.duration - t) / rtf
+            print(f"  t = {t:6.2f} / {scenario.duration:g} s   real-time factor {rtf:5.2f}   "
+                  f"{left:5.1f} s left", file=progress, flush=True)
+            last_report = now
+    wall = time.perf_counter() - wall_start
+    if record and built.visualizer is not None:
+        built.visualizer.StopRecording()
+        built.visualizer.PublishRecording()
+    log = collect_log(built, simulator.get_context())
+    summary = summarize(scenario, built, log, wall)
+    return log, summary, built
+
+
+def collect_log(built, root_context):
+    """{"time": t, name: samples x size} from every logger."""
+    log = {}
+    for name, logger in built.loggers.items():
+        data = logger.FindLog(root_context)
+        if "time" not in log:
+            log["time"] = data.sample_times().copy()
+        log[name] = data.data().T.copy()
+    return log
+
+
+def summarize(scenario, built, log, wall_time):
+    violations = grasp_violation(log, scenario, built.model.arm_kinematics)
+    r_o = log["object.state_estimated"][:, :3]
+    controller = scenario.controller.type
+    if controller == "kawasaki":
+        controller = f"kawasaki/{scenario.controller.kawasaki.variant}"
+    return {
+        "scenario": scenario.name,
+        "controller": controller,
+        "arms": scenario.arm_names(),
+        "duration_s": scenario.duration,
+        "wall_time_s": wall_time,
+        "real_time_factor": scenario.duration / wall_time if wall_time > 0 else math.inf,
+        "max_grasp_violation_m": float(max(d.max() for d, _ in violations.values())),
+        "max_grasp_angle_violation_rad": float(max(a.max() for _, a in violations.values())),
+        "max_grasp_violation_per_arm_m": {k: float(d.max()) for k, (d, _) in violations.items()},
+        "object_final_pose": r_o[-1].tolist(),
+        "object_max_drift_m": float(np.linalg.norm(r_o[:, :2] - r_o[0, :2], axis=1).max()),
+        "final_wrench_measured": {
+            arm: log[f"{arm}.wrench_measured"][-1].tolist() for arm in scenario.arm_names()
+        },
+    }
+
+
+def write_results(out_dir, log, summary, *, html=None, figures=None):
+    """Writes the results into ``out_dir`` atomically (temporary folder, then
+    rename). An existing ``out_dir`` is replaced only once all is written."""
+    out_dir = Path(out_dir).resolve()
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
+    try:
+        tmp.chmod(0o755)
+        np.savez(tmp / "log.npz", **log)
+        if html is not None:
+            (tmp / "recording.html").write_text(html)
+        for name, writer in (figures or {}).items():
+            writer(tmp / name)
+        (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        if out_dir.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old-", dir=out_dir.parent))
+            out_dir.rename(old / out_dir.name)
+            tmp.rename(out_dir)
+            shutil.rmtree(old)
+        else:
+            tmp.rename(out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out_dir
+
+
+def preflight(scenario):
+    """Raises ScenarioError if the scenario cannot be built (an arm that
+    cannot take its grasp, a model that does not parse), before anything
+    starts or is written."""
+    MakeStation(scenario)
+
+
+def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr):
+    """Runs ``scenario``; with ``out_dir``, writes its results there.
+
+    A replay is recorded when ``scenario.visualization.record`` is set; a
+    loopback-only Meshcat is made for it when none is given.
+
+    Returns:
+        The summary dict (also written as ``summary.json``).
+    """
+    record = scenario.visualization.record and out_dir is not None
+    preflight(scenario)
+    if record and meshcat is None:
+        from diagrams.viewer import StartMeshcat
+
+        meshcat = StartMeshcat()
+    log, summary, built = run(scenario, meshcat=meshcat, record=record, progress=progress)
+    if out_dir is not None:
+        html = meshcat.StaticHtml() if record else None
+        write_results(out_dir, log, summary, html=html)
+    return summary
