@@ -190,7 +190,8 @@ def load_scenario(*, name=None, filename=None, text=None):
     """Loads a scenario from a shipped name or a file, then applies ``text``.
 
     With neither ``name`` nor ``filename``, loads the default named scenario.
-    The result is validated.
+    ``text`` is one YAML string or a list of them, applied in order. The
+    result is validated.
     """
     if name is not None and filename is not None:
         raise ScenarioError("scenario", (name, filename), "give a name or a file, not both")
@@ -205,8 +206,9 @@ def load_scenario(*, name=None, filename=None, text=None):
     if not filename.exists():
         raise ScenarioError("scenario_file", str(filename), "no such file")
     scenario = _load(filename=str(filename), defaults=Scenario())
-    if text:
-        scenario = _load(data=text, defaults=scenario)
+    for overlay in [text] if isinstance(text, str) else (text or []):
+        if overlay:
+            scenario = _load(data=overlay, defaults=scenario)
     validate(scenario)
     return scenario
 
@@ -258,7 +260,7 @@ def validate(scenario):
         _require(bool(arm.name) and arm.name.isidentifier(), f"{prefix}.name", arm.name,
                  "must be a non-empty identifier")
         _require(arm.name != "object", f"{prefix}.name", arm.name, "'object' is the object's prefix")
-        _require(names.count(arm.name) == 1, f"{prefix}.name", arm.name, "arm names must be unique")
+        _require(arm.name not in names[:i], f"{prefix}.name", arm.name, "arm names must be unique")
         _require(arm.model.startswith("package://"), f"{prefix}.model", arm.model,
                  "must be a package:// URL")
         _vector(f"{prefix}.base", arm.base, 2)

@@ -1,0 +1,66 @@
+"""The command line, run as a user would: outputs, and bad input."""
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def coop(*args):
+    return subprocess.run([sys.executable, "-m", "diagrams.cli", *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_simulate_writes_replay_log_and_summary(tmp_path):
+    out = tmp_path / "run"
+    result = coop("simulate", "--scenario-text", "{controller: {type: hold}}", "--duration", "0.3",
+                  "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in out.iterdir()) >= ["log.npz", "recording.html", "summary.json"]
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ["scenario", "controller", "duration_s", "wall_time_s", "real_time_factor",
+                "max_grasp_violation_m"]:
+        assert key in summary
+    assert summary["duration_s"] == 0.3
+    assert summary["max_grasp_violation_m"] < 10e-6
+    log = np.load(out / "log.npz")
+    for key in ["time", "arm_a.state_estimated", "arm_b.wrench_measured", "object.state_estimated",
+                "arm_a.actuation"]:
+        assert key in log.files
+    assert log["arm_a.state_estimated"].shape == (len(log["time"]), 6)
+    html = (out / "recording.html").read_text()
+    # Self-contained: no script or stylesheet fetched from anywhere.
+    assert not re.search(r"<script[^>]+src=", html)
+    assert not re.search(r"<link[^>]+stylesheet", html)
+    assert "http://" not in html.split("<script")[0]
+    # Nothing is left behind besides the output folder.
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--scenario-text", "{objet: 1}"],
+        ["--scenario-text", "{object: {mass: -1}}"],
+        ["--scenario-text", "{object: {initial_pose: [0, 0.4, 0]}}"],
+        ["--scenario-text", "{arms: [{name: solo}]}"],
+        ["--scenario", "missing"],
+        ["--duration", "-1"],
+        ["--bogus-flag"],
+    ],
+)
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, args):
+    out = tmp_path / "run"
+    result = coop("simulate", *args, "--out", str(out))
+    assert result.returncode == 2, (result.stdout, result.stderr)
+    lines = [line for line in result.stderr.splitlines() if line.startswith("coop: error")]
+    assert len(lines) == 1
+    assert "Traceback" not in result.stderr
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
