@@ -24,3 +24,40 @@ def grasp_violation(log, scenario, arm_kinematics):
 def rms(x, axis=0):
     x = np.asarray(x)
     return np.sqrt(np.mean(x * x, axis=axis))
+
+
+def per_cycle(time, values, period, cycles, reduce=rms):
+    """``reduce`` of ``values`` (N, ...) over each cycle [j T, (j+1) T)."""
+    result = []
+    for j in range(cycles):
+        mask = (time >= j * period) & (time < (j + 1) * period)
+        if not np.any(mask):
+            break
+        result.append(float(reduce(values[mask])))
+    return result
+
+
+def measured_wrenches(log, scenario):
+    """(N, k, 3) wrist wrenches F_i, in arm order."""
+    return np.stack([log[f"{name}.wrench_measured"] for name in scenario.arm_names()], axis=1)
+
+
+def external_and_internal_forces(log, scenario):
+    """F_o = W F and the internal part (I - W^+ W) F of the measured wrenches.
+
+    Returns (F_o (N, 3), F_int (N, 3k)).
+    """
+    from systems.grasp import grasp_matrix, grasp_pseudo_inverse
+
+    F = measured_wrenches(log, scenario)
+    theta = log["object.state_estimated"][:, 2]
+    N, k, _ = F.shape
+    F_o = np.empty((N, 3))
+    F_int = np.empty((N, 3 * k))
+    for j in range(N):
+        p = [rotate_planar(theta[j], arm.grasp.position) for arm in scenario.arms]
+        W = grasp_matrix(p)
+        Fj = F[j].ravel()
+        F_o[j] = W @ Fj
+        F_int[j] = Fj - grasp_pseudo_inverse(W) @ (W @ Fj)
+    return F_o, F_int

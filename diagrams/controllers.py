@@ -50,6 +50,10 @@ def AddControllers(builder, scenario, station, model):
             builder.Connect(controller.GetOutputPort("actuation"),
                             station.GetInputPort(f"{arm.name}.actuation"))
             added[f"{arm.name}.controller"] = controller
+    elif c.type == "kawasaki":
+        from diagrams.kawasaki import AddKawasakiControllers
+
+        added.update(AddKawasakiControllers(builder, scenario, station, model))
     else:  # pragma: no cover - validate() admits only known types
         raise NotImplementedError(c.type)
     return added
