@@ -20,6 +20,7 @@ from pydrake.systems.analysis import Simulator
 
 from diagrams.analysis import grasp_violation
 from diagrams.build import MakeCooperativeDiagram
+from diagrams.replay import animate_wrench_arrows, draw_paths
 from diagrams.station import MakeStation
 
 # Simulated time advanced between progress checks.
@@ -53,11 +54,19 @@ def run(scenario, *, meshcat=None, record=False, progress=None):
                   f"{left:5.1f} s left", file=progress, flush=True)
             last_report = now
     wall = time.perf_counter() - wall_start
-    if record and built.visualizer is not None:
-        built.visualizer.StopRecording()
-        built.visualizer.PublishRecording()
     log = collect_log(built, simulator.get_context())
     summary = summarize(scenario, built, log, wall)
+    if scenario.controller.type == "kawasaki":
+        from diagrams.kawasaki_report import kawasaki_metrics
+
+        summary.update(kawasaki_metrics(log, scenario, built))
+    if record and built.visualizer is not None:
+        built.visualizer.StopRecording()
+        desired = log.get("object.position_desired")
+        draw_paths(meshcat, log, None if desired is None else desired[:, :2])
+        animate_wrench_arrows(meshcat, built.visualizer.get_mutable_recording(), log, scenario,
+                              scenario.visualization.publish_period)
+        built.visualizer.PublishRecording()
     return log, summary, built
 
 
@@ -148,5 +157,14 @@ def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr):
     log, summary, built = run(scenario, meshcat=meshcat, record=record, progress=progress)
     if out_dir is not None:
         html = meshcat.StaticHtml() if record else None
-        write_results(out_dir, log, summary, html=html)
+        write_results(out_dir, log, summary, html=html, figures=figures_for(scenario, log))
     return summary
+
+
+def figures_for(scenario, log):
+    """{file name: writer(path)} of the figures a run's controller has."""
+    if scenario.controller.type == "kawasaki":
+        from diagrams.kawasaki_report import write_kawasaki_figure
+
+        return {"kawasaki.png": lambda path: write_kawasaki_figure(path, log, scenario)}
+    return {}

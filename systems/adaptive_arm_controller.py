@@ -145,6 +145,10 @@ class AdaptiveArmController(LeafSystem):
         self.DeclareStateOutputPort("force_integral", self._eta)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
 
+    def regressor(self):
+        """The arm model (Y_q and its true parameters) this controller uses."""
+        return self._regressor
+
     def _calc_terms(self, context, value):
         g = self._gains
         x = self._state.Eval(context)
