@@ -27,12 +27,13 @@ def rms(x, axis=0):
 
 
 def per_cycle(time, values, period, cycles, reduce=rms):
-    """``reduce`` of ``values`` (N, ...) over each cycle [j T, (j+1) T)."""
+    """``reduce`` of ``values`` (N, ...) over each complete cycle [j T, (j+1) T)
+    that the log covers."""
     result = []
     for j in range(cycles):
-        mask = (time >= j * period) & (time < (j + 1) * period)
-        if not np.any(mask):
+        if (j + 1) * period > time[-1] + 1e-9:
             break
+        mask = (time >= j * period) & (time < (j + 1) * period)
         result.append(float(reduce(values[mask])))
     return result
 
