@@ -2,6 +2,7 @@
 
   coop simulate [--scenario NAME | --scenario-file F] [--scenario-text YAML]
                 [--duration S] [--out DIR] [--meshcat]
+  coop compare [scenario options] [--variants sensorless adaptive]
 
 Bad input prints one line and exits with code 2; no output folder is made.
 """
@@ -61,6 +62,23 @@ def _cmd_simulate(args):
     return 0
 
 
+def _cmd_compare(args):
+    from diagrams.compare import compare, format_table
+    from diagrams.scenario import KAWASAKI_VARIANTS
+    from diagrams.simulate import preflight
+
+    for variant in args.variants:
+        if variant not in KAWASAKI_VARIANTS:
+            raise ScenarioError("--variants", variant, f"must be among {KAWASAKI_VARIANTS}")
+    scenario = _scenario_from(args)
+    preflight(scenario)
+    out = args.out or Path("out") / f"{scenario.name}.compare"
+    rows = compare(scenario, variants=args.variants, out_dir=out)
+    print(format_table(rows))
+    print(f"wrote {out}/")
+    return 0
+
+
 def make_parser():
     parser = _Parser(prog="coop", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -69,6 +87,12 @@ def make_parser():
     simulate.add_argument("--duration", type=float, metavar="S", help="simulated time (s)")
     simulate.add_argument("--meshcat", action="store_true", help="serve a live view on localhost")
     simulate.set_defaults(run=_cmd_simulate)
+    compare = commands.add_parser("compare", help="run Kawasaki variants side by side (default: "
+                                  "sensorless against adaptive) and write a figure and a table")
+    _add_scenario_options(compare)
+    compare.add_argument("--duration", type=float, metavar="S", help="simulated time (s)")
+    compare.add_argument("--variants", nargs="+", default=["sensorless", "adaptive"], metavar="VARIANT")
+    compare.set_defaults(run=_cmd_compare)
     return parser
 
 

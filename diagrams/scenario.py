@@ -108,15 +108,15 @@ class KawasakiGains:
     # Reference-velocity gain rho (K 13, K 23).
     rho: float = 100.0
     # Object feedback gain K_o (K 14), diagonal (x, z, theta); not in the paper.
-    object_gain: list[float] = dc.field(default_factory=lambda: [5.0, 5.0, 0.05])
+    object_gain: list[float] = dc.field(default_factory=lambda: [3.0, 3.0, 0.03])
     # Object adaptation gain Gamma_o (K 15), diagonal for sigma_o = (m, I).
     object_adaptation_gain: list[float] = dc.field(default_factory=lambda: [0.01, 0.001])
     # Arm adaptation gain Gamma_i (K 28): every diagonal element.
     arm_adaptation_gain: float = 0.001
     # Force gain Omega_i (K 23), diagonal (x, z, theta), in (m/s)/N.
-    force_gain: list[float] = dc.field(default_factory=lambda: [1e-3, 1e-3, 1e-2])
+    force_gain: list[float] = dc.field(default_factory=lambda: [1e-3, 1e-3, 0.1])
     # Force-integral gain Psi_i (K 23), diagonal, in (m/s)/(N s).
-    force_integral_gain: list[float] = dc.field(default_factory=lambda: [1e-2, 1e-2, 1e-1])
+    force_integral_gain: list[float] = dc.field(default_factory=lambda: [1.0, 1.0, 10.0])
     # Time constant (s) of the first-order filter giving dF/dt for K 23.
     force_filter_time_constant: float = 0.005
 

@@ -105,20 +105,33 @@ def summarize(scenario, built, log, wall_time):
     }
 
 
-def write_results(out_dir, log, summary, *, html=None, figures=None):
-    """Writes the results into ``out_dir`` atomically (temporary folder, then
-    rename). An existing ``out_dir`` is replaced only once all is written."""
+def write_results(out_dir, log, summary, *, html=None, figures=None, files=None,
+                  summary_name="summary.json"):
+    """Writes the results into ``out_dir`` atomically: everything goes into a
+    temporary sibling folder, renamed into place only once complete (the
+    summary last of all). An existing ``out_dir`` is replaced then.
+
+    Args:
+        log: arrays for ``log.npz`` (nothing written if empty).
+        summary: the JSON summary.
+        html: the meshcat replay, or None.
+        figures: {file name: writer(path)}.
+        files: {file name: text}.
+    """
     out_dir = Path(out_dir).resolve()
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
     try:
         tmp.chmod(0o755)
-        np.savez(tmp / "log.npz", **log)
+        if log:
+            np.savez(tmp / "log.npz", **log)
         if html is not None:
             (tmp / "recording.html").write_text(html)
+        for name, text in (files or {}).items():
+            (tmp / name).write_text(text)
         for name, writer in (figures or {}).items():
             writer(tmp / name)
-        (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        (tmp / summary_name).write_text(json.dumps(summary, indent=2) + "\n")
         if out_dir.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old-", dir=out_dir.parent))
             out_dir.rename(old / out_dir.name)
