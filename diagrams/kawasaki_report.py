@@ -118,7 +118,7 @@ def write_kawasaki_figure(path, log, scenario):
     ax.plot(r_d[:, 0] * 1e3, r_d[:, 1] * 1e3, "k--", lw=1, label="desired")
     ax.plot(r_o[:, 0] * 1e3, r_o[:, 1] * 1e3, lw=1, label="object")
     ax.set(xlabel="x [mm]", ylabel="z [mm]", title="(a) object trajectory", aspect="equal")
-    ax.legend(loc="upper right")
+    ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5))
     axes[1].plot(t, (r_d[:, 0] - r_o[:, 0]) * 1e3, lw=0.8)
     axes[1].set(xlabel="t [s]", ylabel="e_x [mm]", title="(b) x element of object position error")
     axes[2].plot(t, F_o[:, 0], lw=0.8, label="measured W F")
