@@ -7,6 +7,7 @@ from pydrake.systems.framework import DiagramBuilder, PortDataType
 from pydrake.systems.primitives import LogVectorOutput
 
 from diagrams.controllers import AddControllers
+from diagrams.sensors import AddPlantFriction, AddSensorLayer
 from diagrams.station import OBJECT_NAME, MakeStation
 
 
@@ -20,6 +21,14 @@ class CooperativeDiagram:
     controllers: dict
     loggers: dict
     visualizer: object = None
+    # The sensor and actuator layer (diagrams/sensors.py) the controllers
+    # are wired to.
+    interface: object = None
+    # Puts a new root context in the state the run starts from, or None.
+    prepare_context: object = None
+    # [(time, change(root_context))]: changes the run makes at those times
+    # (Choi's grasp switch).
+    events: list = dc.field(default_factory=list)
 
 
 def station_signals(scenario):
@@ -37,16 +46,23 @@ def MakeCooperativeDiagram(scenario, *, meshcat=None):
     Every station output and every controller output port is logged (by a
     ``VectorLogSink`` at ``scenario.log_period``, default the control period),
     keyed "{system}.{port}" for controllers' outputs and by the station's
-    exported name otherwise.
+    exported name otherwise. The controllers read the station through the
+    sensor layer (diagrams/sensors.py) when the scenario has one; what they
+    read is logged as "measured.{port}", the torque applied after
+    saturation as "{arm}.actuation_applied".
     """
     builder = DiagramBuilder()
     station_diagram, model = MakeStation(scenario)
     station = builder.AddNamedSystem("station", station_diagram)
-    controllers = AddControllers(builder, scenario, station, model)
+    AddPlantFriction(builder, scenario, station, model)
+    interface = AddSensorLayer(builder, scenario, station, model)
+    controllers = AddControllers(builder, scenario, interface if interface.active else station, model)
     period = scenario.log_period or scenario.controller.control_period
     loggers = {}
     for name in station_signals(scenario):
         loggers[name] = _log(builder, station.GetOutputPort(name), name, period)
+    for name, port in interface.signals.items():
+        loggers[name] = _log(builder, port, name, period)
     for system_name, system in controllers.items():
         for i in range(system.num_output_ports()):
             port = system.get_output_port(i)
@@ -55,6 +71,8 @@ def MakeCooperativeDiagram(scenario, *, meshcat=None):
             key = f"{system_name}.{port.get_name()}"
             if system_name.endswith(".controller") and port.get_name() == "actuation":
                 key = f"{system_name[: -len('.controller')]}.actuation"
+            elif port.get_name().endswith(".actuation"):
+                key = port.get_name()
             loggers[key] = _log(builder, port, key, period)
     visualizer = None
     if meshcat is not None:
@@ -66,14 +84,20 @@ def MakeCooperativeDiagram(scenario, *, meshcat=None):
         )
     diagram = builder.Build()
     diagram.set_name("cooperative_manipulation")
-    return CooperativeDiagram(
+    built = CooperativeDiagram(
         diagram=diagram,
         station=station,
         model=model,
         controllers=controllers,
         loggers=loggers,
         visualizer=visualizer,
+        interface=interface,
     )
+    if scenario.controller.type == "choi":
+        from diagrams.choi import add_mode_hooks
+
+        add_mode_hooks(scenario, built)
+    return built
 
 
 def _log(builder, port, name, period):

@@ -3,17 +3,28 @@
   coop simulate [--scenario NAME | --scenario-file F] [--scenario-text YAML]
                 [--duration S] [--out DIR] [--meshcat]
   coop compare [scenario options] [--variants sensorless adaptive]
+  coop stability [scenario options] [--pose X Z THETA | --trajectory [N] | --grid NX NZ]
 
 Bad input prints one line and exits with code 2; no output folder is made.
+A run stopped by the divergence guard exits with code 1, one stopped by
+Ctrl-C with 130; both leave their log so far, marked incomplete.
 """
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
+from diagrams.guard import DivergenceError
 from diagrams.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario, named_scenarios
+from diagrams.stability import register as register_stability
 
 EXIT_BAD_INPUT = 2
+# A run the divergence guard (or the simulator) stopped; its log so far is
+# written, marked incomplete.
+EXIT_RUN_FAILED = 1
+# Ctrl-C (SIGINT), as shells report it.
+EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -35,7 +46,7 @@ def _add_scenario_options(parser):
 def _scenario_from(args):
     scenario = load_scenario(name=args.scenario, filename=args.scenario_file, text=args.scenario_text)
     if getattr(args, "duration", None) is not None:
-        if not args.duration > 0:
+        if not (math.isfinite(args.duration) and args.duration > 0):
             raise ScenarioError("duration", args.duration, "must be a finite number > 0")
         scenario.duration = args.duration
     return scenario
@@ -55,8 +66,9 @@ def _cmd_simulate(args):
         print(f"live view: {meshcat.web_url()}", flush=True)
     print(f"simulating '{scenario.name}' ({scenario.controller.type}) for {scenario.duration:g} s", flush=True)
     summary = simulate(scenario, out_dir=out, meshcat=meshcat)
-    print(f"wrote {out}/  (real-time factor {summary['real_time_factor']:.2f}, "
-          f"max grasp violation {summary['max_grasp_violation_m'] * 1e6:.1f} um)")
+    violation = summary.get("max_grasp_violation_m")  # None with the grasp open (Choi's "open")
+    grasp = "grasp open" if violation is None else f"max grasp violation {violation * 1e6:.1f} um"
+    print(f"wrote {out}/  (real-time factor {summary['real_time_factor']:.2f}, {grasp})")
     if args.meshcat:
         input("press Enter to stop the live view ")
     return 0
@@ -93,6 +105,7 @@ def make_parser():
     compare.add_argument("--duration", type=float, metavar="S", help="simulated time (s)")
     compare.add_argument("--variants", nargs="+", default=["sensorless", "adaptive"], metavar="VARIANT")
     compare.set_defaults(run=_cmd_compare)
+    register_stability(commands)
     return parser
 
 
@@ -103,6 +116,16 @@ def main(argv=None):
     except ScenarioError as e:
         print(f"coop: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except DivergenceError as e:
+        print(f"coop: error: {e}", file=sys.stderr)
+        if getattr(e, "out_dir", None) is not None:
+            print(f"coop: the log up to then is in {e.out_dir}/, marked incomplete", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    except KeyboardInterrupt as e:
+        out = getattr(e, "out_dir", None)
+        where = f"; the log up to then is in {out}/, marked incomplete" if out is not None else ""
+        print(f"coop: interrupted{where}", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

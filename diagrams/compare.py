@@ -3,7 +3,6 @@ Fig. 5: force-sensorless adaptive control against the proposed one)."""
 
 import csv
 import io
-import json
 import sys
 
 import numpy as np

@@ -54,6 +54,10 @@ def AddControllers(builder, scenario, station, model):
         from diagrams.kawasaki import AddKawasakiControllers
 
         added.update(AddKawasakiControllers(builder, scenario, station, model))
+    elif c.type == "choi":
+        from diagrams.choi import AddChoiController
+
+        added.update(AddChoiController(builder, scenario, station, model))
     else:  # pragma: no cover - validate() admits only known types
         raise NotImplementedError(c.type)
     return added

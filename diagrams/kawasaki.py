@@ -17,6 +17,7 @@ from systems.arm_regressor import ArmRegressor
 from systems.desired_trajectory import CircleReference, DesiredObjectTrajectory
 from systems.force_distributor import ForceDistributor
 from systems.object_reference_model import ObjectReferenceModel
+from systems.robust_adaptation import from_config as robust_adaptation
 
 
 @dc.dataclass(frozen=True)
@@ -42,6 +43,18 @@ def true_object_parameters(scenario):
     return np.array([scenario.object.mass, scenario.object.rotational_inertia()])
 
 
+def object_initial_estimate(scenario):
+    """sigma_o^(0): ``controller.kawasaki.object_initial_estimate`` when
+    given, else zeros for the variants that adapt it (the paper) and the true
+    values for those that know it."""
+    gains = scenario.controller.kawasaki
+    if gains.object_initial_estimate:
+        return np.asarray(gains.object_initial_estimate, dtype=float)
+    if VARIANTS[gains.variant].adapt_object:
+        return np.zeros(2)
+    return true_object_parameters(scenario)
+
+
 def make_reference(scenario):
     t = scenario.trajectory
     radius = t.radius if t.type == "circle" else 0.0
@@ -63,14 +76,18 @@ def AddKawasakiControllers(builder, scenario, station, model):
     object_state = station.GetOutputPort(f"{OBJECT_NAME}.state_estimated")
 
     trajectory = AddDesiredTrajectory(builder, scenario)
-    sigma_o = true_object_parameters(scenario)
+    sigma_o_0 = object_initial_estimate(scenario)
+    robust = gains.robust
     reference_model = builder.AddNamedSystem(
         f"{OBJECT_NAME}.reference_model",
         ObjectReferenceModel(
             period=h, rho=gains.rho, object_gain=gains.object_gain,
             adaptation_gain=gains.object_adaptation_gain,
-            initial_estimate=sigma_o if not variant.adapt_object else np.zeros(2),
+            initial_estimate=sigma_o_0,
             adapt=variant.adapt_object, feedback=variant.object_feedback, gravity=gravity,
+            robust=robust_adaptation(robust, Gamma=np.asarray(gains.object_adaptation_gain, dtype=float),
+                                     sigma_0=sigma_o_0, sigma_gain=robust.object_sigma_gain,
+                                     lower=robust.object_lower, upper=robust.object_upper),
         ),
     )
     builder.Connect(trajectory.GetOutputPort("desired_state"), reference_model.GetInputPort("desired_state"))
@@ -102,13 +119,17 @@ def AddKawasakiControllers(builder, scenario, station, model):
     for arm in scenario.arms:
         regressor = ArmRegressor.from_arm_config(arm)
         sigma_i = regressor.true_parameters()
+        sigma_i_0 = np.zeros_like(sigma_i) if variant.adapt_arms else sigma_i
         controller = builder.AddNamedSystem(
             f"{arm.name}.controller",
             AdaptiveArmController(
                 kinematics=model.arm_kinematics[arm.name], regressor=regressor,
                 grasp_point=arm.grasp.position, gains=arm_gains, period=h,
-                initial_estimate=np.zeros_like(sigma_i) if variant.adapt_arms else sigma_i,
+                initial_estimate=sigma_i_0,
                 adapt=variant.adapt_arms, use_force=variant.use_force,
+                robust=robust_adaptation(robust, Gamma=gains.arm_adaptation_gain, sigma_0=sigma_i_0,
+                                         sigma_gain=robust.arm_sigma_gain, lower=sigma_i_0 - robust.arm_bound,
+                                         upper=sigma_i_0 + robust.arm_bound),
             ),
         )
         connect = builder.Connect

@@ -10,11 +10,11 @@ from pydrake.geometry import Cylinder, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 
 # Arrow length per newton of wrist force (m/N).
-ARROW_SCALE = 0.02
+ARROW_SCALE = 0.1
 _ARROW_RADIUS = 0.0015
 
 
-def _xz_to_3d(xz, y=-0.015):
+def _xz_to_3d(xz, y=-0.02):
     """Points in the x-z plane, drawn just in front of the arms (y < 0)."""
     xz = np.asarray(xz)
     return np.vstack([xz[:, 0], np.full(len(xz), y), xz[:, 1]])
@@ -42,7 +42,7 @@ def animate_wrench_arrows(meshcat, animation, log, scenario, frame_period):
             j = min(np.searchsorted(t, time), len(t) - 1)
             c, s = np.cos(r_o[j, 2]), np.sin(r_o[j, 2])
             px, pz = arm.grasp.position
-            grasp = np.array([r_o[j, 0] + c * px - s * pz, -0.015, r_o[j, 1] + s * px + c * pz])
+            grasp = np.array([r_o[j, 0] + c * px - s * pz, -0.02, r_o[j, 1] + s * px + c * pz])
             f = np.array([F[j, 0], 0.0, F[j, 1]])
             length = max(np.linalg.norm(f) * ARROW_SCALE, 1e-6)
             R = RotationMatrix.MakeFromOneVector(f if np.linalg.norm(f) > 1e-9 else [0, 0, 1.0], 2)

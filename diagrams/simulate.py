@@ -20,7 +20,17 @@ from pydrake.systems.analysis import Simulator
 
 from diagrams.analysis import grasp_violation
 from diagrams.build import MakeCooperativeDiagram
+from diagrams.guard import (
+    DivergenceError,
+    DivergenceGuard,
+    RunInterrupted,
+    check_desired_path,
+    stopped_run,
+    write_incomplete_results,
+)
 from diagrams.replay import animate_wrench_arrows, draw_paths
+from diagrams.scenario import ScenarioError
+from diagrams.sensors import saturation_report
 from diagrams.station import MakeStation
 
 # Simulated time advanced between progress checks.
@@ -36,30 +46,65 @@ def run(scenario, *, meshcat=None, record=False, progress=None):
         progress: a text stream for progress lines, or None.
     """
     built = MakeCooperativeDiagram(scenario, meshcat=meshcat)
+    return run_built(scenario, built, meshcat=meshcat, record=record, progress=progress)
+
+
+def run_built(scenario, built, *, meshcat=None, record=False, progress=None):
+    """``run`` on a diagram already built from ``scenario``."""
     simulator = Simulator(built.diagram)
-    simulator.Initialize()
-    if record and built.visualizer is not None:
-        built.visualizer.StartRecording(set_transforms_while_recording=False)
+    root = simulator.get_mutable_context()
+    if built.prepare_context is not None:
+        built.prepare_context(root)
+    if built.interface is not None:
+        built.interface.seed_noise(root)
+    guard = DivergenceGuard(scenario, built) if scenario.guard.enabled else None
+    if guard is not None:
+        simulator.set_monitor(guard.monitor)
+    events = sorted(built.events, key=lambda event: event[0])
     wall_start = time.perf_counter()
     last_report = wall_start
     t = 0.0
-    while t < scenario.duration - 1e-12:
-        t = min(scenario.duration, t + _PROGRESS_CHUNK_S)
-        simulator.AdvanceTo(t)
-        now = time.perf_counter()
-        if progress is not None and now - last_report > 2.0:
-            rtf = t / (now - wall_start)
-            left = (scenario.duration - t) / rtf
-            print(f"  t = {t:6.2f} / {scenario.duration:g} s   real-time factor {rtf:5.2f}   "
-                  f"{left:5.1f} s left", file=progress, flush=True)
-            last_report = now
+    try:
+        simulator.Initialize()
+        if record and built.visualizer is not None:
+            built.visualizer.StartRecording(set_transforms_while_recording=False)
+        while t < scenario.duration - 1e-12:
+            t = min(scenario.duration, t + _PROGRESS_CHUNK_S)
+            while events and events[0][0] <= t:
+                event_time, change = events.pop(0)
+                simulator.AdvanceTo(event_time)
+                change(root)
+            simulator.AdvanceTo(t)
+            now = time.perf_counter()
+            if progress is not None and now - last_report > 2.0:
+                rtf = t / (now - wall_start)
+                left = (scenario.duration - t) / rtf
+                print(f"  t = {t:6.2f} / {scenario.duration:g} s   real-time factor {rtf:5.2f}   "
+                      f"{left:5.1f} s left", file=progress, flush=True)
+                last_report = now
+        if guard is not None and guard.monitor(root) is not None:
+            raise RuntimeError("divergence guard")
+    except ScenarioError:
+        raise
+    except (Exception, KeyboardInterrupt) as e:  # noqa: BLE001 - any failure keeps the log so far
+        # The divergence guard, a failure inside the simulation (a singular
+        # matrix in a diverged controller, the plant refusing NaN) or Ctrl-C
+        # stopped the run: raise DivergenceError / RunInterrupted carrying
+        # the log so far.
+        raise stopped_run(e, scenario=scenario, built=built, simulator=simulator, guard=guard,
+                          wall_time=time.perf_counter() - wall_start) from None
     wall = time.perf_counter() - wall_start
     log = collect_log(built, simulator.get_context())
     summary = summarize(scenario, built, log, wall)
+    summary["complete"] = True
     if scenario.controller.type == "kawasaki":
         from diagrams.kawasaki_report import kawasaki_metrics
 
         summary.update(kawasaki_metrics(log, scenario, built))
+    elif scenario.controller.type == "choi":
+        from diagrams.choi import choi_summary
+
+        choi_summary(scenario, built, log, summary)
     if record and built.visualizer is not None:
         built.visualizer.StopRecording()
         desired = log.get("object.position_desired")
@@ -87,7 +132,7 @@ def summarize(scenario, built, log, wall_time):
     controller = scenario.controller.type
     if controller == "kawasaki":
         controller = f"kawasaki/{scenario.controller.kawasaki.variant}"
-    return {
+    summary = {
         "scenario": scenario.name,
         "controller": controller,
         "arms": scenario.arm_names(),
@@ -103,6 +148,10 @@ def summarize(scenario, built, log, wall_time):
             arm: log[f"{arm}.wrench_measured"][-1].tolist() for arm in scenario.arm_names()
         },
     }
+    interface = getattr(built, "interface", None)
+    if interface is not None and interface.torque_limits:
+        summary["torque_saturation"] = saturation_report(log, interface)
+    return summary
 
 
 def write_results(out_dir, log, summary, *, html=None, figures=None, files=None,
@@ -147,9 +196,11 @@ def write_results(out_dir, log, summary, *, html=None, figures=None, files=None,
 
 def preflight(scenario):
     """Raises ScenarioError if the scenario cannot be built (an arm that
-    cannot take its grasp, a model that does not parse), before anything
-    starts or is written."""
-    MakeStation(scenario)
+    cannot take its grasp, a model that does not parse) or its desired path
+    takes an arm out of reach or near a singularity (diagrams/guard.py),
+    before anything starts or is written."""
+    _, model = MakeStation(scenario)
+    check_desired_path(scenario, model)
 
 
 def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr):
@@ -167,7 +218,13 @@ def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr):
         from diagrams.viewer import StartMeshcat
 
         meshcat = StartMeshcat()
-    log, summary, built = run(scenario, meshcat=meshcat, record=record, progress=progress)
+    try:
+        log, summary, built = run(scenario, meshcat=meshcat, record=record, progress=progress)
+    except (DivergenceError, RunInterrupted) as stopped:
+        # The log so far, marked incomplete ("complete": false, INCOMPLETE).
+        if out_dir is not None:
+            write_incomplete_results(out_dir, stopped)
+        raise
     if out_dir is not None:
         html = meshcat.StaticHtml() if record else None
         write_results(out_dir, log, summary, html=html, figures=figures_for(scenario, log))
@@ -180,4 +237,8 @@ def figures_for(scenario, log):
         from diagrams.kawasaki_report import write_kawasaki_figure
 
         return {"kawasaki.png": lambda path: write_kawasaki_figure(path, log, scenario)}
+    if scenario.controller.type == "choi":
+        from diagrams.choi import choi_figure
+
+        return {"choi.png": choi_figure(scenario, log)}
     return {}

@@ -13,7 +13,8 @@ Exported ports, for every arm name ``{arm}``:
 - ``{arm}.wrench_measured`` (F_i = (f_x, f_z, n), SPEC §2),
 
 and ``object.state_estimated`` (r_o, r_o'), ``query_object``,
-``body_poses``.
+``body_poses``; input ``applied_generalized_force`` (the plant's, for
+unmodelled effects; unconnected means zero).
 """
 
 import copy
@@ -217,6 +218,9 @@ def MakeStation(scenario):
     builder.ExportOutput(
         plant.get_state_output_port(model.object_instance), f"{OBJECT_NAME}.state_estimated"
     )
+    # Unmodelled effects (diagrams/sensors.py: joint Coulomb friction); left
+    # unconnected, the plant applies none.
+    builder.ExportInput(plant.get_applied_generalized_force_input_port(), "applied_generalized_force")
     builder.ExportOutput(model.scene_graph.get_query_output_port(), "query_object")
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
     diagram = builder.Build()

@@ -18,22 +18,34 @@ state, the desired object motion and its own F_i^d: no other arm's signal.
 """
 
 import dataclasses as dc
+import math
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from systems.grasp import grasp_block, rotate_planar
 
+class ArmReference(NamedTuple):
+    """The results here are built several times a control tick: NamedTuples,
+    immutable like the frozen dataclasses elsewhere, at a fraction of their
+    construction cost."""
 
-@dc.dataclass(frozen=True)
-class ArmReference:
     rd_r: np.ndarray  # r'_ir (K 23)
     rdd_r: np.ndarray  # r''_ir
 
 
+def _floats(a):
+    return a.tolist() if isinstance(a, np.ndarray) else [float(x) for x in a]
+
+
 def arm_reference(r_o, rd_o, r_d, rd_d, rdd_d, p_oc_object, *, rho, force_term=None, force_term_rate=None):
     """r'_ir and r''_ir of K 23 and its derivative.
+
+    W_i^T (K 20) maps the object twist to the grasp point's:
+    W_i^T (v_x, v_z, w) = (v_x, v_z, w) + w (-p_z, p_x, 0) with p = p_oci, and
+    p turns with the object (p' = theta_o' (-p_z, p_x)), so
+    d/dt(W_i^T) (v_x, v_z, w) = w theta_o' (-p_x, -p_z, 0).
 
     Args:
         r_o, rd_o: measured object pose and velocity.
@@ -43,28 +55,89 @@ def arm_reference(r_o, rd_o, r_d, rd_d, rdd_d, p_oc_object, *, rho, force_term=N
         force_term: Omega dF + Psi eta (None for the force-sensorless variant).
         force_term_rate: its time derivative, Omega dF' + Psi dF.
     """
-    p = rotate_planar(r_o[2], p_oc_object)
-    p_dot = rd_o[2] * np.array([-p[1], p[0]])
-    W_T = grasp_block(p).T
-    W_T_dot = np.zeros((3, 3))
-    W_T_dot[0, 2], W_T_dot[1, 2] = -p_dot[1], p_dot[0]
-    v_ref = rd_d + rho * (r_d - r_o)
-    a_ref = rdd_d + rho * (rd_d - rd_o)
-    rd_r = W_T @ v_ref
-    rdd_r = W_T_dot @ v_ref + W_T @ a_ref
+    # Component by component on Python floats: this runs several times a
+    # control tick, where a dozen numpy calls on 3-vectors cost several times
+    # as much.
+    r_o, rd_o, r_d, rd_d, rdd_d = _floats(r_o), _floats(rd_o), _floats(r_d), _floats(rd_d), _floats(rdd_d)
+    c, s = math.cos(r_o[2]), math.sin(r_o[2])
+    p_x = c * p_oc_object[0] - s * p_oc_object[1]  # p_oci = R(theta_o) p_oci^O
+    p_z = s * p_oc_object[0] + c * p_oc_object[1]
+    # The object's reference velocity r'_o^d + rho e_o (K 13) and its rate
+    # along the measured motion.
+    v = [rd_d[k] + rho * (r_d[k] - r_o[k]) for k in range(3)]
+    a = [rdd_d[k] + rho * (rd_d[k] - rd_o[k]) for k in range(3)]
+    w = rd_o[2]
+    rd_r = np.array([v[0] - v[2] * p_z, v[1] + v[2] * p_x, v[2]])
+    rdd_r = np.array([a[0] - a[2] * p_z - v[2] * w * p_x, a[1] + a[2] * p_x - v[2] * w * p_z, a[2]])
     if force_term is not None:
         rd_r = rd_r + force_term
         rdd_r = rdd_r + force_term_rate
     return ArmReference(rd_r=rd_r, rdd_r=rdd_r)
 
 
-@dc.dataclass(frozen=True)
-class ArmControlTerms:
+def inverse(A):
+    """A^-1 of a square matrix; a 3 x 3 one (the Jacobian of every planar arm)
+    in closed form, from its cofactors.
+
+    Inside a running simulation ``np.linalg.inv`` costs about 10 us for a
+    3 x 3 matrix, nearly all of it in its Python-level checks; the closed
+    form costs about 1.5 us.
+
+    Raises:
+        numpy.linalg.LinAlgError: A is singular.
+    """
+    if A.shape != (3, 3):
+        return np.linalg.inv(A)
+    (a, b, c), (d, e, f), (g, h, i) = A.tolist()
+    cof_a, cof_b, cof_c = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * cof_a + b * cof_b + c * cof_c
+    if det == 0.0:
+        raise np.linalg.LinAlgError("singular matrix")
+    return np.array([
+        [cof_a, c * h - b * i, b * f - c * e],
+        [cof_b, a * i - c * g, c * d - a * f],
+        [cof_c, b * g - a * h, a * e - b * d],
+    ]) / det
+
+
+class ArmControlTerms(NamedTuple):
     s: np.ndarray  # s_i (K 26)
     dF: np.ndarray  # F_i^d - F_i
     dF_rate: np.ndarray  # filtered dF_i'
     tau: np.ndarray  # tau_i (K 29)
     adaptation_rate: np.ndarray  # -Gamma_i Y_i^T s_i (K 28)
+
+
+class AdaptiveLaw(NamedTuple):
+    s: np.ndarray  # s_i = r'_i - r'_ir (K 26)
+    tau: np.ndarray  # tau_i = J^T u_i (K 26, K 29)
+    adaptation_rate: np.ndarray  # -Gamma_i Y_i^T s_i (K 28)
+
+
+def adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma):
+    """K 25-29 in joint space, for one arm at one instant.
+
+    With q'_r = J^-1 r'_ir, q''_r = J^-1 (r''_ir - J' q'_r) and
+    Y_i = J^-T Y_q(q, q', q'_r, q''_r) (SPEC §4):
+    tau_i = J^T (Y_i sigma_i^ + F_i^d - K_i s_i) = Y_q sigma_i^ + J^T (F_i^d - K_i s_i)
+    and Y_i^T s_i = Y_q^T J^-1 s_i.
+
+    Args:
+        kinematics: the arm's PlanarArm; regressor: its ArmRegressor.
+        q, v: joint positions and velocities.
+        reference: ArmReference (r'_ir, r''_ir).
+        F_d: F_i^d.  sigma: sigma_i^.
+        K: diagonal of K_i.  Gamma: the scalar of Gamma_i.
+    """
+    J, J_dot = kinematics.jacobian_and_derivative(q, v)
+    # One inverse serves the three solves; J is square and invertible (K A1).
+    J_inv = inverse(J)
+    s = J @ v - reference.rd_r
+    qd_r = J_inv @ reference.rd_r
+    qdd_r = J_inv @ (reference.rdd_r - J_dot @ qd_r)
+    Y_q = regressor.joint_regressor(q, v, qd_r, qdd_r)
+    tau = Y_q @ sigma + J.T @ (F_d - K * s)
+    return AdaptiveLaw(s=s, tau=tau, adaptation_rate=-Gamma * (Y_q.T @ (J_inv @ s)))
 
 
 @dc.dataclass(frozen=True)
@@ -109,14 +182,17 @@ class AdaptiveArmController(LeafSystem):
         initial_estimate: sigma_i^(0).
         adapt: update sigma_i^ (False: K §4/§5, sigma known).
         use_force: keep the force terms of K 23 (False: force-sensorless).
+        robust: a systems.robust_adaptation.RobustAdaptation modifying K 28,
+            or None for the paper's law.
     """
 
     def __init__(self, *, kinematics, regressor, grasp_point, gains, period, initial_estimate,
-                 adapt=True, use_force=True):
+                 adapt=True, use_force=True, robust=None):
         super().__init__()
+        self._robust = robust
         self._kin = kinematics
         self._regressor = regressor
-        self._p_object = np.asarray(grasp_point, dtype=float).copy()
+        self._p_object = tuple(float(c) for c in grasp_point)
         self._gains = gains
         self._period = float(period)
         self._adapt = bool(adapt)
@@ -157,28 +233,22 @@ class AdaptiveArmController(LeafSystem):
         x_d = self._desired_state.Eval(context)
         F_d = self._wrench_desired.Eval(context)
         dF = F_d - self._wrench.Eval(context)
-        z = context.get_discrete_state(self._filter).get_value()
+        state = context.get_discrete_state()
+        z = state.get_value(self._filter)
         dF_rate = (dF - z) / g.filter_time_constant
         force_term = force_term_rate = None
         if self._use_force:
-            eta = context.get_discrete_state(self._eta).get_value()
+            eta = state.get_value(self._eta)
             force_term = g.Omega * dF + g.Psi * eta
             force_term_rate = g.Omega * dF_rate + g.Psi * dF
         ref = arm_reference(
             x_o[:3], x_o[3:], x_d[:3], x_d[3:], self._desired_acceleration.Eval(context), self._p_object,
             rho=g.rho, force_term=force_term, force_term_rate=force_term_rate,
         )
-        J = self._kin.jacobian(q)
-        s = J @ v - ref.rd_r
-        qd_r = np.linalg.solve(J, ref.rd_r)
-        qdd_r = np.linalg.solve(J, ref.rdd_r - self._kin.jacobian_dot(q, v) @ qd_r)
-        Y_q = self._regressor.joint_regressor(q, v, qd_r, qdd_r)
-        sigma = context.get_discrete_state(self._sigma).get_value()
-        tau = Y_q @ sigma + J.T @ (F_d - g.K * s)
-        # Y_i^T s_i = Y_q^T J^-1 s_i (Y_i = J^-T Y_q).
-        adaptation_rate = -g.Gamma * (Y_q.T @ np.linalg.solve(J, s))
-        value.set_value(ArmControlTerms(s=s, dF=dF, dF_rate=dF_rate, tau=tau,
-                                        adaptation_rate=adaptation_rate))
+        law = adaptive_law(self._kin, self._regressor, q, v, ref, F_d,
+                           state.get_value(self._sigma), K=g.K, Gamma=g.Gamma)
+        value.set_value(ArmControlTerms(s=law.s, dF=dF, dF_rate=dF_rate, tau=law.tau,
+                                        adaptation_rate=law.adaptation_rate))
 
     def _output(self, field):
         def calc(context, output):
@@ -188,11 +258,17 @@ class AdaptiveArmController(LeafSystem):
     def _update(self, context, discrete_state):
         terms = self._terms.Eval(context)
         h = self._period
+        # Whole groups through DiscreteValues.get_value / set_value: half the
+        # calls into Drake of get_discrete_state(i).get_value() and
+        # get_mutable_vector(i).SetFromVector(...).
+        state = context.get_discrete_state()
         if self._adapt:
-            sigma = context.get_discrete_state(self._sigma).get_value()
-            discrete_state.get_mutable_vector(self._sigma).SetFromVector(sigma + h * terms.adaptation_rate)
+            sigma = state.get_value(self._sigma)
+            if self._robust is None:
+                sigma_next = sigma + h * terms.adaptation_rate
+            else:
+                sigma_next = self._robust.step(sigma, h * terms.adaptation_rate, h)
+            discrete_state.set_value(self._sigma, sigma_next)
         if self._use_force:
-            eta = context.get_discrete_state(self._eta).get_value()
-            discrete_state.get_mutable_vector(self._eta).SetFromVector(eta + h * terms.dF)
-        z = context.get_discrete_state(self._filter).get_value()
-        discrete_state.get_mutable_vector(self._filter).SetFromVector(z + h * terms.dF_rate)
+            discrete_state.set_value(self._eta, state.get_value(self._eta) + h * terms.dF)
+        discrete_state.set_value(self._filter, state.get_value(self._filter) + h * terms.dF_rate)

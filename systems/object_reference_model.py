@@ -6,7 +6,7 @@ sigma_o^' = -Gamma_o Y_o^T s_o                  (K 15)
 s_o = r'_o - r'_or                              (K 16)
 """
 
-import dataclasses as dc
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.value import Value
@@ -15,8 +15,10 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from systems.object_model import STANDARD_GRAVITY, object_regressor
 
 
-@dc.dataclass(frozen=True)
-class ObjectReferenceTerms:
+class ObjectReferenceTerms(NamedTuple):
+    """K 13-16 at one instant (a NamedTuple: it is built twice a control tick,
+    and costs a fraction of a frozen dataclass's construction)."""
+
     e_o: np.ndarray
     s_o: np.ndarray
     rd_or: np.ndarray
@@ -67,12 +69,15 @@ class ObjectReferenceModel(LeafSystem):
 
     ``wrench_desired`` is F_o^d; ``residual`` s_o; ``parameter_estimate`` the
     state sigma_o^ = (m^, I^), updated by explicit Euler of K 15 (frozen
-    when ``adapt`` is False).
+    when ``adapt`` is False), modified by ``robust`` (a
+    systems.robust_adaptation.RobustAdaptation) when given.
     """
 
     def __init__(self, *, period, rho, object_gain, adaptation_gain, initial_estimate,
-                 adapt=True, feedback=True, gravity=STANDARD_GRAVITY):
+                 adapt=True, feedback=True, gravity=STANDARD_GRAVITY, robust=None):
         super().__init__()
+        # A systems.robust_adaptation.RobustAdaptation modifying K 15, or None.
+        self._robust = robust
         self._period = float(period)
         self._rho = float(rho)
         self._K_o = np.asarray(object_gain, dtype=float).copy()
@@ -106,7 +111,7 @@ class ObjectReferenceModel(LeafSystem):
         x_o = self._object_state.Eval(context)
         value.set_value(object_reference(
             x_o[:3], x_o[3:], x_d[:3], x_d[3:], self._desired_acceleration.Eval(context),
-            context.get_discrete_state(self._sigma).get_value(),
+            context.get_discrete_state().get_value(self._sigma),
             rho=self._rho, K_o=self._K_o, gravity=self._gravity, feedback=self._feedback,
         ))
 
@@ -117,6 +122,10 @@ class ObjectReferenceModel(LeafSystem):
 
     def _update(self, context, discrete_state):
         terms = self._terms.Eval(context)
-        sigma = context.get_discrete_state(self._sigma).get_value()
-        discrete_state.get_mutable_vector(self._sigma).SetFromVector(
-            sigma - self._period * self._Gamma_o * (terms.Y_o.T @ terms.s_o))
+        sigma = context.get_discrete_state().get_value(self._sigma)
+        if self._robust is None:
+            sigma_next = sigma - self._period * self._Gamma_o * (terms.Y_o.T @ terms.s_o)
+        else:
+            sigma_next = self._robust.step(
+                sigma, -self._period * self._Gamma_o * (terms.Y_o.T @ terms.s_o), self._period)
+        discrete_state.set_value(self._sigma, sigma_next)

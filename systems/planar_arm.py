@@ -9,6 +9,7 @@ file stays the one source of the numbers).
 """
 
 import dataclasses as dc
+import itertools
 import math
 
 import numpy as np
@@ -59,24 +60,43 @@ class PlanarArm:
 
     def jacobian(self, q):
         """J with r' = J q' (3 x n): column j is (-(z_t - z_j), x_t - x_j, 1)."""
-        phi = self._angles(q)
-        L = np.asarray(self.lengths)
-        lx, lz = L * np.cos(phi), L * np.sin(phi)
-        # Sum from joint j to the tip of each link's projection.
-        dx = np.cumsum(lx[::-1])[::-1]
-        dz = np.cumsum(lz[::-1])[::-1]
-        return np.vstack([-dz, dx, np.ones_like(dx)])
+        return self.jacobian_and_derivative(q, [0.0] * len(self.lengths))[0]
 
     def jacobian_dot(self, q, v):
         """dJ/dt at (q, v) (3 x n)."""
-        phi = self._angles(q)
-        w = np.cumsum(v)
-        L = np.asarray(self.lengths)
-        lx_dot = -L * np.sin(phi) * w
-        lz_dot = L * np.cos(phi) * w
-        dx_dot = np.cumsum(lx_dot[::-1])[::-1]
-        dz_dot = np.cumsum(lz_dot[::-1])[::-1]
-        return np.vstack([-dz_dot, dx_dot, np.zeros_like(dx_dot)])
+        return self.jacobian_and_derivative(q, v)[1]
+
+    def jacobian_and_derivative(self, q, v):
+        """(J, dJ/dt) at (q, v), from one pass over the links (floats).
+
+        Link k, at the absolute angle phi_k = q_1 + ... + q_k, spans
+        l_k (cos phi_k, sin phi_k); joint j turns the links j..n between it
+        and the wrist, so column j of J is (-dz_j, dx_j, 1) with (dx_j, dz_j)
+        the sum of those spans. With phi_k' = q_1' + ... + q_k', a span's
+        rate is l_k phi_k' (-sin phi_k, cos phi_k).
+
+        This runs several times a control tick. For a handful of joints a
+        loop over Python floats costs a fraction of the same sums done with
+        numpy, whose every call on a 3-vector costs about a microsecond.
+        """
+        n = len(self.lengths)
+        q = q.tolist() if isinstance(q, np.ndarray) else q
+        v = v.tolist() if isinstance(v, np.ndarray) else v
+        dx, dz, dx_dot, dz_dot = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
+        phi = phi_dot = 0.0
+        for k in range(n):
+            phi += q[k]
+            phi_dot += v[k]
+            lc, ls = self.lengths[k] * math.cos(phi), self.lengths[k] * math.sin(phi)
+            dx[k], dz[k], dx_dot[k], dz_dot[k] = lc, ls, -ls * phi_dot, lc * phi_dot
+        for k in range(n - 2, -1, -1):  # sums from link k to the wrist
+            dx[k] += dx[k + 1]
+            dz[k] += dz[k + 1]
+            dx_dot[k] += dx_dot[k + 1]
+            dz_dot[k] += dz_dot[k + 1]
+        J = np.array([[-d for d in dz], dx, [1.0] * n])
+        J_dot = np.array([[-d for d in dz_dot], dx_dot, [0.0] * n])
+        return J, J_dot
 
     def inverse(self, pose, *, elbow="up", min_sin_elbow=0.05):
         """Joint angles placing the wrist sensor frame at ``pose`` (3 joints).
@@ -157,7 +177,7 @@ def link_lengths_from_plant(plant, model_instance, *, sensor_frame="wrist_sensor
     world = plant.world_frame()
     points = [planar_pose_of(f.CalcPose(context, world)) for f in origins]
     base = tuple(points[0][:2])
-    for a, b in zip(points[:-1], points[1:]):
+    for a, b in itertools.pairwise(points):
         step = b[:2] - a[:2]
         if abs(step[1]) > 1e-12 or step[0] <= 0:
             raise KinematicsError("arm links must lie along +x at zero joint angles")

@@ -54,4 +54,5 @@ def test_every_named_scenario_smoke_runs(name):
     s = load_scenario(name=name, text="{duration: 0.05}")
     log, summary, _ = run(s)
     assert log["time"][-1] == pytest.approx(0.05, abs=1e-3)
-    assert summary["max_grasp_violation_m"] < 1e-4
+    # None: an open-chain run that never grasps.
+    assert summary["max_grasp_violation_m"] is None or summary["max_grasp_violation_m"] < 1e-4

@@ -1,0 +1,363 @@
+"""Choi's dynamic decoupling by full-state feedback (C 8-12, SPEC §5).
+
+    u = -K_1(x) x' - K_2(x) x + C_hat                                   (C 8)
+
+with x the error from a desired configuration that satisfies alpha = 0, the
+bottom block row of K_1 and K_2 zero (the object has no actuator), and the
+closed loop (C 9, with the corrected x'' = P (u - C) - R x' of SPEC §5)
+
+    x'' + (P K_1 + R) x' + P K_2 x = 0.
+
+The gains are recomputed from P and R at every evaluation.
+
+Blocks (n x n, n = 3):
+
+- Diagonal blocks, the user's ``arm_damping`` and ``arm_stiffness``:
+  k_11 = k_22 = diag(arm_damping), g_11 = g_22 = diag(arm_stiffness).
+- Object-column blocks, from the user's ``object_damping`` D_o and
+  ``object_stiffness`` K_o, read as a task-space spring-damper on the object
+  pose error (N/m, N/m, N m/rad and N s/m, N s/m, N m s/rad): the object
+  wrench -K_o e_o - D_o e_o' is distributed to the grasps by W^+ (K 17-18)
+  and mapped to joint torques by J_i^T, i.e.
+  g_i3 = J_i^T (W^+)_i K_o and k_i3 = J_i^T (W^+)_i D_o
+  ((W^+)_i the 3 x 3 block row of arm i).
+- ``decoupling: arm_arm`` (C 10), off-diagonal arm blocks from C 11 as
+  corrected by SPEC §5:
+  k_12 = -p_11^{-1}(p_12 k_22 + r_12), k_21 = -p_22^{-1}(p_21 k_11 + r_21),
+  g_12 = -p_11^{-1} p_12 g_22,       g_21 = -p_22^{-1} p_21 g_11.
+- ``decoupling: arm_object`` (C 12), zeroing (P K_1 + R)_13, (P K_1 + R)_31,
+  (P K_2)_13 and (P K_2)_31 instead: the 13 blocks through arm 1's object
+  column, k_13 = -p_11^{-1}(p_12 k_23 + r_13), g_13 = -p_11^{-1} p_12 g_23
+  (k_23, g_23 from D_o, K_o as above); the 31 blocks do not involve the
+  object column at all, (P K_1 + R)_31 = p_31 k_11 + p_32 k_21 + r_31, so they
+  take k_21 = -p_32^{-1}(p_31 k_11 + r_31), g_21 = -p_32^{-1} p_31 g_11. This
+  is why C 10 and C 12 cannot both hold: both need k_21. C 10 is not
+  imposed in this mode (k_12 = g_12 = 0).
+- Open chain (no object): x = (q_1, q_2), every off-diagonal block zero.
+
+C_hat: the paper's C_hat = (c_1, c_2, 0) cannot cancel the object's own bias
+C_0 (its weight), which then acts as a constant disturbance. Here the arms
+also carry it through the grasp: C_hat = (C_1 + J_1^T F'_1, C_2 + J_2^T F'_2, 0)
+with F' = W^+ C_0 (so W F' = C_0). Then C_hat - C = G F' lies in
+range(G) = null(P), so P (C_hat - C) = 0 at every state and C 9 holds
+exactly (with the exact model the controller has of the plant).
+
+The gain functions are pure and T-generic (float or AutoDiffXd);
+``ChoiDecouplingController`` is the ``TemplateSystem`` around them.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from systems import closed_chain as cc
+
+DECOUPLINGS = ("arm_arm", "arm_object")
+
+
+@dc.dataclass(frozen=True)
+class ChoiGains:
+    """The user's numbers (see the module docstring for the blocks they make).
+
+    Attributes:
+        arm_damping: diagonal of k_11 = k_22 (N m s/rad), one per joint.
+        arm_stiffness: diagonal of g_11 = g_22 (N m/rad).
+        object_damping: D_o (N s/m, N s/m, N m s/rad).
+        object_stiffness: K_o (N/m, N/m, N m/rad).
+        decoupling: "arm_arm" (C 10-11) or "arm_object" (C 12).
+    """
+
+    arm_damping: tuple = (0.3, 0.3, 0.3)
+    arm_stiffness: tuple = (2.0, 2.0, 2.0)
+    object_damping: tuple = (80.0, 80.0, 1.0)
+    object_stiffness: tuple = (500.0, 500.0, 5.0)
+    decoupling: str = "arm_arm"
+
+    def __post_init__(self):
+        if self.decoupling not in DECOUPLINGS:
+            raise ValueError(f"decoupling must be one of {DECOUPLINGS}, not {self.decoupling!r}")
+
+    @classmethod
+    def from_config(cls, c):
+        """From a scenario's ControllerConfig."""
+        return cls(
+            arm_damping=tuple(c.arm_damping),
+            arm_stiffness=tuple(c.arm_stiffness),
+            object_damping=tuple(c.object_damping),
+            object_stiffness=tuple(c.object_stiffness),
+            decoupling=c.decoupling,
+        )
+
+
+def _block(A, i, j, n=3):
+    return A[i * n : (i + 1) * n, j * n : (j + 1) * n]
+
+
+def _set_block(A, i, j, value, n=3):
+    A[i * n : (i + 1) * n, j * n : (j + 1) * n] = value
+
+
+def _grasp_pinv_rows(terms):
+    """(W^+)_i, i = 1, 2: the 3 x 3 block rows of W^+ = W^T (W W^T)^{-1} (K 18),
+    W = [W_1 W_2] with the grasp vectors the chain terms use."""
+    return [terms.W_pinv[:3], terms.W_pinv[3:]]
+
+
+def object_column(terms, task_gain):
+    """[J_i^T (W^+)_i diag(task_gain)] for both arms: a task-space gain on
+    the object pose error made into object-column joint blocks."""
+    D = np.diag(np.asarray(task_gain, dtype=float))
+    return [J.T @ Wp @ D for J, Wp in zip(terms.J, _grasp_pinv_rows(terms))]
+
+
+def gain_matrices(terms, gains):
+    """K_1, K_2 of C 8 at the state of ``terms`` (3n x 3n closed, 2n x 2n open).
+
+    Returns:
+        (K_1, K_2), the last block row zero on the closed chain.
+    """
+    n = 3
+    kd = np.diag(np.asarray(gains.arm_damping, dtype=float))
+    kp = np.diag(np.asarray(gains.arm_stiffness, dtype=float))
+    dtype = terms.P.dtype
+    if not terms.closed:
+        K1 = np.zeros((2 * n, 2 * n), dtype=dtype)
+        K2 = np.zeros((2 * n, 2 * n), dtype=dtype)
+        for i in range(2):
+            _set_block(K1, i, i, kd)
+            _set_block(K2, i, i, kp)
+        return K1, K2
+    P, R = terms.P, terms.R
+    p = lambda i, j: _block(P, i - 1, j - 1)
+    r = lambda i, j: _block(R, i - 1, j - 1)
+    K1 = np.zeros((3 * n, 3 * n), dtype=dtype)
+    K2 = np.zeros((3 * n, 3 * n), dtype=dtype)
+    for i in range(2):
+        _set_block(K1, i, i, kd)
+        _set_block(K2, i, i, kp)
+    k_obj = object_column(terms, gains.object_damping)
+    g_obj = object_column(terms, gains.object_stiffness)
+    inv = cc.inv
+    if gains.decoupling == "arm_arm":
+        # C 11 (corrected, SPEC §5).
+        p11_inv, p22_inv = inv(p(1, 1)), inv(p(2, 2))
+        _set_block(K1, 0, 1, -p11_inv @ (p(1, 2) @ kd + r(1, 2)))
+        _set_block(K1, 1, 0, -p22_inv @ (p(2, 1) @ kd + r(2, 1)))
+        _set_block(K2, 0, 1, -p11_inv @ p(1, 2) @ kp)
+        _set_block(K2, 1, 0, -p22_inv @ p(2, 1) @ kp)
+        for i in range(2):
+            _set_block(K1, i, 2, k_obj[i])
+            _set_block(K2, i, 2, g_obj[i])
+    else:
+        # C 12: zero the 13 blocks through arm 1's object column ...
+        p11_inv = inv(p(1, 1))
+        _set_block(K1, 1, 2, k_obj[1])
+        _set_block(K2, 1, 2, g_obj[1])
+        _set_block(K1, 0, 2, -p11_inv @ (p(1, 2) @ k_obj[1] + r(1, 3)))
+        _set_block(K2, 0, 2, -p11_inv @ p(1, 2) @ g_obj[1])
+        # ... and the 31 blocks through k_21, g_21.
+        p32_inv = inv(p(3, 2))
+        _set_block(K1, 1, 0, -p32_inv @ (p(3, 1) @ kd + r(3, 1)))
+        _set_block(K2, 1, 0, -p32_inv @ p(3, 1) @ kp)
+    return K1, K2
+
+
+def feedforward(terms):
+    """C_hat (module docstring): the arms' bias plus, on the closed chain, the
+    torques J_i^T F'_i that carry the object's bias C_0 through the grasp."""
+    n = 3
+    C = terms.C
+    if not terms.closed:
+        return C.copy()
+    C0 = C[2 * n :]
+    rows = _grasp_pinv_rows(terms)
+    out = np.zeros_like(C)
+    for i in range(2):
+        out[i * n : (i + 1) * n] = C[i * n : (i + 1) * n] + terms.J[i].T @ (rows[i] @ C0)
+    return out
+
+
+def closed_loop_matrices(terms, K1, K2):
+    """(P K_1 + R, P K_2) of C 9."""
+    return terms.P @ K1 + terms.R, terms.P @ K2
+
+
+def decoupling_residuals(terms, K1, K2):
+    """Frobenius norms of the blocks C 10 and C 12 ask to vanish.
+
+    Returns:
+        {"K1_12": ||(P K_1 + R)_12||, "K1_21", "K2_12", "K2_21", "K1_13",
+        "K1_31", "K2_13", "K2_31", and "scale": ||P K_1 + R|| + ||P K_2||}
+        (floats; the 13 and 31 entries only on the closed chain).
+    """
+    A1, A2 = closed_loop_matrices(terms, K1, K2)
+    pairs = [(0, 1), (1, 0)] + ([(0, 2), (2, 0)] if terms.closed else [])
+    out = {}
+    for name, A in (("K1", A1), ("K2", A2)):
+        for i, j in pairs:
+            out[f"{name}_{i + 1}{j + 1}"] = float(np.linalg.norm(_block(A, i, j)))
+    out["scale"] = float(np.linalg.norm(A1) + np.linalg.norm(A2))
+    return out
+
+
+def wrap_angle_error(e):
+    """e - 2 pi round(e / 2 pi), elementwise (float or AutoDiffXd)."""
+    e = np.asarray(e)
+    if e.dtype != object:
+        return e - 2 * np.pi * np.round(e / (2 * np.pi))
+    k = np.array([np.round(v.value() / (2 * np.pi)) for v in e])
+    return e - 2 * np.pi * k
+
+
+def control(terms, gains, x_desired, xdot_desired):
+    """u of C 8 for the arms (2n torques) at the state of ``terms``.
+
+    Args:
+        terms: ChainTerms at the measured state.
+        gains: ChoiGains.
+        x_desired, xdot_desired: the desired configuration and velocity in
+            Choi's order, of the same length as terms.x.
+    """
+    K1, K2 = gain_matrices(terms, gains)
+    e = terms.x - x_desired
+    # Every coordinate but the object's (x, z) is an angle.
+    angles = np.ones(len(e), dtype=bool)
+    if terms.closed:
+        angles[6:8] = False
+    e = np.where(angles, wrap_angle_error(e), e) if e.dtype != object else _wrap_some(e, angles)
+    edot = terms.xdot - xdot_desired
+    u = -K1 @ edot - K2 @ e + feedforward(terms)
+    return u[:6]
+
+
+def _wrap_some(e, mask):
+    out = e.copy()
+    out[mask] = wrap_angle_error(e[mask])
+    return out
+
+
+@TemplateSystem.define("ChoiDecouplingController_")
+def ChoiDecouplingController_(T):
+    """Choi's controller as a stateless (feed-through) system, for any T."""
+
+    class Impl(LeafSystem_[T]):
+        """u = -K_1(x) x' - K_2(x) x + C_hat (C 8) for two arms.
+
+        .. pydrake_system::
+
+            name: ChoiDecouplingController
+            input_ports:
+            - {arm_1}.estimated_state
+            - {arm_2}.estimated_state
+            - object.estimated_state
+            - desired_state
+            output_ports:
+            - {arm_1}.actuation
+            - {arm_2}.actuation
+
+        ``{arm}.estimated_state`` is (q_i, q_i'), ``object.estimated_state``
+        (x_0, x_0'), ``desired_state`` (x_d, x_d') in Choi's order (18
+        entries; the object part is ignored on the open chain). The numeric
+        parameter ``closed_chain`` (1: grasped, closed-chain gains; 0: free
+        arms, open-chain gains) is what a grasp switches. No state: the
+        system is feed-through, so a diagram with it and a SAP plant built
+        with ``use_sampled_output_ports = False`` is single-rate and can be
+        linearized (SPEC §6).
+        """
+
+        def _construct(self, plant, layout, gains, closed=True, model_owner=None, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            # Whatever owns ``plant`` (e.g. its Diagram), kept alive with us.
+            self._model_owner = model_owner
+            # The controller's own model: a MultibodyPlant of the same arms and
+            # object, converted to T. Its context is the evaluation workspace
+            # of the model (like a cache: written before every read, never
+            # carried between evaluations), not state of this system.
+            self._plant_double = plant
+            self._plant = plant if T is float else plant.ToScalarType[T]()
+            self._plant_context = self._plant.CreateDefaultContext()
+            self._layout = layout
+            self._gains = gains
+            self._closed_default = bool(closed)
+            n = layout.n
+            self._arm_ports = [
+                self.DeclareVectorInputPort(f"{name}.estimated_state", 2 * n) for name in layout.arm_names
+            ]
+            self._object_port = self.DeclareVectorInputPort("object.estimated_state", 2 * n)
+            self._desired_port = self.DeclareVectorInputPort("desired_state", 6 * n)
+            self._closed_index = self.DeclareNumericParameter(
+                BasicVector_[T]([1.0 if closed else 0.0])
+            )
+            self._u_cache = self.DeclareCacheEntry(
+                description="choi_actuation",
+                value_producer=ValueProducer(
+                    allocate=lambda: AbstractValue.Make(object()), calc=self._calc_u
+                ),
+                prerequisites_of_calc={self.all_input_ports_ticket(), self.all_parameters_ticket()},
+            )
+            for i, name in enumerate(layout.arm_names):
+                self.DeclareVectorOutputPort(
+                    f"{name}.actuation", n,
+                    lambda context, output, i=i: output.SetFromVector(
+                        self._u_cache.Eval(context)[i * n : (i + 1) * n]
+                    ),
+                    prerequisites_of_calc={self._u_cache.ticket()},
+                )
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(
+                self, other._plant_double, other._layout, other._gains,
+                closed=other._closed_default, model_owner=other._model_owner, converter=converter,
+            )
+
+        @property
+        def gains(self):
+            return self._gains
+
+        @property
+        def layout(self):
+            return self._layout
+
+        def is_closed(self, context):
+            """Whether ``context`` has the closed-chain gains."""
+            value = context.get_numeric_parameter(self._closed_index).GetAtIndex(0)
+            value = value if isinstance(value, float) else value.value()
+            return value > 0.5
+
+        def set_closed(self, context, closed):
+            """Switches the gains (the grasp closes or opens)."""
+            context.get_mutable_numeric_parameter(self._closed_index).SetAtIndex(
+                0, 1.0 if closed else 0.0
+            )
+
+        def chain_terms(self, context):
+            """ChainTerms of the model at the measured state in ``context``."""
+            layout, plant, ctx = self._layout, self._plant, self._plant_context
+            closed = self.is_closed(context)
+            q = np.array(plant.GetPositions(ctx))
+            v = np.array(plant.GetVelocities(ctx))
+            for port, qi, vi in zip(self._arm_ports, layout.arm_q, layout.arm_v):
+                s = port.Eval(context)
+                q[qi], v[vi] = s[:3], s[3:]
+            s = self._object_port.Eval(context)
+            q[layout.object_q], v[layout.object_v] = s[:3], s[3:]
+            plant.SetPositions(ctx, q)
+            plant.SetVelocities(ctx, v)
+            return cc.chain_terms(plant, ctx, layout, closed=closed)
+
+        def _calc_u(self, context, abstract_value):
+            terms = self.chain_terms(context)
+            d = self._desired_port.Eval(context)
+            m = len(terms.x)
+            u = control(terms, self._gains, d[:m], d[9 : 9 + m])
+            # A new array each time: cache values of cloned contexts may share
+            # the holder object, never the array.
+            abstract_value.set_value(np.array(u))
+
+    return Impl
+
+
+ChoiDecouplingController = ChoiDecouplingController_[None]
