@@ -20,9 +20,9 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-## Benchmarks (wall-time ratios; not part of the tests).
+## Benchmarks (wall-time ratios; not part of the tests): prints the tables, writes out/bench.json.
 bench: $(STAMP)
-	$(BIN)/python -m benchmarks.run
+	$(BIN)/coop bench
 
 clean:
 	rm -rf $(VENV) out

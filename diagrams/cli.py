@@ -4,6 +4,7 @@
                 [--duration S] [--out DIR] [--meshcat]
   coop compare [scenario options] [--variants sensorless adaptive]
   coop stability [scenario options] [--pose X Z THETA | --trajectory [N] | --grid NX NZ]
+  coop bench [--out FILE] [--duration S] [--repeats N] [--quick]
 
 Bad input prints one line and exits with code 2; no output folder is made.
 A run stopped by the divergence guard exits with code 1, one stopped by
@@ -15,6 +16,7 @@ import math
 import sys
 from pathlib import Path
 
+from diagrams.bench import register as register_bench
 from diagrams.guard import DivergenceError
 from diagrams.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario, named_scenarios
 from diagrams.stability import register as register_stability
@@ -106,6 +108,7 @@ def make_parser():
     compare.add_argument("--variants", nargs="+", default=["sensorless", "adaptive"], metavar="VARIANT")
     compare.set_defaults(run=_cmd_compare)
     register_stability(commands)
+    register_bench(commands)
     return parser
 
 

@@ -1,0 +1,8 @@
+"""``python -m benchmarks.run``: the same as ``coop bench`` (see diagrams/bench.py)."""
+
+import sys
+
+from diagrams.cli import main
+
+if __name__ == "__main__":
+    sys.exit(main(["bench", *sys.argv[1:]]))
