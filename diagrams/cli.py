@@ -3,6 +3,7 @@
   coop simulate [--scenario NAME | --scenario-file F] [--scenario-text YAML]
                 [--duration S] [--out DIR] [--meshcat]
   coop compare [scenario options] [--variants sensorless adaptive]
+  coop sweep --study FILE [--scheduler ADDRESS | --workers N] [--out DIR]
   coop stability [scenario options] [--pose X Z THETA | --trajectory [N] | --grid NX NZ]
   coop bench [--out FILE] [--duration S] [--repeats N] [--quick]
 
@@ -20,6 +21,7 @@ from diagrams.bench import register as register_bench
 from diagrams.guard import DivergenceError
 from diagrams.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario, named_scenarios
 from diagrams.stability import register as register_stability
+from diagrams.sweep import register as register_sweep
 
 EXIT_BAD_INPUT = 2
 # A run the divergence guard (or the simulator) stopped; its log so far is
@@ -107,6 +109,7 @@ def make_parser():
     compare.add_argument("--duration", type=float, metavar="S", help="simulated time (s)")
     compare.add_argument("--variants", nargs="+", default=["sensorless", "adaptive"], metavar="VARIANT")
     compare.set_defaults(run=_cmd_compare)
+    register_sweep(commands)
     register_stability(commands)
     register_bench(commands)
     return parser
