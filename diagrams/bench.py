@@ -202,20 +202,14 @@ def make_simulator(case):
     ``diagrams.simulate.run_built`` sets up a run (prepared context, seeded
     noise sources, the divergence guard as the monitor)."""
     diagram, fix_inputs, built = case.make()
-    simulator = Simulator(diagram)
-    root = simulator.get_mutable_context()
-    if fix_inputs is not None:
-        fix_inputs(root)
     if built is not None:
-        if getattr(built, "prepare_context", None) is not None:
-            built.prepare_context(root)
-        if getattr(built, "interface", None) is not None:
-            built.interface.seed_noise(root)
-        guard = getattr(case.scenario, "guard", None)
-        if guard is not None and guard.enabled:
-            from diagrams.guard import DivergenceGuard
+        from diagrams.simulate import make_simulator as make_run_simulator
 
-            simulator.set_monitor(DivergenceGuard(case.scenario, built).monitor)
+        simulator, _ = make_run_simulator(case.scenario, built)
+    else:
+        simulator = Simulator(diagram)
+    if fix_inputs is not None:
+        fix_inputs(simulator.get_mutable_context())
     simulator.Initialize()
     return diagram, simulator
 

@@ -49,8 +49,10 @@ def run(scenario, *, meshcat=None, record=False, progress=None):
     return run_built(scenario, built, meshcat=meshcat, record=record, progress=progress)
 
 
-def run_built(scenario, built, *, meshcat=None, record=False, progress=None):
-    """``run`` on a diagram already built from ``scenario``."""
+def make_simulator(scenario, built):
+    """(Simulator, guard or None) set up for a run of ``built``: the context
+    prepared for the mode, noise sources seeded, the divergence guard as the
+    monitor. Not yet initialized."""
     simulator = Simulator(built.diagram)
     root = simulator.get_mutable_context()
     if built.prepare_context is not None:
@@ -60,6 +62,13 @@ def run_built(scenario, built, *, meshcat=None, record=False, progress=None):
     guard = DivergenceGuard(scenario, built) if scenario.guard.enabled else None
     if guard is not None:
         simulator.set_monitor(guard.monitor)
+    return simulator, guard
+
+
+def run_built(scenario, built, *, meshcat=None, record=False, progress=None):
+    """``run`` on a diagram already built from ``scenario``."""
+    simulator, guard = make_simulator(scenario, built)
+    root = simulator.get_mutable_context()
     events = sorted(built.events, key=lambda event: event[0])
     wall_start = time.perf_counter()
     last_report = wall_start

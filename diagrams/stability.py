@@ -49,10 +49,7 @@ perturbed start (item 5 of the issue).
 import argparse
 import copy
 import itertools
-import json
 import math
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
@@ -566,26 +563,12 @@ def figure_writer(report):
 
 
 def write_report(report, out_dir):
-    """Writes stability.json and stability.png into ``out_dir`` (atomically:
-    a temporary sibling folder, renamed at the end)."""
-    out_dir = Path(out_dir).resolve()
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
-    try:
-        tmp.chmod(0o755)
-        (tmp / "stability.json").write_text(json.dumps(_jsonable(report), indent=1) + "\n")
-        figure_writer(report)(tmp / "stability.png")
-        if out_dir.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old-", dir=out_dir.parent))
-            out_dir.rename(old / out_dir.name)
-            tmp.rename(out_dir)
-            shutil.rmtree(old)
-        else:
-            tmp.rename(out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out_dir
+    """Writes stability.json and stability.png into ``out_dir`` atomically
+    (``diagrams.simulate.write_results``)."""
+    from diagrams.simulate import write_results
+
+    return write_results(out_dir, {}, _jsonable(report), summary_name="stability.json",
+                         figures={"stability.png": figure_writer(report)})
 
 
 # --- item 5: simulation against the verdict ------------------------------------------
