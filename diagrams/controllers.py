@@ -7,7 +7,7 @@ decentralization of K §3; ``tests/test_decentralization.py`` walks the wiring).
 import numpy as np
 from pydrake.systems.primitives import ConstantVectorSource
 
-from diagrams.station import MakeArmPlant
+from systems.arm_regressor import ArmRegressor
 from systems.grasp import distribute_wrench, rotate_planar
 from systems.hold_controller import HoldController
 
@@ -37,7 +37,7 @@ def AddControllers(builder, scenario, station, model):
             controller = builder.AddNamedSystem(
                 f"{arm.name}.controller",
                 HoldController(
-                    arm_plant=MakeArmPlant(arm),
+                    regressor=ArmRegressor.from_arm_config(arm),
                     kinematics=model.arm_kinematics[arm.name],
                     wrench_desired=F_d[i],
                     q0=model.initial_positions[arm.name],
