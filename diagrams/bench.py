@@ -54,6 +54,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
+from diagrams.arguments import positive_float, positive_int
 from diagrams.scenario import ArmConfig, GraspConfig, ScenarioError, load_scenario, validate
 
 BENCH_SCENARIO = "kawasaki_experiment"
@@ -685,20 +686,6 @@ def format_report(result):
 # --- Command line --------------------------------------------------------------
 
 
-def _positive(text):
-    value = float(text)
-    if not value > 0 or not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, not {text}")
-    return value
-
-
-def _positive_int(text):
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, not {text}")
-    return value
-
-
 def register(subparsers):
     """Adds the ``bench`` subcommand to the CLI's subparsers."""
     parser = subparsers.add_parser(
@@ -707,11 +694,11 @@ def register(subparsers):
     )
     parser.add_argument("--out", metavar="FILE", type=Path, default=DEFAULT_OUT,
                         help=f"where to write the JSON results (default {DEFAULT_OUT})")
-    parser.add_argument("--duration", metavar="S", type=_positive,
+    parser.add_argument("--duration", metavar="S", type=positive_float,
                         help="simulated seconds of each main run (default: the scenario's 15 s)")
-    parser.add_argument("--repeats", metavar="N", type=_positive_int, default=3,
+    parser.add_argument("--repeats", metavar="N", type=positive_int, default=3,
                         help="timed runs per case, the median is reported (default 3)")
-    parser.add_argument("--scaling-duration", metavar="S", type=_positive, default=2.0,
+    parser.add_argument("--scaling-duration", metavar="S", type=positive_float, default=2.0,
                         help="simulated seconds of each scaling run (default 2)")
     parser.add_argument("--quick", action="store_true",
                         help="a fast look: 2 s main runs, 1 s scaling runs, one run each")

@@ -33,7 +33,6 @@ The output folder holds:
 - ``study.yaml`` (the study as run) and ``summary.json`` (counts and times).
 """
 
-import argparse
 import contextlib
 import copy
 import csv
@@ -54,6 +53,7 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
+from diagrams.arguments import positive_int
 from diagrams.scenario import ScenarioError, load_scenario
 
 DISTRIBUTIONS = ("uniform", "normal", "choice", "grid")
@@ -957,16 +957,6 @@ def _cmd_sweep(args):
     return 0 if summary["ok"] > 0 else 1
 
 
-def _positive_int(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1: {value}")
-    return value
-
-
 def register(subparsers):
     """Adds the ``sweep`` subcommand to the CLI's subparsers."""
     parser = subparsers.add_parser(
@@ -979,7 +969,7 @@ def register(subparsers):
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="a running Dask scheduler, e.g. tcp://host:8786 (default: a local cluster)")
-    where.add_argument("--workers", metavar="N", type=_positive_int,
+    where.add_argument("--workers", metavar="N", type=positive_int,
                        help="worker processes of the local cluster (default: one per core)")
     parser.add_argument("--out", metavar="DIR", type=Path, help="output folder (default out/sweeps/NAME)")
     parser.set_defaults(run=_cmd_sweep)
