@@ -18,7 +18,7 @@ demo: $(STAMP)
 
 ## Runs the test suite.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/pytest -q
 
 ## Benchmarks (wall-time ratios; not part of the tests): prints the tables, writes out/bench.json.
 bench: $(STAMP)

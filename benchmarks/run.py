@@ -2,7 +2,7 @@
 
 import sys
 
-from diagrams.cli import main
+from coopmanip.diagrams.cli import main
 
 if __name__ == "__main__":
     sys.exit(main(["bench", *sys.argv[1:]]))

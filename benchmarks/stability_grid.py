@@ -12,8 +12,8 @@ numbers depend on the machine and its load.
 import argparse
 import time
 
-from diagrams.scenario import load_scenario
-from diagrams.stability import analyze
+from coopmanip.diagrams.scenario import load_scenario
+from coopmanip.diagrams.stability import analyze
 
 
 def main(argv=None):

@@ -28,14 +28,14 @@ import time
 
 from pydrake.systems.analysis import Simulator
 
-import systems.adaptive_arm_controller as arm
-import systems.desired_trajectory as trajectory
-import systems.force_distributor as distributor
-import systems.object_reference_model as reference
-import systems.wrist_sensor as sensor
-from diagrams.bench import bench_scenario
-from diagrams.build import MakeCooperativeDiagram
-from systems.arm_regressor import ArmRegressor
+import coopmanip.systems.adaptive_arm_controller as arm
+import coopmanip.systems.desired_trajectory as trajectory
+import coopmanip.systems.force_distributor as distributor
+import coopmanip.systems.object_reference_model as reference
+import coopmanip.systems.wrist_sensor as sensor
+from coopmanip.diagrams.bench import bench_scenario
+from coopmanip.diagrams.build import MakeCooperativeDiagram
+from coopmanip.systems.arm_regressor import ArmRegressor
 
 # (owner, attribute) of every pure function the Kawasaki systems call per tick.
 NUMERICS = {

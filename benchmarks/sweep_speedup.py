@@ -27,7 +27,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from diagrams.sweep import Cluster, Parameter, Study, make_tasks, run_sample, run_study
+from coopmanip.diagrams.sweep import Cluster, Parameter, Study, make_tasks, run_sample, run_study
 
 
 def nothing(scenario):

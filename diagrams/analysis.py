@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from systems.grasp import rotate_planar
+from coopmanip.systems.grasp import rotate_planar
 
 
 def grasp_violation(log, scenario, arm_kinematics):
@@ -48,7 +48,7 @@ def external_and_internal_forces(log, scenario):
 
     Returns (F_o (N, 3), F_int (N, 3k)).
     """
-    from systems.grasp import grasp_matrix, grasp_pseudo_inverse
+    from coopmanip.systems.grasp import grasp_matrix, grasp_pseudo_inverse
 
     F = measured_wrenches(log, scenario)
     theta = log["object.state_estimated"][:, 2]

@@ -54,8 +54,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from diagrams.arguments import positive_float, positive_int
-from diagrams.scenario import ArmConfig, GraspConfig, ScenarioError, load_scenario, validate
+from coopmanip.diagrams.arguments import positive_float, positive_int
+from coopmanip.diagrams.scenario import ArmConfig, GraspConfig, ScenarioError, load_scenario, validate
 
 BENCH_SCENARIO = "kawasaki_experiment"
 DEFAULT_OUT = Path("out") / "bench.json"
@@ -109,7 +109,7 @@ def bench_scenario(controller, *, arms=2, rate_hz=None, duration=None):
 def build_cooperative(scenario):
     """The diagram ``coop simulate`` runs (no visualizer): a
     ``CooperativeDiagram``."""
-    from diagrams.build import MakeCooperativeDiagram
+    from coopmanip.diagrams.build import MakeCooperativeDiagram
 
     return MakeCooperativeDiagram(scenario)
 
@@ -117,7 +117,7 @@ def build_cooperative(scenario):
 def build_bare_plant(scenario):
     """The station alone, its actuation inputs to be fixed at zero, nothing
     logged; returns (diagram, a function fixing the inputs in a context)."""
-    from diagrams.station import MakeStation
+    from coopmanip.diagrams.station import MakeStation
 
     station, _ = MakeStation(scenario)
 
@@ -145,8 +145,8 @@ def build_inverse_dynamics_reference(scenario, *, kp=100.0, kd=20.0):
     what compiled control code costs on this plant."""
     from pydrake.systems.controllers import InverseDynamicsController
 
-    from diagrams.build import station_signals
-    from diagrams.station import MakeArmPlant, MakeStation
+    from coopmanip.diagrams.build import station_signals
+    from coopmanip.diagrams.station import MakeArmPlant, MakeStation
 
     builder = DiagramBuilder()
     station_diagram, model = MakeStation(scenario)
@@ -204,7 +204,7 @@ def make_simulator(case):
     noise sources, the divergence guard as the monitor)."""
     diagram, fix_inputs, built = case.make()
     if built is not None:
-        from diagrams.simulate import make_simulator as make_run_simulator
+        from coopmanip.diagrams.simulate import make_simulator as make_run_simulator
 
         simulator, _ = make_run_simulator(case.scenario, built)
     else:
@@ -388,8 +388,8 @@ def stability_throughput(scenario, *, grid=(10, 10), linearizations=3):
       ``Linearize`` call alone.
     """
     try:
-        from diagrams import stability
-        from diagrams.choi import MakeLinearizationDiagram
+        from coopmanip.diagrams import stability
+        from coopmanip.diagrams.choi import MakeLinearizationDiagram
 
         analyzer = stability.Analyzer(scenario)
     except (ImportError, AttributeError) as e:

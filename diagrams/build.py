@@ -6,9 +6,9 @@ from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.framework import DiagramBuilder, PortDataType
 from pydrake.systems.primitives import LogVectorOutput
 
-from diagrams.controllers import AddControllers
-from diagrams.sensors import AddPlantFriction, AddSensorLayer
-from diagrams.station import OBJECT_NAME, MakeStation
+from coopmanip.diagrams.controllers import AddControllers
+from coopmanip.diagrams.sensors import AddPlantFriction, AddSensorLayer
+from coopmanip.diagrams.station import OBJECT_NAME, MakeStation
 
 
 @dc.dataclass
@@ -94,7 +94,7 @@ def MakeCooperativeDiagram(scenario, *, meshcat=None):
         interface=interface,
     )
     if scenario.controller.type == "choi":
-        from diagrams.choi import add_mode_hooks
+        from coopmanip.diagrams.choi import add_mode_hooks
 
         add_mode_hooks(scenario, built)
     return built

@@ -30,12 +30,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
-from diagrams.scenario import ScenarioError
-from diagrams.station import OBJECT_NAME, AddPlantWithArmsAndObject
-from systems import closed_chain as cc
-from systems.choi_controller import ChoiDecouplingController, ChoiGains
-from systems.desired_trajectory import CircleReference, minimum_jerk
-from systems.planar_arm import KinematicsError
+from coopmanip.diagrams.scenario import ScenarioError
+from coopmanip.diagrams.station import OBJECT_NAME, AddPlantWithArmsAndObject
+from coopmanip.systems import closed_chain as cc
+from coopmanip.systems.choi_controller import ChoiDecouplingController, ChoiGains
+from coopmanip.systems.desired_trajectory import CircleReference, minimum_jerk
+from coopmanip.systems.planar_arm import KinematicsError
 
 CONTROLLER_NAME = "choi.controller"
 REFERENCE_NAME = "choi.reference"
@@ -436,8 +436,8 @@ def run_choi(scenario, *, initial_pose=None, **kwargs):
             configuration stays the scenario's. This is the perturbed start
             of ``diagrams.stability.simulate_perturbed``.
     """
-    from diagrams.build import MakeCooperativeDiagram
-    from diagrams.simulate import run_built
+    from coopmanip.diagrams.build import MakeCooperativeDiagram
+    from coopmanip.diagrams.simulate import run_built
 
     built = MakeCooperativeDiagram(scenario, meshcat=kwargs.pop("meshcat", None))
     if initial_pose is not None:
@@ -466,7 +466,7 @@ def choi_summary(scenario, built, log, summary):
 
 def choi_metrics(scenario, built, log):
     """Numbers of a Choi run: tracking and, per phase, grasp and object errors."""
-    from diagrams.analysis import grasp_violation
+    from coopmanip.diagrams.analysis import grasp_violation
 
     c = scenario.controller
     t = log["time"]

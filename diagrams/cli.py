@@ -17,11 +17,11 @@ import math
 import sys
 from pathlib import Path
 
-from diagrams.bench import register as register_bench
-from diagrams.guard import DivergenceError
-from diagrams.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario, named_scenarios
-from diagrams.stability import register as register_stability
-from diagrams.sweep import register as register_sweep
+from coopmanip.diagrams.bench import register as register_bench
+from coopmanip.diagrams.guard import DivergenceError
+from coopmanip.diagrams.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario, named_scenarios
+from coopmanip.diagrams.stability import register as register_stability
+from coopmanip.diagrams.sweep import register as register_sweep
 
 EXIT_BAD_INPUT = 2
 # A run the divergence guard (or the simulator) stopped; its log so far is
@@ -57,14 +57,14 @@ def _scenario_from(args):
 
 
 def _cmd_simulate(args):
-    from diagrams.simulate import preflight, simulate
+    from coopmanip.diagrams.simulate import preflight, simulate
 
     scenario = _scenario_from(args)
     preflight(scenario)
     out = args.out or Path("out") / scenario.name
     meshcat = None
     if args.meshcat:
-        from diagrams.viewer import StartMeshcat
+        from coopmanip.diagrams.viewer import StartMeshcat
 
         meshcat = StartMeshcat()
         print(f"live view: {meshcat.web_url()}", flush=True)
@@ -79,9 +79,9 @@ def _cmd_simulate(args):
 
 
 def _cmd_compare(args):
-    from diagrams.compare import compare, format_table
-    from diagrams.scenario import KAWASAKI_VARIANTS
-    from diagrams.simulate import preflight
+    from coopmanip.diagrams.compare import compare, format_table
+    from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS
+    from coopmanip.diagrams.simulate import preflight
 
     for variant in args.variants:
         if variant not in KAWASAKI_VARIANTS:

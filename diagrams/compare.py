@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from diagrams.simulate import run, write_results
+from coopmanip.diagrams.simulate import run, write_results
 
 DEFAULT_VARIANTS = ("sensorless", "adaptive")
 

@@ -7,9 +7,9 @@ decentralization of K §3; ``tests/test_decentralization.py`` walks the wiring).
 import numpy as np
 from pydrake.systems.primitives import ConstantVectorSource
 
-from systems.arm_regressor import ArmRegressor
-from systems.grasp import distribute_wrench, rotate_planar
-from systems.hold_controller import HoldController
+from coopmanip.systems.arm_regressor import ArmRegressor
+from coopmanip.systems.grasp import distribute_wrench, rotate_planar
+from coopmanip.systems.hold_controller import HoldController
 
 
 def static_wrench_distribution(scenario, gravity):
@@ -51,11 +51,11 @@ def AddControllers(builder, scenario, station, model):
                             station.GetInputPort(f"{arm.name}.actuation"))
             added[f"{arm.name}.controller"] = controller
     elif c.type == "kawasaki":
-        from diagrams.kawasaki import AddKawasakiControllers
+        from coopmanip.diagrams.kawasaki import AddKawasakiControllers
 
         added.update(AddKawasakiControllers(builder, scenario, station, model))
     elif c.type == "choi":
-        from diagrams.choi import AddChoiController
+        from coopmanip.diagrams.choi import AddChoiController
 
         added.update(AddChoiController(builder, scenario, station, model))
     else:  # pragma: no cover - validate() admits only known types

@@ -20,10 +20,10 @@ import math
 import numpy as np
 from pydrake.systems.framework import Diagram, EventStatus
 
-from diagrams.scenario import ScenarioError
-from diagrams.station import MIN_JACOBIAN_SINGULAR_VALUE, OBJECT_NAME
-from systems.grasp import rotate_planar
-from systems.planar_arm import KinematicsError
+from coopmanip.diagrams.scenario import ScenarioError
+from coopmanip.diagrams.station import MIN_JACOBIAN_SINGULAR_VALUE, OBJECT_NAME
+from coopmanip.systems.grasp import rotate_planar
+from coopmanip.systems.planar_arm import KinematicsError
 
 # Spacing (s) of the samples of the desired path checked before a run.
 PATH_CHECK_STEP_S = 0.01
@@ -50,7 +50,7 @@ def check_desired_path(scenario, model, *, step=PATH_CHECK_STEP_S):
     """
     if scenario.controller.type != "kawasaki":
         return
-    from diagrams.kawasaki import make_reference
+    from coopmanip.diagrams.kawasaki import make_reference
 
     reference = make_reference(scenario)
     t_end = scenario.duration
@@ -195,7 +195,7 @@ def stopped_run(error, *, scenario, built, simulator, guard, wall_time):
     """The RunStopped to raise for ``error`` (the guard's stop, any failure
     inside the simulation, or a KeyboardInterrupt), with the log so far and a
     partial summary."""
-    from diagrams.simulate import collect_log
+    from coopmanip.diagrams.simulate import collect_log
 
     root = simulator.get_context()
     t = root.get_time()
@@ -232,7 +232,7 @@ def stopped_run(error, *, scenario, built, simulator, guard, wall_time):
 def partial_summary(scenario, built, log, wall_time, *, time, signal, reason):
     """The summary of a stopped run: what could be computed from its log,
     ``"complete": false`` and the reason; NaN and infinities as null."""
-    from diagrams.simulate import summarize
+    from coopmanip.diagrams.simulate import summarize
 
     summary = {"scenario": scenario.name, "duration_s": scenario.duration}
     if log.get("time") is not None and len(log["time"]) > 1:
@@ -256,7 +256,7 @@ def partial_summary(scenario, built, log, wall_time, *, time, signal, reason):
 def _kawasaki(scenario, log, built):
     if scenario.controller.type != "kawasaki":
         return {}
-    from diagrams.kawasaki_report import kawasaki_metrics
+    from coopmanip.diagrams.kawasaki_report import kawasaki_metrics
 
     return kawasaki_metrics(log, scenario, built)
 
@@ -274,7 +274,7 @@ def _finite_or_null(value):
 def write_incomplete_results(out_dir, stopped):
     """Writes a stopped run's log and summary (``"complete": false``) and an
     ``INCOMPLETE`` marker, atomically as every result."""
-    from diagrams.simulate import write_results
+    from coopmanip.diagrams.simulate import write_results
 
     log = {k: np.asarray(v) for k, v in (stopped.log or {}).items()}
     marker = f"{stopped}\nThis run did not finish: log.npz and summary.json stop at that time.\n"

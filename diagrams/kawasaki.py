@@ -11,13 +11,13 @@ import dataclasses as dc
 import numpy as np
 from pydrake.systems.primitives import ConstantVectorSource
 
-from diagrams.station import OBJECT_NAME
-from systems.adaptive_arm_controller import AdaptiveArmController, AdaptiveArmGains
-from systems.arm_regressor import ArmRegressor
-from systems.desired_trajectory import CircleReference, DesiredObjectTrajectory
-from systems.force_distributor import ForceDistributor
-from systems.object_reference_model import ObjectReferenceModel
-from systems.robust_adaptation import from_config as robust_adaptation
+from coopmanip.diagrams.station import OBJECT_NAME
+from coopmanip.systems.adaptive_arm_controller import AdaptiveArmController, AdaptiveArmGains
+from coopmanip.systems.arm_regressor import ArmRegressor
+from coopmanip.systems.desired_trajectory import CircleReference, DesiredObjectTrajectory
+from coopmanip.systems.force_distributor import ForceDistributor
+from coopmanip.systems.object_reference_model import ObjectReferenceModel
+from coopmanip.systems.robust_adaptation import from_config as robust_adaptation
 
 
 @dc.dataclass(frozen=True)

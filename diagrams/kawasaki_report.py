@@ -2,11 +2,11 @@
 
 import numpy as np
 
-from diagrams.analysis import external_and_internal_forces, per_cycle, rms
-from diagrams.kawasaki import VARIANTS, make_reference, true_object_parameters
-from diagrams.station import MakeArmPlant
-from systems.lyapunov import kawasaki_lyapunov
-from systems.object_model import object_mass_matrix
+from coopmanip.diagrams.analysis import external_and_internal_forces, per_cycle, rms
+from coopmanip.diagrams.kawasaki import VARIANTS, make_reference, true_object_parameters
+from coopmanip.diagrams.station import MakeArmPlant
+from coopmanip.systems.lyapunov import kawasaki_lyapunov
+from coopmanip.systems.object_model import object_mass_matrix
 
 
 def desired_object_motion(log, scenario):

@@ -3,29 +3,34 @@
 Loaded with Drake's ``yaml_load_typed`` from a named scenario or a file, then
 overridden by ``--scenario-text`` (the house style of Drake's ``hardware_sim``).
 Defaults are the reference scenario of SPEC §3 (the paper's experiment, K §6).
-Unknown keys are rejected by the loader; bad values by ``validate``, which names
-the field and the value.
+Unknown keys are rejected before Drake's loader sees them, by their dotted path
+with the nearest valid name; bad values by ``validate``, which names the field
+and the value.
+
+The controller's parameters live in the section named after it
+(``controller.hold``, ``controller.kawasaki``, ``controller.choi``) beside
+the shared ``control_period`` and ``internal_force``; per-arm data are maps
+keyed by arm name (``EVERY_ARM``, "all", for every arm not named).
 """
 
+import copy
 import dataclasses as dc
+import difflib
 import math
+import typing
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
-SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.diagrams.validation import EVERY_ARM, TRAJECTORY_TYPES, validate as _validate
+
+SCENARIO_DIR = Path(str(resources.files("coopmanip.diagrams.scenarios")))
 DEFAULT_SCENARIO = "kawasaki_experiment"
-
-
-class ScenarioError(ValueError):
-    """A scenario field holds a value the project cannot run with."""
-
-    def __init__(self, field, value, why):
-        super().__init__(f"scenario field '{field}' = {value!r}: {why}")
-        self.field = field
-        self.value = value
 
 
 @dc.dataclass
@@ -122,8 +127,40 @@ class RobustAdaptationConfig:
     arm_bound: float = 0.1
 
 
+@dc.dataclass(frozen=True)
+class KawasakiVariant:
+    """What a variant of the Kawasaki et al. scheme adapts and uses."""
+
+    adapt_object: bool
+    adapt_arms: bool
+    use_force: bool
+    object_feedback: bool
+
+
+# The variants of ``controller.kawasaki.variant``: the one list of them.
+KAWASAKI_VARIANTS = {
+    # K §3: arm and object parameters unknown.
+    "adaptive": KawasakiVariant(adapt_object=True, adapt_arms=True, use_force=True, object_feedback=True),
+    # K §4: arm parameters known.
+    "adaptive_object": KawasakiVariant(adapt_object=True, adapt_arms=False, use_force=True,
+                                       object_feedback=True),
+    # K §5 (K 40): everything known, F_o^d = Y_o sigma_o with no K_o s_o term.
+    "known": KawasakiVariant(adapt_object=False, adapt_arms=False, use_force=True, object_feedback=False),
+    # The paper's comparison (its ref. 15): K 23 without Omega dF + Psi eta.
+    "sensorless": KawasakiVariant(adapt_object=True, adapt_arms=True, use_force=False, object_feedback=True),
+}
+
+
 @dc.dataclass
-class KawasakiGains:
+class HoldConfig:
+    # Joint damping (N m s/rad, every joint) about the start configuration.
+    arm_damping: float = 0.5
+    # Joint stiffness (N m/rad, every joint) about the start configuration.
+    arm_stiffness: float = 5.0
+
+
+@dc.dataclass
+class KawasakiConfig:
     # Variant: "adaptive" (K §3), "adaptive_object" (K §4), "known" (K §5),
     # "sensorless" (K §3 without the force terms of K 23, the paper's ref. 15).
     variant: str = "adaptive"
@@ -131,7 +168,8 @@ class KawasakiGains:
     arm_gain: list[float] = dc.field(default_factory=lambda: [500.0, 500.0, 5.0])
     # Reference-velocity gain rho (K 13, K 23).
     rho: float = 100.0
-    # Object feedback gain K_o (K 14), diagonal (x, z, theta); not in the paper.
+    # Object feedback gain K_o (K 14) on the object's sliding variable s_o,
+    # diagonal (x, z, theta) in N s/m, N s/m, N m s/rad; not in the paper.
     object_gain: list[float] = dc.field(default_factory=lambda: [3.0, 3.0, 0.03])
     # Object adaptation gain Gamma_o (K 15), diagonal for sigma_o = (m, I).
     object_adaptation_gain: list[float] = dc.field(default_factory=lambda: [0.01, 0.001])
@@ -154,10 +192,10 @@ class KawasakiGains:
 
 @dc.dataclass
 class ChoiScheduleConfig:
-    # Joint offsets (rad) of the arms at t = 0 from their grasp configuration,
-    # 3 per arm in arm order (modes "open" and "switch": the arms start free).
-    approach_offset: list[float] = dc.field(
-        default_factory=lambda: [0.25, -0.3, 0.2, -0.25, 0.3, -0.2]
+    # Joint offsets (rad) of each arm at t = 0 from its grasp configuration,
+    # keyed by arm name (modes "open" and "switch": the arms start free).
+    approach_offset: dict[str, list[float]] = dc.field(
+        default_factory=lambda: {"arm_a": [0.25, -0.3, 0.2], "arm_b": [-0.25, 0.3, -0.2]}
     )
     # Time (s) of the minimum-jerk joint motion from the start to the grasp
     # configuration (modes "open" and "switch").
@@ -172,60 +210,73 @@ class ChoiScheduleConfig:
     carry_time: float = 1.5
 
 
+# The values of ``controller.choi.mode``.
+CHOI_MODES = ("closed", "open", "switch")
+
+
 @dc.dataclass
-class ControllerConfig:
-    # "none" (zero torque), "hold" (gravity and object-weight compensation,
-    # static force distribution), "kawasaki" (K), "choi" (C).
-    type: str = "hold"
-    # Control period (s) of the discrete controllers (the experiment's 0.5 ms).
-    control_period: float = 5e-4
-    # Desired internal force f_int^d (K 17), 3 per arm in arm order; empty
-    # means zero. Only its part in the null space of W acts.
-    internal_force: list[float] = dc.field(default_factory=list)
-    # Joint-space damping (N m s/rad) of the hold controller about its start.
-    hold_damping: float = 0.5
-    # Joint-space stiffness (N m/rad) of the hold controller about its start.
-    hold_stiffness: float = 5.0
-    # Gains of the Kawasaki et al. controllers.
-    kawasaki: KawasakiGains = dc.field(default_factory=KawasakiGains)
-    # Choi (C 8-12, systems/choi_controller.py). Diagonal joint damping of
-    # each arm, k_11 = k_22 = diag(arm_damping) (N m s/rad), one per joint.
-    arm_damping: list[float] = dc.field(default_factory=lambda: [0.3, 0.3, 0.3])
-    # Choi: diagonal joint stiffness g_11 = g_22 = diag(arm_stiffness) (N m/rad).
-    arm_stiffness: list[float] = dc.field(default_factory=lambda: [2.0, 2.0, 2.0])
-    # Choi: object damping D_o (N s/m, N s/m, N m s/rad), a task-space damper
-    # on the object pose error; object-column blocks k_i3 = J_i^T (W^+)_i D_o.
-    object_damping: list[float] = dc.field(default_factory=lambda: [80.0, 80.0, 1.0])
-    # Choi: object stiffness K_o (N/m, N/m, N m/rad); g_i3 = J_i^T (W^+)_i K_o.
-    # Negative entries are accepted (the analysis can cross the stability
-    # boundary); they make the loop unstable.
-    object_stiffness: list[float] = dc.field(default_factory=lambda: [500.0, 500.0, 5.0])
-    # Choi: "arm_arm" decouples the arms from each other (C 10-11),
-    # "arm_object" decouples arm 1 from the object instead (C 12).
-    decoupling: str = "arm_arm"
-    # Choi: "closed" (object grasped, closed-chain gains), "open" (free arms,
+class ChoiConfig:
+    # "closed" (object grasped, closed-chain gains), "open" (free arms,
     # object in its fixture, off-diagonal gains zero), "switch" (free arms to
     # the grasp, grasp, carry; see `schedule`). "open" and "switch" start with
     # the grasp released (weld constraints off, the block in its fixture).
     mode: str = "closed"
-    # Choi: timing of the free approach, the grasp and the carry.
+    # "arm_arm" decouples the arms from each other (C 10-11), "arm_object"
+    # decouples arm 1 from the object instead (C 12).
+    decoupling: str = "arm_arm"
+    # Diagonal joint damping of each arm, k_11 = k_22 = diag(arm_damping)
+    # (N m s/rad), one per joint.
+    arm_damping: list[float] = dc.field(default_factory=lambda: [0.3, 0.3, 0.3])
+    # Diagonal joint stiffness g_11 = g_22 = diag(arm_stiffness) (N m/rad).
+    arm_stiffness: list[float] = dc.field(default_factory=lambda: [2.0, 2.0, 2.0])
+    # Object damping D_o (N s/m, N s/m, N m s/rad), a task-space damper on the
+    # object pose error; object-column blocks k_i3 = J_i^T (W^+)_i D_o.
+    object_damping: list[float] = dc.field(default_factory=lambda: [80.0, 80.0, 1.0])
+    # Object stiffness K_o (N/m, N/m, N m/rad) on the object pose error;
+    # g_i3 = J_i^T (W^+)_i K_o. Negative entries are accepted (the analysis
+    # can cross the stability boundary); they make the loop unstable.
+    object_stiffness: list[float] = dc.field(default_factory=lambda: [500.0, 500.0, 5.0])
+    # Timing of the free approach, the grasp and the carry.
     schedule: ChoiScheduleConfig = dc.field(default_factory=ChoiScheduleConfig)
+
+
+@dc.dataclass
+class ControllerConfig:
+    # Which controller: a name in the controller registry
+    # (diagrams/registry.py): "none" (zero torque), "hold" (gravity and
+    # object-weight compensation, static force distribution), "kawasaki"
+    # (K), "choi" (C). Its parameters are in the section of the same name.
+    type: str = "hold"
+    # Control period (s) of the discrete controllers (the experiment's 0.5 ms).
+    control_period: float = 5e-4
+    # Desired internal force f_int^d (K 17) per arm, (f_x, f_z, n) keyed by
+    # arm name; "all" applies to every arm not named; an arm not given has
+    # none. Only its part in the null space of W acts.
+    internal_force: dict[str, list[float]] = dc.field(default_factory=dict)
+    # The hold controller.
+    hold: HoldConfig = dc.field(default_factory=HoldConfig)
+    # The Kawasaki et al. controllers (K 13-29).
+    kawasaki: KawasakiConfig = dc.field(default_factory=KawasakiConfig)
+    # Choi's decoupling controller (C 8-12, systems/choi_controller.py).
+    choi: ChoiConfig = dc.field(default_factory=ChoiConfig)
 
 
 @dc.dataclass
 class SensorConfig:
     # What the controllers read, corrupted between the ideal station and them
     # (diagrams/sensors.py); the log keeps both ("measured.{port}" beside the
-    # true "{port}"). Every list may be empty (that effect off).
+    # true "{port}"). Per-arm entries are maps keyed by arm name, where
+    # "all" applies to every arm not named; every entry may be empty (that
+    # effect off).
     # Seed of every noise source: the same scenario and seed repeat a run
     # bit for bit.
     random_seed: int = 0
     # Standard deviation of the white noise on each wrist wrench F_i =
-    # (f_x, f_z, n) in N, N, N m: 3 entries (every arm) or 3 per arm in arm
-    # order. One independent Gaussian sample per control period.
-    wrench_noise_std: list[float] = dc.field(default_factory=list)
-    # Constant bias added to each wrist wrench, same layout as the noise.
-    wrench_bias: list[float] = dc.field(default_factory=list)
+    # (f_x, f_z, n) in N, N, N m, per arm. One independent Gaussian sample
+    # per control period.
+    wrench_noise_std: dict[str, list[float]] = dc.field(default_factory=dict)
+    # Constant bias added to each wrist wrench (f_x, f_z, n), per arm.
+    wrench_bias: dict[str, list[float]] = dc.field(default_factory=dict)
     # Joint encoder resolution (rad): the measured q is resolution *
     # round(q / resolution); 0 is ideal. Joint velocities are not quantized.
     encoder_resolution: float = 0.0
@@ -239,19 +290,19 @@ class SensorConfig:
 
 @dc.dataclass
 class ActuatorConfig:
-    # Joint torque limits (N m), |tau_j| <= limit: one entry per joint (every
-    # arm alike) or one per joint of every arm in arm order; an entry 0 means
-    # no limit on that joint; empty means no limits. The summary reports
-    # when and where the commanded torque exceeded them.
-    torque_limit: list[float] = dc.field(default_factory=list)
+    # Joint torque limits (N m), |tau_j| <= limit, one entry per joint, per
+    # arm (keyed by arm name, "all" for every arm not named); an entry 0
+    # means no limit on that joint; an arm not given has none. The summary
+    # reports when and where the commanded torque exceeded them.
+    torque_limit: dict[str, list[float]] = dc.field(default_factory=dict)
 
 
 @dc.dataclass
 class PlantFrictionConfig:
     # Coulomb friction (N m) of the simulated arms' joints, not in their model
-    # files (so unmodelled for every controller): one entry per joint (every
-    # arm alike) or one per joint of every arm in arm order; empty is none.
-    coulomb: list[float] = dc.field(default_factory=list)
+    # files (so unmodelled for every controller): one entry per joint, per
+    # arm (keyed by arm name, "all" for every arm not named).
+    coulomb: dict[str, list[float]] = dc.field(default_factory=dict)
     # Velocity scale v_s (rad/s) of the smoothed sign: tau_j = -F_c
     # tanh(v_j / v_s) (systems/coulomb_friction.py).
     velocity_scale: float = 0.01
@@ -314,12 +365,30 @@ class Scenario:
         return [arm.name for arm in self.arms]
 
 
-CONTROLLER_TYPES = ("none", "hold", "kawasaki", "choi")
-CHOI_DECOUPLINGS = ("arm_arm", "arm_object")
-CHOI_MODES = ("closed", "open", "switch")
-KAWASAKI_VARIANTS = ("adaptive", "adaptive_object", "known", "sensorless")
-TRAJECTORY_TYPES = ("circle", "hold")
-ROBUST_ADAPTATION_TYPES = ("none", "sigma_modification", "projection")
+
+# Keys of the schema before the controller sections (old path -> new path).
+_MOVED_KEYS = {
+    "controller.hold_damping": "controller.hold.arm_damping",
+    "controller.hold_stiffness": "controller.hold.arm_stiffness",
+    **{f"controller.{key}": f"controller.choi.{key}" for key in (
+        "mode", "decoupling", "arm_damping", "arm_stiffness", "object_damping", "object_stiffness",
+        "schedule")},
+}
+# Per-arm fields that were lists in arm order and are maps keyed by arm name.
+_PER_ARM_MAPS = (
+    "controller.internal_force", "controller.choi.schedule.approach_offset", "sensors.wrench_noise_std",
+    "sensors.wrench_bias", "actuators.torque_limit", "plant_friction.coulomb",
+)
+
+
+def per_arm(mapping, arm_names):
+    """{arm: np.ndarray or None} of a per-arm map (``EVERY_ARM`` for the rest)."""
+    default = mapping.get(EVERY_ARM)
+    out = {}
+    for name in arm_names:
+        value = mapping.get(name, default)
+        out[name] = None if value is None else np.asarray(value, dtype=float)
+    return out
 
 
 def named_scenarios():
@@ -332,7 +401,13 @@ def load_scenario(*, name=None, filename=None, text=None):
 
     With neither ``name`` nor ``filename``, loads the default named scenario.
     ``text`` is one YAML string or a list of them, applied in order. The
-    result is validated.
+    result is validated (``diagrams/validation.py``).
+
+    Raises:
+        ScenarioError: naming the source (with line and column) of YAML that
+            does not parse, the dotted path of an unknown or moved key (with
+            the nearest valid name), or the first field whose value cannot
+            run.
     """
     if name is not None and filename is not None:
         raise ScenarioError("scenario", (name, filename), "give a name or a file, not both")
@@ -340,208 +415,94 @@ def load_scenario(*, name=None, filename=None, text=None):
         name = name or DEFAULT_SCENARIO
         filename = SCENARIO_DIR / f"{name}.yaml"
         if not filename.exists():
-            raise ScenarioError(
-                "scenario", name, f"no such named scenario (have: {', '.join(named_scenarios())})"
-            )
+            raise ScenarioError("scenario", name, f"no such named scenario{_suggest(name, named_scenarios())} "
+                                f"(have: {', '.join(named_scenarios())})")
     filename = Path(filename)
-    if not filename.exists():
+    if not filename.is_file():
         raise ScenarioError("scenario_file", str(filename), "no such file")
-    scenario = _load(filename=str(filename), defaults=Scenario())
+    try:
+        file_text = filename.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError("scenario_file", str(filename), f"cannot be read ({e})") from None
+    scenario = load_scenario_text(file_text, source=str(filename), defaults=Scenario())
     for overlay in [text] if isinstance(text, str) else (text or []):
         if overlay:
-            scenario = _load(data=overlay, defaults=scenario)
+            scenario = load_scenario_text(overlay, source="--scenario-text", defaults=scenario)
     validate(scenario)
     return scenario
 
 
-def _load(*, defaults, **source):
-    try:
-        return yaml_load_typed(defaults=defaults, **source)
-    except RuntimeError as e:
-        # Drake's loader names the unknown key or the ill-typed field.
-        raise ScenarioError("yaml", source.get("filename", source.get("data")), str(e)) from None
-    except (TypeError, ValueError) as e:
-        raise ScenarioError("yaml", source.get("filename", source.get("data")), str(e)) from None
-
-
-def _require(condition, field, value, why):
-    if not condition:
-        raise ScenarioError(field, value, why)
-
-
-def _finite_positive(field, value):
-    _require(
-        isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
-        field, value, "must be a finite number > 0",
-    )
-
-
-def _vector(field, value, size, *, positive=False):
-    _require(isinstance(value, (list, tuple, np.ndarray)), field, value, "must be a list")
-    _require(len(value) == size, field, value, f"must have {size} entries")
-    _require(all(math.isfinite(v) for v in value), field, value, "entries must be finite")
-    if positive:
-        _require(all(v > 0 for v in value), field, value, "entries must be > 0")
-
-
-def _validate_choi(c):
-    """The Choi fields of ControllerConfig (C 8-12)."""
-    for field in ("arm_damping", "arm_stiffness", "object_damping", "object_stiffness"):
-        _vector(f"controller.{field}", getattr(c, field), 3)
-    _require(c.decoupling in CHOI_DECOUPLINGS, "controller.decoupling", c.decoupling,
-             f"must be one of {CHOI_DECOUPLINGS}")
-    _require(c.mode in CHOI_MODES, "controller.mode", c.mode, f"must be one of {CHOI_MODES}")
-    w = c.schedule
-    _vector("controller.schedule.approach_offset", w.approach_offset, 6)
-    _finite_positive("controller.schedule.approach_time", w.approach_time)
-    _finite_positive("controller.schedule.grasp_time", w.grasp_time)
-    _require(w.grasp_time >= w.approach_time, "controller.schedule.grasp_time", w.grasp_time,
-             "must not come before the approach ends (schedule.approach_time)")
-    _vector("controller.schedule.goal_pose", w.goal_pose, 3)
-    _require(math.isfinite(w.carry_start) and w.carry_start >= w.grasp_time,
-             "controller.schedule.carry_start", w.carry_start, "must be >= schedule.grasp_time")
-    _finite_positive("controller.schedule.carry_time", w.carry_time)
-
-
-def _per_arm_vector(field, value, size, k, *, nonnegative=False):
-    """An empty list, ``size`` entries (every arm) or ``size * k`` (arm order)."""
-    _require(isinstance(value, (list, tuple, np.ndarray)), field, value, "must be a list")
-    if len(value) == 0:
-        return
-    _require(len(value) in (size, size * k), field, value,
-             f"must have {size} entries (every arm) or {size * k} ({size} per arm)")
-    _vector(field, value, len(value))
-    if nonnegative:
-        _require(all(v >= 0 for v in value), field, value, "entries must be >= 0")
-
-
-def _validate_robust(r):
-    """controller.kawasaki.robust (systems/robust_adaptation.py)."""
-    field = "controller.kawasaki.robust"
-    _require(r.type in ROBUST_ADAPTATION_TYPES, f"{field}.type", r.type,
-             f"must be one of {ROBUST_ADAPTATION_TYPES}")
-    _vector(f"{field}.object_sigma_gain", r.object_sigma_gain, 2)
-    _require(all(v >= 0 for v in r.object_sigma_gain), f"{field}.object_sigma_gain", r.object_sigma_gain,
-             "entries must be >= 0")
-    _require(math.isfinite(r.arm_sigma_gain) and r.arm_sigma_gain >= 0, f"{field}.arm_sigma_gain",
-             r.arm_sigma_gain, "must be >= 0")
-    _vector(f"{field}.object_lower", r.object_lower, 2)
-    _vector(f"{field}.object_upper", r.object_upper, 2)
-    _require(all(lo <= up for lo, up in zip(r.object_lower, r.object_upper)), f"{field}.object_upper",
-             r.object_upper, f"must be >= object_lower {r.object_lower}")
-    _finite_positive(f"{field}.arm_bound", r.arm_bound)
-
-
-def _validate_reliability(s):
-    """sensors, actuators, plant_friction, guard (diagrams/sensors.py, diagrams/guard.py)."""
-    k = len(s.arms)
-    n = 3  # joints per arm; station.py checks the models
-    h = s.controller.control_period
-    e = s.sensors
-    _require(isinstance(e.random_seed, int) and 0 <= e.random_seed < 2**32, "sensors.random_seed",
-             e.random_seed, "must be a whole number in [0, 2^32)")
-    _per_arm_vector("sensors.wrench_noise_std", e.wrench_noise_std, 3, k, nonnegative=True)
-    _per_arm_vector("sensors.wrench_bias", e.wrench_bias, 3, k)
-    _require(math.isfinite(e.encoder_resolution) and 0 <= e.encoder_resolution <= 0.1,
-             "sensors.encoder_resolution", e.encoder_resolution, "must be in [0, 0.1] rad (0: ideal)")
-    if e.object_pose_noise_std:
-        _vector("sensors.object_pose_noise_std", e.object_pose_noise_std, 3)
-        _require(all(v >= 0 for v in e.object_pose_noise_std), "sensors.object_pose_noise_std",
-                 e.object_pose_noise_std, "entries must be >= 0")
-    d = e.object_pose_delay
-    _require(math.isfinite(d) and 0 <= d <= 1.0, "sensors.object_pose_delay", d, "must be in [0, 1] s")
-    _require(abs(d / h - round(d / h)) < 1e-6, "sensors.object_pose_delay", d,
-             f"must be a whole number of control periods ({h:g} s)")
-    _per_arm_vector("actuators.torque_limit", s.actuators.torque_limit, n, k, nonnegative=True)
-    f = s.plant_friction
-    _per_arm_vector("plant_friction.coulomb", f.coulomb, n, k, nonnegative=True)
-    _finite_positive("plant_friction.velocity_scale", f.velocity_scale)
-    g = s.guard
-    _finite_positive("guard.max_grasp_violation", g.max_grasp_violation)
-    _finite_positive("guard.check_period", g.check_period)
-
-
 def validate(scenario):
     """Raises ScenarioError naming the first field whose value cannot run."""
-    s = scenario
-    _finite_positive("duration", s.duration)
-    _finite_positive("plant.time_step", s.plant.time_step)
-    # Bounds that keep a run finite and the welds meaningful (a step of 1e-9 s
-    # would take days; SAP's welds at more than 10 ms are no grasp).
-    _require(1e-5 <= s.plant.time_step <= 0.01, "plant.time_step", s.plant.time_step,
-             "must be in [1e-5, 0.01] s")
-    _require(
-        s.plant.discrete_contact_approximation == "sap",
-        "plant.discrete_contact_approximation", s.plant.discrete_contact_approximation,
-        "the weld constraints of the grasp need 'sap'",
-    )
-    _require(len(s.arms) >= 2, "arms", [a.name for a in s.arms], "cooperative manipulation needs k >= 2 arms")
-    names = s.arm_names()
-    for i, arm in enumerate(s.arms):
-        prefix = f"arms[{i}]"
-        _require(bool(arm.name) and arm.name.isidentifier(), f"{prefix}.name", arm.name,
-                 "must be a non-empty identifier")
-        _require(arm.name != "object", f"{prefix}.name", arm.name, "'object' is the object's prefix")
-        _require(arm.name not in names[:i], f"{prefix}.name", arm.name, "arm names must be unique")
-        _require(arm.model.startswith("package://"), f"{prefix}.model", arm.model,
-                 "must be a package:// URL")
-        _vector(f"{prefix}.base", arm.base, 2)
-        _vector(f"{prefix}.grasp.position", arm.grasp.position, 2)
-        _require(math.isfinite(arm.grasp.angle), f"{prefix}.grasp.angle", arm.grasp.angle, "must be finite")
-        _require(arm.elbow in ("up", "down"), f"{prefix}.elbow", arm.elbow, "must be 'up' or 'down'")
-    o = s.object
-    _finite_positive("object.mass", o.mass)
-    _require(math.isfinite(o.inertia) and o.inertia >= 0, "object.inertia", o.inertia,
-             "must be >= 0 (0: a solid box of object.size)")
-    _vector("object.size", o.size, 3, positive=True)
-    # A rigid body's principal moments obey the triangle inequality: the
-    # in-plane one is at most the sum of the box's other two.
-    a, c, depth = o.size
-    bound = o.mass * (depth**2 + c**2) / 12.0 + o.mass * (a**2 + depth**2) / 12.0
-    _require(o.inertia <= bound, "object.inertia", o.inertia,
-             f"a {o.mass:g} kg body of object.size {list(o.size)} has at most {bound:.3g} kg m^2 "
-             "(triangle inequality of its principal moments)")
-    _vector("object.initial_pose", o.initial_pose, 3)
-    t = s.trajectory
-    _require(t.type in TRAJECTORY_TYPES, "trajectory.type", t.type, f"must be one of {TRAJECTORY_TYPES}")
-    _require(math.isfinite(t.radius) and t.radius >= 0, "trajectory.radius", t.radius, "must be >= 0")
-    _finite_positive("trajectory.period", t.period)
-    _require(isinstance(t.revolutions, int) and t.revolutions >= 0, "trajectory.revolutions",
-             t.revolutions, "must be a whole number >= 0")
-    c = s.controller
-    _require(c.type in CONTROLLER_TYPES, "controller.type", c.type, f"must be one of {CONTROLLER_TYPES}")
-    _finite_positive("controller.control_period", c.control_period)
-    _require(s.plant.time_step * (1 - 1e-9) <= c.control_period <= 0.1, "controller.control_period",
-             c.control_period, f"must be in [plant.time_step = {s.plant.time_step:g}, 0.1] s")
-    if c.internal_force:
-        _vector("controller.internal_force", c.internal_force, 3 * len(s.arms))
-    _require(math.isfinite(c.hold_damping) and c.hold_damping >= 0, "controller.hold_damping",
-             c.hold_damping, "must be >= 0")
-    _require(math.isfinite(c.hold_stiffness) and c.hold_stiffness >= 0, "controller.hold_stiffness",
-             c.hold_stiffness, "must be >= 0")
-    k = c.kawasaki
-    _require(k.variant in KAWASAKI_VARIANTS, "controller.kawasaki.variant", k.variant,
-             f"must be one of {KAWASAKI_VARIANTS}")
-    _vector("controller.kawasaki.arm_gain", k.arm_gain, 3, positive=True)
-    _finite_positive("controller.kawasaki.rho", k.rho)
-    _vector("controller.kawasaki.object_gain", k.object_gain, 3, positive=True)
-    _vector("controller.kawasaki.object_adaptation_gain", k.object_adaptation_gain, 2, positive=True)
-    _finite_positive("controller.kawasaki.arm_adaptation_gain", k.arm_adaptation_gain)
-    _vector("controller.kawasaki.force_gain", k.force_gain, 3, positive=True)
-    _vector("controller.kawasaki.force_integral_gain", k.force_integral_gain, 3, positive=True)
-    _finite_positive("controller.kawasaki.force_filter_time_constant", k.force_filter_time_constant)
-    if k.object_initial_estimate:
-        _vector("controller.kawasaki.object_initial_estimate", k.object_initial_estimate, 2)
-        _require(all(v >= 0 for v in k.object_initial_estimate), "controller.kawasaki.object_initial_estimate",
-                 k.object_initial_estimate, "a mass and an inertia cannot be negative")
-    _validate_robust(k.robust)
-    _validate_reliability(s)
-    _validate_choi(c)
-    if c.type == "choi":
-        _require(len(s.arms) == 2, "arms", names, "Choi's scheme (C 1-12) is for two arms")
-    _finite_positive("visualization.publish_period", s.visualization.publish_period)
-    _require(s.visualization.publish_period >= 1e-3, "visualization.publish_period",
-             s.visualization.publish_period, "must be >= 1e-3 s (1000 frames a second)")
-    _require(math.isfinite(s.log_period) and s.log_period >= 0, "log_period", s.log_period, "must be >= 0")
-    _require(s.log_period == 0 or s.log_period >= s.plant.time_step * (1 - 1e-9), "log_period",
-             s.log_period, f"must be 0 (every control period) or >= plant.time_step = {s.plant.time_step:g} s")
+    _validate(scenario, variants=KAWASAKI_VARIANTS, modes=CHOI_MODES)
+
+
+def load_scenario_text(text, *, source, defaults):
+    """``defaults`` overridden by the YAML ``text`` (not validated).
+
+    Args:
+        source: what to call the text in an error (a file name or an option).
+    """
+    data = parse_yaml(text, source=source)
+    if data is None:
+        return copy.deepcopy(defaults)
+    if not isinstance(data, dict):
+        raise ScenarioError(source, _snippet(text),
+                            f"must be a YAML mapping of scenario fields, not a {type(data).__name__}")
+    check_keys(data, Scenario)
+    try:
+        return yaml_load_typed(data=text, defaults=defaults)
+    except (RuntimeError, TypeError, ValueError, AttributeError) as e:
+        # Drake's loader names the ill-typed field (or, inside Drake's own
+        # config structs, the unknown key).
+        raise ScenarioError(source, _snippet(text),
+                            str(e).splitlines()[0]) from None
+
+
+def _snippet(text):
+    return text if len(text) < 80 else text[:77] + "..."
+
+
+def parse_yaml(text, *, source):
+    """The YAML ``text`` as plain data; a syntax error names line and column."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ScenarioError(source, _snippet(text), f"is not valid YAML{where}: {problem}") from None
+
+
+def check_keys(data, schema, prefix=""):
+    """Raises ScenarioError for a key of ``data`` that ``schema`` (a
+    dataclass) does not have, naming its dotted path and the nearest valid
+    name, or for a key of the old schema, naming the new one."""
+    if dc.is_dataclass(schema):
+        fields = {f.name: f.type for f in dc.fields(schema)}
+    else:  # one of Drake's config structs (MultibodyPlantConfig)
+        fields = {f.name: f.type for f in schema.__fields__}
+    for key, value in data.items():
+        path = f"{prefix}{key}"
+        if path in _MOVED_KEYS:
+            raise ScenarioError(path, value, f"has moved: it is now '{_MOVED_KEYS[path]}'")
+        if key not in fields:
+            raise ScenarioError(path, value, f"is not a field{_suggest(str(key), fields)} "
+                                f"(fields here: {', '.join(fields)})")
+        if path in _PER_ARM_MAPS and isinstance(value, list):
+            raise ScenarioError(path, value, "is a map keyed by arm name now, e.g. "
+                                f"{{{EVERY_ARM}: [...]}} for every arm or {{arm_a: [...], arm_b: [...]}}")
+        kind = fields[key]
+        if (dc.is_dataclass(kind) or hasattr(kind, "__fields__")) and isinstance(value, dict):
+            check_keys(value, kind, f"{path}.")
+        elif typing.get_origin(kind) is list and isinstance(value, list):
+            (item,) = typing.get_args(kind)
+            if dc.is_dataclass(item):
+                for i, entry in enumerate(value):
+                    if isinstance(entry, dict):
+                        check_keys(entry, item, f"{path}[{i}].")
+
+
+def _suggest(word, choices):
+    close = difflib.get_close_matches(word, list(choices), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""

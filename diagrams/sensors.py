@@ -39,10 +39,10 @@ from pydrake.systems.primitives import (
     Saturation,
 )
 
-from diagrams.scenario import ScenarioError
-from diagrams.station import OBJECT_NAME
-from systems.coulomb_friction import CoulombJointFriction
-from systems.encoder import QuantizedEncoder
+from coopmanip.diagrams.scenario import ScenarioError
+from coopmanip.diagrams.station import OBJECT_NAME
+from coopmanip.systems.coulomb_friction import CoulombJointFriction
+from coopmanip.systems.encoder import QuantizedEncoder
 
 # Prefix of the log keys of what the controllers read ("measured.{port}").
 MEASURED_PREFIX = "measured."

@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from diagrams.analysis import grasp_violation
-from diagrams.build import MakeCooperativeDiagram
-from diagrams.guard import (
+from coopmanip.diagrams.analysis import grasp_violation
+from coopmanip.diagrams.build import MakeCooperativeDiagram
+from coopmanip.diagrams.guard import (
     DivergenceError,
     DivergenceGuard,
     RunInterrupted,
@@ -28,10 +28,10 @@ from diagrams.guard import (
     stopped_run,
     write_incomplete_results,
 )
-from diagrams.replay import animate_wrench_arrows, draw_paths
-from diagrams.scenario import ScenarioError
-from diagrams.sensors import saturation_report
-from diagrams.station import MakeStation
+from coopmanip.diagrams.replay import animate_wrench_arrows, draw_paths
+from coopmanip.diagrams.scenario import ScenarioError
+from coopmanip.diagrams.sensors import saturation_report
+from coopmanip.diagrams.station import MakeStation
 
 # Simulated time advanced between progress checks.
 _PROGRESS_CHUNK_S = 0.25
@@ -107,11 +107,11 @@ def run_built(scenario, built, *, meshcat=None, record=False, progress=None):
     summary = summarize(scenario, built, log, wall)
     summary["complete"] = True
     if scenario.controller.type == "kawasaki":
-        from diagrams.kawasaki_report import kawasaki_metrics
+        from coopmanip.diagrams.kawasaki_report import kawasaki_metrics
 
         summary.update(kawasaki_metrics(log, scenario, built))
     elif scenario.controller.type == "choi":
-        from diagrams.choi import choi_summary
+        from coopmanip.diagrams.choi import choi_summary
 
         choi_summary(scenario, built, log, summary)
     if record and built.visualizer is not None:
@@ -224,7 +224,7 @@ def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr):
     record = scenario.visualization.record and out_dir is not None
     preflight(scenario)
     if record and meshcat is None:
-        from diagrams.viewer import StartMeshcat
+        from coopmanip.diagrams.viewer import StartMeshcat
 
         meshcat = StartMeshcat()
     try:
@@ -243,11 +243,11 @@ def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr):
 def figures_for(scenario, log):
     """{file name: writer(path)} of the figures a run's controller has."""
     if scenario.controller.type == "kawasaki":
-        from diagrams.kawasaki_report import write_kawasaki_figure
+        from coopmanip.diagrams.kawasaki_report import write_kawasaki_figure
 
         return {"kawasaki.png": lambda path: write_kawasaki_figure(path, log, scenario)}
     if scenario.controller.type == "choi":
-        from diagrams.choi import choi_figure
+        from coopmanip.diagrams.choi import choi_figure
 
         return {"choi.png": choi_figure(scenario, log)}
     return {}

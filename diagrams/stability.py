@@ -57,10 +57,10 @@ import numpy as np
 from pydrake.systems.framework import InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import Linearize
 
-from diagrams.choi import MakeChainModel, MakeLinearizationDiagram, choi_configuration
-from diagrams.scenario import ScenarioError
-from systems import closed_chain as cc
-from systems.choi_controller import ChoiGains, closed_loop_matrices, decoupling_residuals, gain_matrices
+from coopmanip.diagrams.choi import MakeChainModel, MakeLinearizationDiagram, choi_configuration
+from coopmanip.diagrams.scenario import ScenarioError
+from coopmanip.systems import closed_chain as cc
+from coopmanip.systems.choi_controller import ChoiGains, closed_loop_matrices, decoupling_residuals, gain_matrices
 
 # |Re(lambda)| below max(MARGINAL_FLOOR, MARGINAL_TOLERANCE * max |lambda|)
 # counts as zero. The floor (1/s: a time constant over 100 s, longer than any
@@ -565,7 +565,7 @@ def figure_writer(report):
 def write_report(report, out_dir):
     """Writes stability.json and stability.png into ``out_dir`` atomically
     (``diagrams.simulate.write_results``)."""
-    from diagrams.simulate import write_results
+    from coopmanip.diagrams.simulate import write_results
 
     return write_results(out_dir, {}, _jsonable(report), summary_name="stability.json",
                          figures={"stability.png": figure_writer(report)})
@@ -576,7 +576,7 @@ def write_report(report, out_dir):
 
 def object_error(log, length=0.03):
     """||(dx, dz, length * dtheta)|| (m) of the object from its desired pose."""
-    from diagrams.choi import REFERENCE_NAME
+    from coopmanip.diagrams.choi import REFERENCE_NAME
 
     r_o = log["object.state_estimated"][:, :3]
     d = log[f"{REFERENCE_NAME}.desired_state"][:, 6:9]
@@ -593,7 +593,7 @@ def simulate_perturbed(scenario, perturbation, *, duration=1.0):
         {"time", "error" (``object_error``), "initial", "final", "peak",
         "ratio" (final / initial)}.
     """
-    from diagrams.choi import run_choi
+    from coopmanip.diagrams.choi import run_choi
 
     s = copy.deepcopy(scenario)
     s.controller.mode = "closed"
@@ -613,7 +613,7 @@ def simulate_perturbed(scenario, perturbation, *, duration=1.0):
 
 
 def _cmd_stability(args):
-    from diagrams.cli import _scenario_from
+    from coopmanip.diagrams.cli import _scenario_from
 
     if args.scenario is None and args.scenario_file is None:
         args.scenario = "choi_closed"
@@ -638,7 +638,7 @@ def _cmd_stability(args):
 
 def register(subparsers):
     """Adds ``coop stability``."""
-    from diagrams.cli import _add_scenario_options
+    from coopmanip.diagrams.cli import _add_scenario_options
 
     p = subparsers.add_parser(
         "stability", help="stability of Choi's scheme: decoupling, eigenvalues, Lyapunov condition",

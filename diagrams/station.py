@@ -21,6 +21,7 @@ import copy
 import dataclasses as dc
 import math
 import xml.etree.ElementTree as ET
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -38,11 +39,12 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, PlanarJoint
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.scenario import ScenarioError
-from systems.planar_arm import KinematicsError, PlanarArm, link_lengths_from_plant
-from systems.wrist_sensor import WristWrenchSensor
+from coopmanip.diagrams.scenario import ScenarioError
+from coopmanip.systems.planar_arm import KinematicsError, PlanarArm, link_lengths_from_plant
+from coopmanip.systems.wrist_sensor import WristWrenchSensor
 
-MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+# Installed unzipped (as pip installs every wheel), so a real folder.
+MODELS_DIR = Path(str(resources.files("coopmanip.models")))
 OBJECT_NAME = "object"
 OBJECT_BODY = "block"
 SENSOR_BODY = "wrist_sensor"

@@ -53,8 +53,8 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from diagrams.arguments import positive_int
-from diagrams.scenario import ScenarioError, load_scenario
+from coopmanip.diagrams.arguments import positive_int
+from coopmanip.diagrams.scenario import ScenarioError, load_scenario
 
 DISTRIBUTIONS = ("uniform", "normal", "choice", "grid")
 # Columns that measure time, hence differ between reruns of a study.
@@ -62,7 +62,7 @@ TIMING_COLUMNS = ("sample_wall_time_s", "wall_time_s", "real_time_factor")
 # Scenario fields that take a sample's own seed: the first the scenario has.
 SCENARIO_SEED_FIELDS = ("seed", "random_seed", "sensors.random_seed")
 # The kinds known by a short name; any other kind is a dotted name.
-KINDS = {"simulate": "diagrams.sweep:simulate_summary"}
+KINDS = {"simulate": "coopmanip.diagrams.sweep:simulate_summary"}
 # Shortest time (s) between two progress lines.
 _PROGRESS_PERIOD_S = 2.0
 
@@ -467,7 +467,7 @@ def load_sample_scenario(task):
 
 def simulate_summary(scenario):
     """The ``simulate`` kind: ``simulate()``'s summary, nothing written."""
-    from diagrams.simulate import simulate
+    from coopmanip.diagrams.simulate import simulate
 
     return simulate(scenario, out_dir=None, progress=None)
 

@@ -11,20 +11,20 @@
 #   coop sweep --study studies/choi_gains.yaml
 name: choi_gains
 description: Where over the object gains is Choi's closed loop stable, and where does the sufficient condition certify it?
-kind: diagrams.stability:analyze
+kind: coopmanip.diagrams.stability:analyze
 scenario: kawasaki_experiment
-scenario_text: "{controller: {type: choi, mode: closed}, visualization: {record: false}}"
+scenario_text: "{controller: {type: choi, choi: {mode: closed}}, visualization: {record: false}}"
 seed: 3
 samples: 1
 parameters:
-  - field: "controller.object_stiffness[0]"
-    also: ["controller.object_stiffness[1]"]
+  - field: "controller.choi.object_stiffness[0]"
+    also: ["controller.choi.object_stiffness[1]"]
     distribution: grid
     low: -250.0
     high: 2000.0
     count: 10
-  - field: "controller.object_damping[0]"
-    also: ["controller.object_damping[1]"]
+  - field: "controller.choi.object_damping[0]"
+    also: ["controller.choi.object_damping[1]"]
     distribution: grid
     log: true
     low: 1.0

@@ -10,7 +10,7 @@ scenario_text: "{duration: 0.2, controller: {type: hold}, visualization: {record
 seed: 1
 samples: 4
 parameters:
-  - field: controller.hold_damping
+  - field: controller.hold.arm_damping
     distribution: grid
     values: [0.2, 1.0]
   - field: object.mass

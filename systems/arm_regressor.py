@@ -180,7 +180,7 @@ class ArmRegressor:
         """
         # Imported here: systems/ must not need diagrams/ to import (the
         # station builder imports systems/).
-        from diagrams.station import MakeArmPlant
+        from coopmanip.diagrams.station import MakeArmPlant
 
         # The fields MakeArmPlant reads.
         key = (arm_config.name, arm_config.model, tuple(float(b) for b in arm_config.base))

@@ -53,7 +53,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from systems import closed_chain as cc
+from coopmanip.systems import closed_chain as cc
 
 DECOUPLINGS = ("arm_arm", "arm_object")
 

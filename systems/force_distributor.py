@@ -6,7 +6,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from systems.grasp import grasp_matrix, grasp_pseudo_inverse, internal_force_projector
+from coopmanip.systems.grasp import grasp_matrix, grasp_pseudo_inverse, internal_force_projector
 
 
 class ObjectFrameDistribution:

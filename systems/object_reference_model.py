@@ -12,7 +12,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from systems.object_model import STANDARD_GRAVITY, object_regressor
+from coopmanip.systems.object_model import STANDARD_GRAVITY, object_regressor
 
 
 class ObjectReferenceTerms(NamedTuple):

@@ -7,10 +7,10 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import MultibodyForces, SpatialInertia
 
-from diagrams.scenario import Scenario
-from diagrams.station import MakeArmPlant
-from systems.arm_regressor import ArmRegressor, joint_torques, task_space_references, task_space_regressor
-from systems.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.diagrams.scenario import Scenario
+from coopmanip.diagrams.station import MakeArmPlant
+from coopmanip.systems.arm_regressor import ArmRegressor, joint_torques, task_space_references, task_space_regressor
+from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
 
 NUM_STATES = 25
 TOLERANCE = dict(rtol=1e-9, atol=1e-9)

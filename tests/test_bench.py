@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_bench_reports_every_case(tmp_path):
     out = tmp_path / "bench.json"
     result = subprocess.run(
-        [sys.executable, "-m", "diagrams.cli", "bench", "--duration", "0.02", "--repeats", "1",
+        [sys.executable, "-m", "coopmanip.diagrams.cli", "bench", "--duration", "0.02", "--repeats", "1",
          "--scaling-duration", "0.01", "--out", str(out)],
         cwd=ROOT, capture_output=True, text=True, timeout=600,
     )

@@ -7,11 +7,11 @@ import pytest
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from test_closed_chain import random_states, terms_at
 
-from diagrams.choi import MakeChainModel, choi_configuration
-from diagrams.scenario import ScenarioError, load_scenario, named_scenarios
-from diagrams.simulate import run
-from systems import closed_chain as cc
-from systems.choi_controller import (
+from coopmanip.diagrams.choi import MakeChainModel, choi_configuration
+from coopmanip.diagrams.scenario import ScenarioError, load_scenario, named_scenarios
+from coopmanip.diagrams.simulate import run
+from coopmanip.systems import closed_chain as cc
+from coopmanip.systems.choi_controller import (
     ChoiDecouplingController,
     ChoiGains,
     closed_loop_matrices,

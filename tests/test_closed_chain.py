@@ -8,10 +8,10 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.choi import MakeChainModel, chain_layout_of, choi_configuration
-from diagrams.scenario import load_scenario
-from diagrams.station import AddPlantWithArmsAndObject
-from systems import closed_chain as cc
+from coopmanip.diagrams.choi import MakeChainModel, chain_layout_of, choi_configuration
+from coopmanip.diagrams.scenario import load_scenario
+from coopmanip.diagrams.station import AddPlantWithArmsAndObject
+from coopmanip.systems import closed_chain as cc
 
 
 @pytest.fixture(scope="module")

@@ -7,10 +7,10 @@ actually runs, not the wiring code.
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.build import MakeCooperativeDiagram
-from diagrams.kawasaki import AddKawasakiControllers
-from diagrams.scenario import load_scenario
-from diagrams.station import MakeStation
+from coopmanip.diagrams.build import MakeCooperativeDiagram
+from coopmanip.diagrams.kawasaki import AddKawasakiControllers
+from coopmanip.diagrams.scenario import load_scenario
+from coopmanip.diagrams.station import MakeStation
 
 
 def foreign_reads(diagram, arm_names):

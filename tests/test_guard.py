@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import systems.adaptive_arm_controller as aac
-from diagrams.guard import INCOMPLETE_MARKER, DivergenceError, DivergenceGuard
-from diagrams.scenario import ScenarioError, load_scenario
-from diagrams.simulate import preflight, run
+import coopmanip.systems.adaptive_arm_controller as aac
+from coopmanip.diagrams.guard import INCOMPLETE_MARKER, DivergenceError, DivergenceGuard
+from coopmanip.diagrams.scenario import ScenarioError, load_scenario
+from coopmanip.diagrams.simulate import preflight, run
 
 ROOT = Path(__file__).resolve().parents[1]
 # Arm gains 100 times the paper's: h lambda_max(M^-1 K) ~ 77, far past the
@@ -24,7 +24,7 @@ DIVERGING = "{controller: {kawasaki: {arm_gain: [5.0e4, 5.0e4, 5.0e2]}}, visuali
 
 
 def coop(*args, **kwargs):
-    return subprocess.run([sys.executable, "-m", "diagrams.cli", *args], cwd=ROOT, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli", *args], cwd=ROOT, capture_output=True,
                           text=True, timeout=300, check=False, **kwargs)
 
 
@@ -183,7 +183,7 @@ def _interrupt(out, in_loop):
     """Starts a 20 s run and sends it SIGINT as soon as it says 'simulating'
     (before the run's loop), or, ``in_loop``, once it reports progress."""
     process = subprocess.Popen(
-        [sys.executable, "-m", "diagrams.cli", "simulate", "--duration", "20", "--out", str(out),
+        [sys.executable, "-m", "coopmanip.diagrams.cli", "simulate", "--duration", "20", "--out", str(out),
          "--scenario-text", "{visualization: {record: false}}"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         # A shell's background job ignores SIGINT, and the child would inherit

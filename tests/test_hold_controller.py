@@ -2,11 +2,11 @@
 
 import numpy as np
 
-from diagrams.scenario import Scenario
-from diagrams.station import MakeArmPlant
-from systems.arm_regressor import ArmRegressor
-from systems.hold_controller import HoldController
-from systems.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.diagrams.scenario import Scenario
+from coopmanip.diagrams.station import MakeArmPlant
+from coopmanip.systems.arm_regressor import ArmRegressor
+from coopmanip.systems.hold_controller import HoldController
+from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
 
 
 def test_contract_and_output():

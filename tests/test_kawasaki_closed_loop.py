@@ -7,10 +7,10 @@ claim is about the last one) and several tests read the same run.
 import numpy as np
 import pytest
 
-import diagrams.kawasaki
-from diagrams.scenario import load_scenario
-from diagrams.simulate import run
-from systems.adaptive_arm_controller import AdaptiveArmGains
+import coopmanip.diagrams.kawasaki
+from coopmanip.diagrams.scenario import load_scenario
+from coopmanip.diagrams.simulate import run
+from coopmanip.systems.adaptive_arm_controller import AdaptiveArmGains
 
 _runs = {}
 
@@ -74,7 +74,7 @@ def test_lyapunov_check_catches_a_flipped_adaptation_sign(flipped, monkeypatch):
     """The negative case: the same check on a run whose adaptation law has the
     wrong sign must fail, or the check above proves nothing."""
     if flipped == "object":
-        import systems.object_reference_model as orm
+        import coopmanip.systems.object_reference_model as orm
 
         original = orm.ObjectReferenceModel.__init__
 
@@ -87,7 +87,7 @@ def test_lyapunov_check_catches_a_flipped_adaptation_sign(flipped, monkeypatch):
             kwargs["Gamma"] = -kwargs["Gamma"]
             return AdaptiveArmGains(**kwargs)
 
-        monkeypatch.setattr(diagrams.kawasaki, "AdaptiveArmGains", flipped_gains)
+        monkeypatch.setattr(coopmanip.diagrams.kawasaki, "AdaptiveArmGains", flipped_gains)
     scenario = load_scenario(text="{controller: {kawasaki: {variant: adaptive}}, duration: 3.0}")
     log, summary, built = run(scenario)
     growth, explained = lyapunov_violation(log["lyapunov.V"])

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from systems.desired_trajectory import CircleReference, DesiredObjectTrajectory, minimum_jerk
-from systems.force_distributor import ForceDistributor
-from systems.grasp import grasp_block
-from systems.object_model import object_regressor
-from systems.object_reference_model import ObjectReferenceModel, object_reference
+from coopmanip.systems.desired_trajectory import CircleReference, DesiredObjectTrajectory, minimum_jerk
+from coopmanip.systems.force_distributor import ForceDistributor
+from coopmanip.systems.grasp import grasp_block
+from coopmanip.systems.object_model import object_regressor
+from coopmanip.systems.object_reference_model import ObjectReferenceModel, object_reference
 
 G = 9.81
 

@@ -17,14 +17,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from diagrams.scenario import ScenarioError, load_scenario
-from diagrams.sensors import noise_seed, per_arm, saturation_report
-from diagrams.simulate import run, simulate
-from systems.coulomb_friction import CoulombJointFriction, coulomb_torque
-from systems.encoder import QuantizedEncoder, quantize
-from systems.grasp import grasp_matrix, grasp_pseudo_inverse
-from systems.object_model import STANDARD_GRAVITY
-from systems.robust_adaptation import RobustAdaptation, project_box, sigma_modification_rate
+from coopmanip.diagrams.scenario import ScenarioError, load_scenario
+from coopmanip.diagrams.sensors import noise_seed, per_arm, saturation_report
+from coopmanip.diagrams.simulate import run, simulate
+from coopmanip.systems.coulomb_friction import CoulombJointFriction, coulomb_torque
+from coopmanip.systems.encoder import QuantizedEncoder, quantize
+from coopmanip.systems.grasp import grasp_matrix, grasp_pseudo_inverse
+from coopmanip.systems.object_model import STANDARD_GRAVITY
+from coopmanip.systems.robust_adaptation import RobustAdaptation, project_box, sigma_modification_rate
 
 ROOT = Path(__file__).resolve().parents[1]
 NO_REPLAY = "visualization: {record: false}"
@@ -42,7 +42,7 @@ RUNS = {
 
 
 def _coop_simulate(out, name, text, duration):
-    args = [sys.executable, "-m", "diagrams.cli", "simulate", "--scenario", name,
+    args = [sys.executable, "-m", "coopmanip.diagrams.cli", "simulate", "--scenario", name,
             "--scenario-text", "{" + ", ".join(t for t in (text, NO_REPLAY) if t) + "}", "--out", str(out)]
     if duration is not None:
         args += ["--duration", str(duration)]
@@ -304,7 +304,7 @@ def test_the_sensor_layer_corrupts_what_the_controllers_read(short_noisy_run):
 
 
 def test_a_default_scenario_adds_no_sensor_system():
-    from diagrams.build import MakeCooperativeDiagram
+    from coopmanip.diagrams.build import MakeCooperativeDiagram
 
     built = MakeCooperativeDiagram(load_scenario(text="{duration: 0.1}"))
     assert not built.interface.active

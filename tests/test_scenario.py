@@ -2,8 +2,8 @@
 
 import pytest
 
-from diagrams.scenario import ScenarioError, load_scenario, named_scenarios
-from diagrams.simulate import preflight, run
+from coopmanip.diagrams.scenario import ScenarioError, load_scenario, named_scenarios
+from coopmanip.diagrams.simulate import preflight, run
 
 
 def test_default_is_the_paper_experiment():

@@ -10,8 +10,8 @@ import json
 
 import pytest
 
-from diagrams import cli
-from diagrams.scenario import SCENARIO_DIR
+from coopmanip.diagrams import cli
+from coopmanip.diagrams.scenario import SCENARIO_DIR
 
 OK = None  # a valid run
 

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from diagrams.choi import choi_configuration
-from diagrams.scenario import load_scenario
-from diagrams.simulate import run
-from diagrams.stability import (
+from coopmanip.diagrams.choi import choi_configuration
+from coopmanip.diagrams.scenario import load_scenario
+from coopmanip.diagrams.simulate import run
+from coopmanip.diagrams.stability import (
     Analyzer,
     analyze,
     lyapunov_condition,
@@ -21,8 +21,8 @@ from diagrams.stability import (
     verdict_of,
     write_report,
 )
-from systems import closed_chain as cc
-from systems.choi_controller import control
+from coopmanip.systems import closed_chain as cc
+from coopmanip.systems.choi_controller import control
 
 ROOT = Path(__file__).resolve().parents[1]
 UNSTABLE = "{controller: {object_stiffness: [-100.0, 500.0, 5.0]}}"
@@ -184,7 +184,7 @@ def test_report_files(tmp_path):
 
 
 def _coop(*args):
-    return subprocess.run([sys.executable, "-m", "diagrams.cli", *args], cwd=ROOT, check=False,
+    return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli", *args], cwd=ROOT, check=False,
                           capture_output=True, text=True, timeout=120)
 
 

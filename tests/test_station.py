@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from diagrams.scenario import load_scenario
-from diagrams.simulate import run
-from diagrams.station import MakeStation
+from coopmanip.diagrams.scenario import load_scenario
+from coopmanip.diagrams.simulate import run
+from coopmanip.diagrams.station import MakeStation
 
 G = 9.81
 

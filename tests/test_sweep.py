@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from diagrams.scenario import load_scenario
-from diagrams.simulate import simulate
-from diagrams.sweep import (
+from coopmanip.diagrams.scenario import load_scenario
+from coopmanip.diagrams.simulate import simulate
+from coopmanip.diagrams.sweep import (
     TIMING_COLUMNS,
     Cluster,
     Parameter,
@@ -189,7 +189,7 @@ def test_a_scenario_seed_field_receives_the_sample_seed(tmp_path):
     ("parameters: [{field: object.mass, distribution: choice, values: [a]}]", "parameters"),
     ("samples: 0", "samples"),
     ("kind: not a name", "kind"),
-    ("kind: diagrams.nowhere:analyze", "kind"),
+    ("kind: coopmanip.diagrams.nowhere:analyze", "kind"),
     ("bogus: 1", "yaml"),
 ])
 def test_bad_studies_name_the_field(tmp_path, text, field):
@@ -302,7 +302,7 @@ def test_resume_refuses_another_study_and_extends_a_grown_one(tmp_path, schedule
 
 
 def coop(*args, **kwargs):
-    return subprocess.run([sys.executable, "-m", "diagrams.cli", *args], check=False, cwd=ROOT, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli", *args], check=False, cwd=ROOT, capture_output=True,
                           text=True, timeout=120, **kwargs)
 
 
@@ -316,7 +316,7 @@ parameters: [{{field: object.mass, distribution: uniform, low: 0.03, high: 0.1}}
 """)
     out = tmp_path / "out"
     journal = out / "results.jsonl"
-    command = [sys.executable, "-m", "diagrams.cli", "sweep", "--study", str(study), "--out", str(out),
+    command = [sys.executable, "-m", "coopmanip.diagrams.cli", "sweep", "--study", str(study), "--out", str(out),
                "--workers", "2"]
     first = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                              start_new_session=True)
@@ -374,7 +374,7 @@ def test_shipped_studies_load():
         assert 2.5e-6 <= scenario.object.inertia <= min(1e-5, 2.17e-4 * scenario.object.mass)
     assert sum(t.values["controller.kawasaki.variant"] == "adaptive" for t in tasks) == 64
     choi = load_study(STUDIES / "choi_gains.yaml")
-    assert choi.kind == "diagrams.stability:analyze" and num_samples(choi) == 100
+    assert choi.kind == "coopmanip.diagrams.stability:analyze" and num_samples(choi) == 100
     values = [sample_values(choi, i)[1] for i in range(100)]
     stiffness = sorted({v["controller.object_stiffness[0]"] for v in values})
     assert stiffness == pytest.approx(np.linspace(-250, 2000, 10))

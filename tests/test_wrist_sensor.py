@@ -7,7 +7,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialForce
 
-from systems.wrist_sensor import WristWrenchSensor, planar_wrench
+from coopmanip.systems.wrist_sensor import WristWrenchSensor, planar_wrench
 
 
 def test_planar_wrench_by_hand():

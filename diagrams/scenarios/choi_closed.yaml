@@ -8,9 +8,10 @@ trajectory:
   revolutions: 1
 controller:
   type: choi
-  mode: closed
-  decoupling: arm_arm
-  arm_damping: [0.3, 0.3, 0.3]
-  arm_stiffness: [2.0, 2.0, 2.0]
-  object_damping: [80.0, 80.0, 1.0]
-  object_stiffness: [500.0, 500.0, 5.0]
+  choi:
+    mode: closed
+    decoupling: arm_arm
+    arm_damping: [0.3, 0.3, 0.3]
+    arm_stiffness: [2.0, 2.0, 2.0]
+    object_damping: [80.0, 80.0, 1.0]
+    object_stiffness: [500.0, 500.0, 5.0]

@@ -8,16 +8,19 @@ trajectory:
   type: hold
 controller:
   type: choi
-  mode: switch
-  decoupling: arm_arm
-  arm_damping: [0.3, 0.3, 0.3]
-  arm_stiffness: [2.0, 2.0, 2.0]
-  object_damping: [80.0, 80.0, 1.0]
-  object_stiffness: [500.0, 500.0, 5.0]
-  schedule:
-    approach_offset: [0.25, -0.3, 0.2, -0.25, 0.3, -0.2]
-    approach_time: 1.0
-    grasp_time: 1.5
-    goal_pose: [0.02, 0.135, 0.15]
-    carry_start: 2.0
-    carry_time: 1.5
+  choi:
+    mode: switch
+    decoupling: arm_arm
+    arm_damping: [0.3, 0.3, 0.3]
+    arm_stiffness: [2.0, 2.0, 2.0]
+    object_damping: [80.0, 80.0, 1.0]
+    object_stiffness: [500.0, 500.0, 5.0]
+    schedule:
+      approach_offset:
+        arm_a: [0.25, -0.3, 0.2]
+        arm_b: [-0.25, 0.3, -0.2]
+      approach_time: 1.0
+      grasp_time: 1.5
+      goal_pose: [0.02, 0.135, 0.15]
+      carry_start: 2.0
+      carry_time: 1.5

@@ -8,9 +8,12 @@ trajectory:
   type: hold
 controller:
   type: choi
-  mode: open
-  arm_damping: [0.3, 0.3, 0.3]
-  arm_stiffness: [2.0, 2.0, 2.0]
-  schedule:
-    approach_offset: [0.25, -0.3, 0.2, -0.25, 0.3, -0.2]
-    approach_time: 1.0
+  choi:
+    mode: open
+    arm_damping: [0.3, 0.3, 0.3]
+    arm_stiffness: [2.0, 2.0, 2.0]
+    schedule:
+      approach_offset:
+        arm_a: [0.25, -0.3, 0.2]
+        arm_b: [-0.25, 0.3, -0.2]
+      approach_time: 1.0

@@ -13,5 +13,5 @@ controller:
 plant_friction:
   # N m per joint, every arm: about 10 % of the joints' peak torques on the
   # circle (0.2-0.4 N m), a small geared joint's dry friction.
-  coulomb: [0.02, 0.02, 0.01]
+  coulomb: {all: [0.02, 0.02, 0.01]}
   velocity_scale: 0.01

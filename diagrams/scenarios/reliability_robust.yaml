@@ -26,8 +26,10 @@ controller:
       arm_bound: 0.1
 sensors:
   random_seed: 1
-  wrench_noise_std: [0.02, 0.02, 0.0002]
-  wrench_bias: [0.05, 0.03, 0.0005, -0.02, 0.04, -0.0005]
+  wrench_noise_std: {all: [0.02, 0.02, 0.0002]}
+  wrench_bias:
+    arm_a: [0.05, 0.03, 0.0005]
+    arm_b: [-0.02, 0.04, -0.0005]
   encoder_resolution: 0.0001
   object_pose_noise_std: [1.0e-5, 1.0e-5, 1.0e-4]
   object_pose_delay: 0.001

@@ -14,4 +14,4 @@ controller:
     variant: adaptive
 actuators:
   # N m per joint, every arm.
-  torque_limit: [0.4, 0.4, 0.4]
+  torque_limit: {all: [0.4, 0.4, 0.4]}

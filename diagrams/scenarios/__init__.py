@@ -1,0 +1,1 @@
+"""The shipped scenarios (YAML), package data found with ``importlib.resources``."""

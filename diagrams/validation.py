@@ -1,0 +1,216 @@
+"""Checks of a loaded scenario's values: ``validate`` names the first field
+(by its dotted path) whose value cannot run, and the value.
+
+The allowed values of a field are written once, where they are defined: the
+Kawasaki variants and Choi modes beside their schema (``diagrams/scenario.py``,
+passed in here), the adaptation and decoupling types in the systems that
+implement them. Whether ``controller.type`` names a registered controller,
+and what a controller needs of the scenario beyond its own section (Choi's
+two arms), the controller registry checks (``diagrams/registry.py``).
+"""
+
+import math
+
+import numpy as np
+
+from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.systems.choi_controller import DECOUPLINGS
+from coopmanip.systems.robust_adaptation import TYPES as ROBUST_ADAPTATION_TYPES
+
+TRAJECTORY_TYPES = ("circle", "hold")
+# The key of a per-arm map that applies to every arm not named in it.
+EVERY_ARM = "all"
+
+
+def _require(condition, field, value, why):
+    if not condition:
+        raise ScenarioError(field, value, why)
+
+
+def _finite_positive(field, value):
+    _require(
+        isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
+        field, value, "must be a finite number > 0",
+    )
+
+
+def _finite_nonnegative(field, value):
+    _require(isinstance(value, (int, float)) and math.isfinite(value) and value >= 0, field, value,
+             "must be a finite number >= 0")
+
+
+def _vector(field, value, size, *, positive=False, nonnegative=False):
+    _require(isinstance(value, (list, tuple, np.ndarray)), field, value, "must be a list")
+    _require(len(value) == size, field, value, f"must have {size} entries")
+    _require(all(math.isfinite(v) for v in value), field, value, "entries must be finite")
+    if positive:
+        _require(all(v > 0 for v in value), field, value, "entries must be > 0")
+    if nonnegative:
+        _require(all(v >= 0 for v in value), field, value, "entries must be >= 0")
+
+
+def _per_arm_map(field, mapping, names, size, *, nonnegative=False):
+    """A map keyed by arm name (or EVERY_ARM) of ``size``-vectors."""
+    for key, value in mapping.items():
+        _require(key == EVERY_ARM or key in names, f"{field}.{key}", value,
+                 f"is not an arm (arms: {', '.join(names)}; '{EVERY_ARM}' for every arm not named)")
+        _vector(f"{field}.{key}", value, size, nonnegative=nonnegative)
+
+
+def _validate_arms(s):
+    _require(len(s.arms) >= 2, "arms", [a.name for a in s.arms], "cooperative manipulation needs k >= 2 arms")
+    names = s.arm_names()
+    for i, arm in enumerate(s.arms):
+        prefix = f"arms[{i}]"
+        _require(bool(arm.name) and arm.name.isidentifier(), f"{prefix}.name", arm.name,
+                 "must be a non-empty identifier")
+        _require(arm.name not in ("object", EVERY_ARM), f"{prefix}.name", arm.name,
+                 "'object' and 'all' are reserved names")
+        _require(arm.name not in names[:i], f"{prefix}.name", arm.name, "arm names must be unique")
+        _require(arm.model.startswith("package://"), f"{prefix}.model", arm.model,
+                 "must be a package:// URL")
+        _vector(f"{prefix}.base", arm.base, 2)
+        _vector(f"{prefix}.grasp.position", arm.grasp.position, 2)
+        _require(math.isfinite(arm.grasp.angle), f"{prefix}.grasp.angle", arm.grasp.angle, "must be finite")
+        _require(arm.elbow in ("up", "down"), f"{prefix}.elbow", arm.elbow, "must be 'up' or 'down'")
+
+
+def _validate_object(o):
+    _finite_positive("object.mass", o.mass)
+    _require(math.isfinite(o.inertia) and o.inertia >= 0, "object.inertia", o.inertia,
+             "must be >= 0 (0: a solid box of object.size)")
+    _vector("object.size", o.size, 3, positive=True)
+    # A rigid body's principal moments obey the triangle inequality: the
+    # in-plane one is at most the sum of the box's other two.
+    a, c, depth = o.size
+    bound = o.mass * (depth**2 + c**2) / 12.0 + o.mass * (a**2 + depth**2) / 12.0
+    _require(o.inertia <= bound, "object.inertia", o.inertia,
+             f"a {o.mass:g} kg body of object.size {list(o.size)} has at most {bound:.3g} kg m^2 "
+             "(triangle inequality of its principal moments)")
+    _vector("object.initial_pose", o.initial_pose, 3)
+
+
+def _validate_trajectory(t):
+    _require(t.type in TRAJECTORY_TYPES, "trajectory.type", t.type, f"must be one of {TRAJECTORY_TYPES}")
+    _require(math.isfinite(t.radius) and t.radius >= 0, "trajectory.radius", t.radius, "must be >= 0")
+    _finite_positive("trajectory.period", t.period)
+    _require(isinstance(t.revolutions, int) and t.revolutions >= 0, "trajectory.revolutions",
+             t.revolutions, "must be a whole number >= 0")
+
+
+def _validate_robust(r):
+    field = "controller.kawasaki.robust"
+    _require(r.type in ROBUST_ADAPTATION_TYPES, f"{field}.type", r.type,
+             f"must be one of {ROBUST_ADAPTATION_TYPES}")
+    _vector(f"{field}.object_sigma_gain", r.object_sigma_gain, 2, nonnegative=True)
+    _finite_nonnegative(f"{field}.arm_sigma_gain", r.arm_sigma_gain)
+    _vector(f"{field}.object_lower", r.object_lower, 2)
+    _vector(f"{field}.object_upper", r.object_upper, 2)
+    _require(all(lo <= up for lo, up in zip(r.object_lower, r.object_upper)), f"{field}.object_upper",
+             r.object_upper, f"must be >= object_lower {r.object_lower}")
+    _finite_positive(f"{field}.arm_bound", r.arm_bound)
+
+
+def _validate_kawasaki(k, variants):
+    field = "controller.kawasaki"
+    _require(k.variant in variants, f"{field}.variant", k.variant, f"must be one of {tuple(variants)}")
+    _vector(f"{field}.arm_gain", k.arm_gain, 3, positive=True)
+    _finite_positive(f"{field}.rho", k.rho)
+    _vector(f"{field}.object_gain", k.object_gain, 3, positive=True)
+    _vector(f"{field}.object_adaptation_gain", k.object_adaptation_gain, 2, positive=True)
+    _finite_positive(f"{field}.arm_adaptation_gain", k.arm_adaptation_gain)
+    _vector(f"{field}.force_gain", k.force_gain, 3, positive=True)
+    _vector(f"{field}.force_integral_gain", k.force_integral_gain, 3, positive=True)
+    _finite_positive(f"{field}.force_filter_time_constant", k.force_filter_time_constant)
+    if k.object_initial_estimate:
+        _vector(f"{field}.object_initial_estimate", k.object_initial_estimate, 2, nonnegative=True)
+    _validate_robust(k.robust)
+
+
+def _validate_choi(c, names, modes):
+    field = "controller.choi"
+    for name in ("arm_damping", "arm_stiffness", "object_damping", "object_stiffness"):
+        _vector(f"{field}.{name}", getattr(c, name), 3)
+    _require(c.decoupling in DECOUPLINGS, f"{field}.decoupling", c.decoupling, f"must be one of {DECOUPLINGS}")
+    _require(c.mode in modes, f"{field}.mode", c.mode, f"must be one of {modes}")
+    w = c.schedule
+    _per_arm_map(f"{field}.schedule.approach_offset", w.approach_offset, names, 3)
+    _finite_positive(f"{field}.schedule.approach_time", w.approach_time)
+    _finite_positive(f"{field}.schedule.grasp_time", w.grasp_time)
+    _require(w.grasp_time >= w.approach_time, f"{field}.schedule.grasp_time", w.grasp_time,
+             "must not come before the approach ends (schedule.approach_time)")
+    _vector(f"{field}.schedule.goal_pose", w.goal_pose, 3)
+    _require(math.isfinite(w.carry_start) and w.carry_start >= w.grasp_time,
+             f"{field}.schedule.carry_start", w.carry_start, "must be >= schedule.grasp_time")
+    _finite_positive(f"{field}.schedule.carry_time", w.carry_time)
+
+
+def _validate_controller(s, variants, modes):
+    c = s.controller
+    _require(isinstance(c.type, str) and c.type, "controller.type", c.type, "must be a controller name")
+    _finite_positive("controller.control_period", c.control_period)
+    _require(s.plant.time_step * (1 - 1e-9) <= c.control_period <= 0.1, "controller.control_period",
+             c.control_period, f"must be in [plant.time_step = {s.plant.time_step:g}, 0.1] s")
+    _per_arm_map("controller.internal_force", c.internal_force, s.arm_names(), 3)
+    _finite_nonnegative("controller.hold.arm_damping", c.hold.arm_damping)
+    _finite_nonnegative("controller.hold.arm_stiffness", c.hold.arm_stiffness)
+    _validate_kawasaki(c.kawasaki, variants)
+    _validate_choi(c.choi, s.arm_names(), modes)
+
+
+def _validate_reliability(s):
+    names = s.arm_names()
+    n = 3  # joints per arm; the station checks the models
+    h = s.controller.control_period
+    e = s.sensors
+    _require(isinstance(e.random_seed, int) and 0 <= e.random_seed < 2**32, "sensors.random_seed",
+             e.random_seed, "must be a whole number in [0, 2^32)")
+    _per_arm_map("sensors.wrench_noise_std", e.wrench_noise_std, names, 3, nonnegative=True)
+    _per_arm_map("sensors.wrench_bias", e.wrench_bias, names, 3)
+    _require(math.isfinite(e.encoder_resolution) and 0 <= e.encoder_resolution <= 0.1,
+             "sensors.encoder_resolution", e.encoder_resolution, "must be in [0, 0.1] rad (0: ideal)")
+    if e.object_pose_noise_std:
+        _vector("sensors.object_pose_noise_std", e.object_pose_noise_std, 3, nonnegative=True)
+    d = e.object_pose_delay
+    _require(math.isfinite(d) and 0 <= d <= 1.0, "sensors.object_pose_delay", d, "must be in [0, 1] s")
+    _require(abs(d / h - round(d / h)) < 1e-6, "sensors.object_pose_delay", d,
+             f"must be a whole number of control periods ({h:g} s)")
+    _per_arm_map("actuators.torque_limit", s.actuators.torque_limit, names, n, nonnegative=True)
+    f = s.plant_friction
+    _per_arm_map("plant_friction.coulomb", f.coulomb, names, n, nonnegative=True)
+    _finite_positive("plant_friction.velocity_scale", f.velocity_scale)
+    g = s.guard
+    _finite_positive("guard.max_grasp_violation", g.max_grasp_violation)
+    _finite_positive("guard.check_period", g.check_period)
+
+
+def validate(scenario, *, variants, modes):
+    """Raises ScenarioError naming the first field whose value cannot run.
+
+    Args:
+        variants: the allowed ``controller.kawasaki.variant`` names.
+        modes: the allowed ``controller.choi.mode`` names.
+    """
+    s = scenario
+    _finite_positive("duration", s.duration)
+    _finite_positive("plant.time_step", s.plant.time_step)
+    # Bounds that keep a run finite and the welds meaningful (a step of 1e-9 s
+    # would take days; SAP's welds at more than 10 ms are no grasp).
+    _require(1e-5 <= s.plant.time_step <= 0.01, "plant.time_step", s.plant.time_step,
+             "must be in [1e-5, 0.01] s")
+    _require(
+        s.plant.discrete_contact_approximation == "sap",
+        "plant.discrete_contact_approximation", s.plant.discrete_contact_approximation,
+        "the weld constraints of the grasp need 'sap'",
+    )
+    _validate_arms(s)
+    _validate_object(s.object)
+    _validate_trajectory(s.trajectory)
+    _validate_controller(s, variants, modes)
+    _validate_reliability(s)
+    _finite_positive("visualization.publish_period", s.visualization.publish_period)
+    _require(s.visualization.publish_period >= 1e-3, "visualization.publish_period",
+             s.visualization.publish_period, "must be >= 1e-3 s (1000 frames a second)")
+    _require(math.isfinite(s.log_period) and s.log_period >= 0, "log_period", s.log_period, "must be >= 0")
+    _require(s.log_period == 0 or s.log_period >= s.plant.time_step * (1 - 1e-9), "log_period",
+             s.log_period, f"must be 0 (every control period) or >= plant.time_step = {s.plant.time_step:g} s")
