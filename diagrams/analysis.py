@@ -1,8 +1,12 @@
-"""Numbers computed from a run's log (the arrays of ``log.npz``)."""
+"""Numbers computed from a run's log (the arrays of ``log.npz``), and the
+summary every run has whatever its controller."""
+
+import math
 
 import numpy as np
 
-from coopmanip.systems.grasp import rotate_planar
+from coopmanip.diagrams.sensors import saturation_report
+from coopmanip.systems.grasp import grasp_matrix, grasp_pseudo_inverse, rotate_planar
 
 
 def grasp_violation(log, scenario, arm_kinematics):
@@ -48,8 +52,6 @@ def external_and_internal_forces(log, scenario):
 
     Returns (F_o (N, 3), F_int (N, 3k)).
     """
-    from coopmanip.systems.grasp import grasp_matrix, grasp_pseudo_inverse
-
     F = measured_wrenches(log, scenario)
     theta = log["object.state_estimated"][:, 2]
     N, k, _ = F.shape
@@ -62,3 +64,31 @@ def external_and_internal_forces(log, scenario):
         F_o[j] = W @ Fj
         F_int[j] = Fj - grasp_pseudo_inverse(W) @ (W @ Fj)
     return F_o, F_int
+
+
+def run_summary(scenario, built, log, wall_time):
+    """The summary entries of every run: timing, grasp, object motion,
+    final wrist wrenches and, with torque limits, the saturation report."""
+    violations = grasp_violation(log, scenario, built.model.arm_kinematics)
+    r_o = log["object.state_estimated"][:, :3]
+    summary = {
+        "scenario": scenario.name,
+        "controller": built.controller.label(scenario),
+        "arms": scenario.arm_names(),
+        "duration_s": scenario.duration,
+        "wall_time_s": wall_time,
+        "real_time_factor": scenario.duration / wall_time if wall_time > 0 else math.inf,
+        "max_grasp_violation_m": float(max(d.max() for d, _ in violations.values())),
+        "max_grasp_angle_violation_rad": float(max(a.max() for _, a in violations.values())),
+        "max_grasp_violation_per_arm_m": {k: float(d.max()) for k, (d, _) in violations.items()},
+        "object_final_pose": r_o[-1].tolist(),
+        # The largest distance of the object from where it started: a drift
+        # for a hold, the path's extent (a circle's diameter) on a moving run.
+        "object_max_distance_from_start_m": float(np.linalg.norm(r_o[:, :2] - r_o[0, :2], axis=1).max()),
+        "final_wrench_measured": {
+            arm: log[f"{arm}.wrench_measured"][-1].tolist() for arm in scenario.arm_names()
+        },
+    }
+    if built.interface is not None and built.interface.torque_limits:
+        summary["torque_saturation"] = saturation_report(log, built.interface)
+    return summary

@@ -55,7 +55,8 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from coopmanip.diagrams.arguments import positive_float, positive_int
-from coopmanip.diagrams.scenario import ArmConfig, GraspConfig, ScenarioError, load_scenario, validate
+from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.diagrams.scenario import ArmConfig, GraspConfig, load_scenario, validate
 
 BENCH_SCENARIO = "kawasaki_experiment"
 DEFAULT_OUT = Path("out") / "bench.json"

@@ -1,4 +1,11 @@
-"""The whole run as one Diagram: station, controllers, loggers, visualizer."""
+"""The whole run as one Diagram: station, hardware layer, controllers,
+loggers, visualizer.
+
+``MakeCooperativeDiagram`` builds the station once, checks the controller's
+desired path against it (before anything runs or is written), then asks the
+scenario's controller (``diagrams/registry.py``) to add its systems and its
+run hooks.
+"""
 
 import dataclasses as dc
 
@@ -6,7 +13,7 @@ from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.framework import DiagramBuilder, PortDataType
 from pydrake.systems.primitives import LogVectorOutput
 
-from coopmanip.diagrams.controllers import AddControllers
+from coopmanip.diagrams.registry import controller_for
 from coopmanip.diagrams.sensors import AddPlantFriction, AddSensorLayer
 from coopmanip.diagrams.station import OBJECT_NAME, MakeStation
 
@@ -18,6 +25,8 @@ class CooperativeDiagram:
     diagram: object
     station: object
     model: object
+    # The registry object of the scenario's controller.
+    controller: object
     controllers: dict
     loggers: dict
     visualizer: object = None
@@ -50,13 +59,20 @@ def MakeCooperativeDiagram(scenario, *, meshcat=None):
     sensor layer (diagrams/sensors.py) when the scenario has one; what they
     read is logged as "measured.{port}", the torque applied after
     saturation as "{arm}.actuation_applied".
+
+    Raises:
+        ScenarioError: the scenario's controller does not exist or cannot run
+            it, an arm cannot take its grasp, or the desired path takes an arm
+            out of reach or near a singularity.
     """
+    controller = controller_for(scenario)
     builder = DiagramBuilder()
     station_diagram, model = MakeStation(scenario)
+    controller.check_path(scenario, model)
     station = builder.AddNamedSystem("station", station_diagram)
     AddPlantFriction(builder, scenario, station, model)
     interface = AddSensorLayer(builder, scenario, station, model)
-    controllers = AddControllers(builder, scenario, interface if interface.active else station, model)
+    controllers = controller.add_systems(builder, scenario, interface if interface.active else station, model)
     period = scenario.log_period or scenario.controller.control_period
     loggers = {}
     for name in station_signals(scenario):
@@ -88,15 +104,15 @@ def MakeCooperativeDiagram(scenario, *, meshcat=None):
         diagram=diagram,
         station=station,
         model=model,
+        controller=controller,
         controllers=controllers,
         loggers=loggers,
         visualizer=visualizer,
         interface=interface,
     )
-    if scenario.controller.type == "choi":
-        from coopmanip.diagrams.choi import add_mode_hooks
-
-        add_mode_hooks(scenario, built)
+    hooks = controller.hooks(scenario, built)
+    built.prepare_context = hooks.prepare_context
+    built.events = list(hooks.events)
     return built
 
 

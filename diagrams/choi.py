@@ -30,7 +30,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
-from coopmanip.diagrams.scenario import ScenarioError
+from coopmanip.diagrams.controller_base import Controller, RunHooks
+from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.diagrams.scenario import per_arm
 from coopmanip.diagrams.station import OBJECT_NAME, AddPlantWithArmsAndObject
 from coopmanip.systems import closed_chain as cc
 from coopmanip.systems.choi_controller import ChoiDecouplingController, ChoiGains
@@ -107,7 +109,7 @@ def grasp_configuration(scenario, kinematics, r_o, *, check=True):
         px, pz = arm.grasp.position
         pose = np.array([r_o[0] + c * px - s * pz, r_o[1] + s * px + c * pz, r_o[2] + arm.grasp.angle])
         try:
-            q = kin.inverse(pose, elbow=arm.elbow)
+            q = kin.inverse_kinematics(pose, elbow=arm.elbow)
         except KinematicsError as e:
             raise ScenarioError(f"arms[{i}] ({arm.name})", r_o.round(4).tolist(), str(e)) from None
         if not check:
@@ -154,20 +156,21 @@ class ChoiSchedule:
 
     def closed_at(self, t):
         """Whether the arms hold the object at time t."""
-        mode = self.scenario.controller.mode
-        return mode == "closed" or (mode == "switch" and t >= self.scenario.controller.schedule.grasp_time)
+        mode = self.scenario.controller.choi.mode
+        return mode == "closed" or (mode == "switch" and t >= self.scenario.controller.choi.schedule.grasp_time)
 
     def arm_start(self):
         """x of the arms at t = 0 (with the object's initial pose)."""
         x = self.x_grasp.copy()
-        if self.scenario.controller.mode != "closed":
-            x[:6] += np.asarray(self.scenario.controller.schedule.approach_offset, dtype=float)
+        if self.scenario.controller.choi.mode != "closed":
+            offset = per_arm(self.scenario.controller.choi.schedule.approach_offset, self.layout.arm_names)
+            x[:6] += np.concatenate([offset[name] for name in self.layout.arm_names])
         return x
 
     def __call__(self, t):
         """(x_d, x_d'), 9 entries each, at time t."""
         if not self.closed_at(t):
-            w = self.scenario.controller.schedule
+            w = self.scenario.controller.choi.schedule
             start = self.arm_start()
             q, qd = _min_jerk_segment(t, 0.0, w.approach_time, start[:6], self.x_grasp[:6])
             return np.concatenate([q, self.x_grasp[6:]]), np.concatenate([qd, np.zeros(3)])
@@ -183,7 +186,7 @@ class ChoiSchedule:
 def make_schedule(scenario, layout):
     """The ChoiSchedule of ``scenario``."""
     r0 = np.asarray(scenario.object.initial_pose, dtype=float)
-    c = scenario.controller
+    c = scenario.controller.choi
     if c.mode == "switch":
         w = c.schedule
 
@@ -249,7 +252,7 @@ def AddChoiController(builder, scenario, station, model):
     (``add_mode_hooks``; ``MakeCooperativeDiagram`` does it).
     """
     _check_choi(scenario)
-    c = scenario.controller
+    c = scenario.controller.choi
     chain = MakeChainModel(scenario)
     schedule = make_schedule(scenario, chain.layout)
     controller = builder.AddNamedSystem(
@@ -344,7 +347,7 @@ def MakeLinearizationDiagram(scenario, pose=None, *, closed=True, chain_model=No
     layout = chain_layout_of(s, model)
     controller = builder.AddNamedSystem(
         CONTROLLER_NAME,
-        ChoiDecouplingController(chain.plant, chain.layout, ChoiGains.from_config(s.controller),
+        ChoiDecouplingController(chain.plant, chain.layout, ChoiGains.from_config(s.controller.choi),
                                  closed=closed, model_owner=chain),
     )
     for name in layout.arm_names:
@@ -398,7 +401,7 @@ def close_grasp(plant, plant_context, model):
 def prepare_context(scenario, built, root_context):
     """Puts the context in the state of the mode at t = 0: for "open" and
     "switch" the grasp released and the arms at their offset start."""
-    if scenario.controller.mode == "closed":
+    if scenario.controller.choi.mode == "closed":
         return
     plant = built.model.plant
     plant_context = plant.GetMyMutableContextFromRoot(root_context)
@@ -418,14 +421,6 @@ def switch_to_closed(built, root_context):
     controller.set_closed(controller.GetMyMutableContextFromRoot(root_context), True)
 
 
-def add_mode_hooks(scenario, built):
-    """Sets ``built.prepare_context`` and ``built.events`` for the mode."""
-    built.prepare_context = lambda root: prepare_context(scenario, built, root)
-    c = scenario.controller
-    if c.mode == "switch":
-        built.events = [(c.schedule.grasp_time, lambda root: switch_to_closed(built, root))]
-
-
 def run_choi(scenario, *, initial_pose=None, **kwargs):
     """``diagrams.simulate.run`` for a Choi scenario, optionally from another
     start.
@@ -436,8 +431,8 @@ def run_choi(scenario, *, initial_pose=None, **kwargs):
             configuration stays the scenario's. This is the perturbed start
             of ``diagrams.stability.simulate_perturbed``.
     """
-    from coopmanip.diagrams.build import MakeCooperativeDiagram
-    from coopmanip.diagrams.simulate import run_built
+    from coopmanip.diagrams.build import MakeCooperativeDiagram  # noqa: PLC0415 - to be moved (helper B)
+    from coopmanip.diagrams.simulate import run_built  # noqa: PLC0415
 
     built = MakeCooperativeDiagram(scenario, meshcat=kwargs.pop("meshcat", None))
     if initial_pose is not None:
@@ -458,7 +453,7 @@ def choi_summary(scenario, built, log, summary):
     """Adds the Choi numbers to ``summary``; on the open chain the generic
     grasp numbers give way to the closed-chain part (none if never closed)."""
     summary.update(choi_metrics(scenario, built, log))
-    if scenario.controller.mode != "closed":
+    if scenario.controller.choi.mode != "closed":
         for key in ("max_grasp_violation_m", "max_grasp_angle_violation_rad", "max_grasp_violation_per_arm_m"):
             summary[key] = None
         summary["max_grasp_violation_m"] = summary.get("closed_chain_max_grasp_violation_m")
@@ -468,7 +463,7 @@ def choi_metrics(scenario, built, log):
     """Numbers of a Choi run: tracking and, per phase, grasp and object errors."""
     from coopmanip.diagrams.analysis import grasp_violation
 
-    c = scenario.controller
+    c = scenario.controller.choi
     t = log["time"]
     desired = log[f"{REFERENCE_NAME}.desired_state"]
     r_o = log[f"{OBJECT_NAME}.state_estimated"][:, :3]
@@ -533,7 +528,7 @@ def choi_figure(scenario, log):
         axes[2].set_ylabel("joint error (rad)")
         axes[2].set_xlabel("t (s)")
         axes[2].legend(ncol=3, fontsize=7)
-        c = scenario.controller
+        c = scenario.controller.choi
         if c.mode == "switch":
             for ax in axes:
                 ax.axvline(c.schedule.grasp_time, color="k", lw=0.8, ls=":")
@@ -543,3 +538,34 @@ def choi_figure(scenario, log):
         plt.close(fig)
 
     return write
+
+
+class Choi(Controller):
+    """The registry object of Choi's decoupling controller."""
+
+    def check(self, scenario):
+        if len(scenario.arms) != 2:
+            raise ScenarioError("arms", scenario.arm_names(), "Choi's scheme (C 1-12) is for two arms")
+
+    def label(self, scenario):
+        c = scenario.controller.choi
+        return f"choi/{c.mode}/{c.decoupling}"
+
+    def add_systems(self, builder, scenario, station, model):
+        return AddChoiController(builder, scenario, station, model)
+
+    def hooks(self, scenario, built):
+        c = scenario.controller.choi
+        events = [(c.schedule.grasp_time, lambda root: switch_to_closed(built, root))] if c.mode == "switch" else []
+        return RunHooks(prepare_context=lambda root: prepare_context(scenario, built, root), events=events)
+
+    def metrics(self, scenario, built, log):
+        summary = {}
+        choi_summary(scenario, built, log, summary)
+        return summary
+
+    def figures(self, scenario, built, log):
+        return {"choi.png": choi_figure(scenario, log)}
+
+
+CHOI = Choi()

@@ -7,28 +7,31 @@
   coop stability [scenario options] [--pose X Z THETA | --trajectory [N] | --grid NX NZ]
   coop bench [--out FILE] [--duration S] [--repeats N] [--quick]
 
-Bad input prints one line and exits with code 2; no output folder is made.
-A run stopped by the divergence guard exits with code 1, one stopped by
-Ctrl-C with 130; both leave their log so far, marked incomplete.
+Exit codes: 0 done; 2 bad input (one line, nothing written); 1 a run stopped
+by the divergence guard or a failing simulation; 3 a programming error inside
+a run (its traceback is printed); 130 Ctrl-C. A stopped run leaves its log so
+far, marked incomplete.
 """
 
 import argparse
-import math
 import sys
+import traceback
 from pathlib import Path
 
+from coopmanip.diagrams.arguments import add_scenario_options, scenario_from_args
 from coopmanip.diagrams.bench import register as register_bench
-from coopmanip.diagrams.guard import DivergenceError
-from coopmanip.diagrams.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario, named_scenarios
+from coopmanip.diagrams.compare import DEFAULT_VARIANTS, compare, format_table
+from coopmanip.diagrams.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERRUPTED,
+    RunCrashed,
+    RunStopped,
+    ScenarioError,
+)
+from coopmanip.diagrams.simulate import simulate
 from coopmanip.diagrams.stability import register as register_stability
 from coopmanip.diagrams.sweep import register as register_sweep
-
-EXIT_BAD_INPUT = 2
-# A run the divergence guard (or the simulator) stopped; its log so far is
-# written, marked incomplete.
-EXIT_RUN_FAILED = 1
-# Ctrl-C (SIGINT), as shells report it.
-EXIT_INTERRUPTED = 130
+from coopmanip.diagrams.viewer import StartMeshcat
 
 
 class _Parser(argparse.ArgumentParser):
@@ -37,38 +40,18 @@ class _Parser(argparse.ArgumentParser):
         sys.exit(EXIT_BAD_INPUT)
 
 
-def _add_scenario_options(parser):
-    source = parser.add_mutually_exclusive_group()
-    source.add_argument("--scenario", metavar="NAME",
-                        help=f"a named scenario ({', '.join(named_scenarios())}; default {DEFAULT_SCENARIO})")
-    source.add_argument("--scenario-file", metavar="FILE", type=Path, help="a scenario YAML file")
-    parser.add_argument("--scenario-text", metavar="YAML",
-                        help="YAML applied on top, e.g. '{object: {mass: 0.1}}'")
-    parser.add_argument("--out", metavar="DIR", type=Path, help="output folder")
-
-
-def _scenario_from(args):
-    scenario = load_scenario(name=args.scenario, filename=args.scenario_file, text=args.scenario_text)
-    if getattr(args, "duration", None) is not None:
-        if not (math.isfinite(args.duration) and args.duration > 0):
-            raise ScenarioError("duration", args.duration, "must be a finite number > 0")
-        scenario.duration = args.duration
-    return scenario
+def _replacing(out):
+    return " (replacing the earlier result there)" if out.exists() else ""
 
 
 def _cmd_simulate(args):
-    from coopmanip.diagrams.simulate import preflight, simulate
-
-    scenario = _scenario_from(args)
-    preflight(scenario)
+    scenario = scenario_from_args(args)
     out = args.out or Path("out") / scenario.name
     meshcat = None
     if args.meshcat:
-        from coopmanip.diagrams.viewer import StartMeshcat
-
-        meshcat = StartMeshcat()
-        print(f"live view: {meshcat.web_url()}", flush=True)
-    print(f"simulating '{scenario.name}' ({scenario.controller.type}) for {scenario.duration:g} s", flush=True)
+        meshcat = StartMeshcat(announce=True)
+    print(f"simulating '{scenario.name}' ({scenario.controller.type}) for {scenario.duration:g} s "
+          f"into {out}/{_replacing(out)}", flush=True)
     summary = simulate(scenario, out_dir=out, meshcat=meshcat)
     violation = summary.get("max_grasp_violation_m")  # None with the grasp open (Choi's "open")
     grasp = "grasp open" if violation is None else f"max grasp violation {violation * 1e6:.1f} um"
@@ -79,36 +62,28 @@ def _cmd_simulate(args):
 
 
 def _cmd_compare(args):
-    from coopmanip.diagrams.compare import compare, format_table
-    from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS
-    from coopmanip.diagrams.simulate import preflight
-
-    for variant in args.variants:
-        if variant not in KAWASAKI_VARIANTS:
-            raise ScenarioError("--variants", variant, f"must be among {KAWASAKI_VARIANTS}")
-    scenario = _scenario_from(args)
-    preflight(scenario)
+    scenario = scenario_from_args(args)
     out = args.out or Path("out") / f"{scenario.name}.compare"
     rows = compare(scenario, variants=args.variants, out_dir=out)
     print(format_table(rows))
-    print(f"wrote {out}/")
+    print(f"wrote {out}/{_replacing(out)}")
     return 0
 
 
 def make_parser():
     parser = _Parser(prog="coop", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    simulate = commands.add_parser("simulate", help="run a scenario and write its results")
-    _add_scenario_options(simulate)
-    simulate.add_argument("--duration", type=float, metavar="S", help="simulated time (s)")
-    simulate.add_argument("--meshcat", action="store_true", help="serve a live view on localhost")
-    simulate.set_defaults(run=_cmd_simulate)
-    compare = commands.add_parser("compare", help="run Kawasaki variants side by side (default: "
-                                  "sensorless against adaptive) and write a figure and a table")
-    _add_scenario_options(compare)
-    compare.add_argument("--duration", type=float, metavar="S", help="simulated time (s)")
-    compare.add_argument("--variants", nargs="+", default=["sensorless", "adaptive"], metavar="VARIANT")
-    compare.set_defaults(run=_cmd_compare)
+    simulate_parser = commands.add_parser("simulate", help="run a scenario and write its results")
+    add_scenario_options(simulate_parser, duration=True)
+    simulate_parser.add_argument("--meshcat", action="store_true", help="serve a live view on localhost")
+    simulate_parser.set_defaults(run=_cmd_simulate)
+    compare_parser = commands.add_parser(
+        "compare", help="run Kawasaki variants side by side (default: sensorless against adaptive) "
+        "and write a figure and a table")
+    add_scenario_options(compare_parser, out_default="out/<scenario name>.compare", duration=True)
+    compare_parser.add_argument("--variants", nargs="+", default=list(DEFAULT_VARIANTS), metavar="VARIANT",
+                                help=f"Kawasaki variants (default: {' '.join(DEFAULT_VARIANTS)})")
+    compare_parser.set_defaults(run=_cmd_compare)
     register_sweep(commands)
     register_stability(commands)
     register_bench(commands)
@@ -122,15 +97,15 @@ def main(argv=None):
     except ScenarioError as e:
         print(f"coop: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except DivergenceError as e:
+    except RunStopped as e:
         print(f"coop: error: {e}", file=sys.stderr)
-        if getattr(e, "out_dir", None) is not None:
+        if isinstance(e, RunCrashed) and e.__cause__ is not None:
+            print("".join(traceback.format_exception(e.__cause__)), file=sys.stderr, end="")
+        if e.out_dir is not None:
             print(f"coop: the log up to then is in {e.out_dir}/, marked incomplete", file=sys.stderr)
-        return EXIT_RUN_FAILED
-    except KeyboardInterrupt as e:
-        out = getattr(e, "out_dir", None)
-        where = f"; the log up to then is in {out}/, marked incomplete" if out is not None else ""
-        print(f"coop: interrupted{where}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        print("coop: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
 
 

@@ -1,13 +1,17 @@
 """Runs Kawasaki variants side by side on one scenario (the paper's Fig. 4 vs
 Fig. 5: force-sensorless adaptive control against the proposed one)."""
 
+import copy
 import csv
 import io
 import sys
 
 import numpy as np
 
-from coopmanip.diagrams.simulate import run, write_results
+from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.diagrams.results import write_results
+from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS
+from coopmanip.diagrams.simulate import run
 
 DEFAULT_VARIANTS = ("sensorless", "adaptive")
 
@@ -77,9 +81,19 @@ def compare(scenario, *, variants=DEFAULT_VARIANTS, out_dir=None, progress=sys.s
 
     With ``out_dir``, writes ``compare.png``, ``compare.csv`` and
     ``compare.json`` (rows and each variant's summary) atomically.
-    """
-    import copy
 
+    Raises:
+        ScenarioError: an unknown variant, or a run shorter than one
+            revolution of the desired circle (the table compares revolutions).
+    """
+    for variant in variants:
+        if variant not in KAWASAKI_VARIANTS:
+            raise ScenarioError("--variants", variant, f"must be among {tuple(KAWASAKI_VARIANTS)}")
+    t = scenario.trajectory
+    if t.type != "circle" or t.revolutions < 1 or scenario.duration < t.period:
+        raise ScenarioError("duration", scenario.duration,
+                            f"the comparison is per revolution: it needs a circle trajectory and a run of at "
+                            f"least one revolution (trajectory.period = {t.period:g} s)")
     logs, summaries = {}, {}
     for variant in variants:
         s = copy.deepcopy(scenario)

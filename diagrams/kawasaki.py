@@ -4,43 +4,30 @@ desired trajectory -> object reference model (F_o^d, sigma_o^) -> force
 distributor (F_i^d) -> one adaptive arm controller per arm, each reading
 only its own arm's state and wrist wrench (plus the object state and the
 desired motion, which K A2 makes available to every arm).
-"""
 
-import dataclasses as dc
+``KAWASAKI`` is the controller's registry object.
+"""
 
 import numpy as np
 from pydrake.systems.primitives import ConstantVectorSource
 
-from coopmanip.diagrams.station import OBJECT_NAME
+from coopmanip.diagrams.controller_base import Controller
+from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.diagrams.kawasaki_report import kawasaki_metrics, true_object_parameters, write_kawasaki_figure
+from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS, stacked_per_arm
+from coopmanip.diagrams.station import MIN_JACOBIAN_SINGULAR_VALUE, OBJECT_NAME, arm_regressor
+from coopmanip.diagrams.trajectory import make_reference, sample_times
 from coopmanip.systems.adaptive_arm_controller import AdaptiveArmController, AdaptiveArmGains
-from coopmanip.systems.arm_regressor import ArmRegressor
-from coopmanip.systems.desired_trajectory import CircleReference, DesiredObjectTrajectory
+from coopmanip.systems.desired_trajectory import DesiredObjectTrajectory
 from coopmanip.systems.force_distributor import ForceDistributor
+from coopmanip.systems.grasp import rotate_planar
 from coopmanip.systems.object_reference_model import ObjectReferenceModel
-from coopmanip.systems.robust_adaptation import from_config as robust_adaptation
+from coopmanip.systems.planar_arm import KinematicsError
+from coopmanip.systems.robust_adaptation import NONE as NO_ROBUST_ADAPTATION
+from coopmanip.systems.robust_adaptation import RobustAdaptation
 
-
-@dc.dataclass(frozen=True)
-class Variant:
-    adapt_object: bool
-    adapt_arms: bool
-    use_force: bool
-    object_feedback: bool
-
-
-VARIANTS = {
-    "adaptive": Variant(adapt_object=True, adapt_arms=True, use_force=True, object_feedback=True),
-    "adaptive_object": Variant(adapt_object=True, adapt_arms=False, use_force=True, object_feedback=True),
-    # K §5 (K 40): F_o^d = Y_o sigma_o, with no K_o s_o term.
-    "known": Variant(adapt_object=False, adapt_arms=False, use_force=True, object_feedback=False),
-    # The paper's comparison (its ref. 15): K 23 without Omega dF + Psi eta.
-    "sensorless": Variant(adapt_object=True, adapt_arms=True, use_force=False, object_feedback=True),
-}
-
-
-def true_object_parameters(scenario):
-    """sigma_o = (m, I) of the simulated object."""
-    return np.array([scenario.object.mass, scenario.object.rotational_inertia()])
+# Spacing (s) of the samples of the desired path checked before a run.
+PATH_CHECK_STEP_S = 0.01
 
 
 def object_initial_estimate(scenario):
@@ -50,43 +37,75 @@ def object_initial_estimate(scenario):
     gains = scenario.controller.kawasaki
     if gains.object_initial_estimate:
         return np.asarray(gains.object_initial_estimate, dtype=float)
-    if VARIANTS[gains.variant].adapt_object:
+    if KAWASAKI_VARIANTS[gains.variant].adapt_object:
         return np.zeros(2)
     return true_object_parameters(scenario)
 
 
-def make_reference(scenario):
-    t = scenario.trajectory
-    radius = t.radius if t.type == "circle" else 0.0
-    return CircleReference(start=tuple(scenario.object.initial_pose), radius=radius, period=t.period,
-                           revolutions=t.revolutions)
+def robust_adaptation(config, *, Gamma, sigma_0, sigma_gain, lower, upper):
+    """The RobustAdaptation of ``controller.kawasaki.robust`` for one
+    estimator, or None for "none" (the paper's law)."""
+    if config.type == NO_ROBUST_ADAPTATION:
+        return None
+    return RobustAdaptation(type=config.type, Gamma=Gamma, sigma_0=np.asarray(sigma_0, dtype=float),
+                            sigma_gain=np.asarray(sigma_gain, dtype=float), lower=np.asarray(lower, dtype=float),
+                            upper=np.asarray(upper, dtype=float))
 
 
-def AddDesiredTrajectory(builder, scenario):
-    return builder.AddNamedSystem("trajectory", DesiredObjectTrajectory(make_reference(scenario)))
+def check_desired_path(scenario, model, *, step=PATH_CHECK_STEP_S):
+    """Refuses a desired object path an arm cannot follow.
+
+    At every ``step`` of the desired motion over the run, each arm's wrist
+    pose follows from the object pose and the grasp; its inverse kinematics
+    (on the arm's elbow branch) must exist and its Jacobian's smallest
+    singular value must stay above ``MIN_JACOBIAN_SINGULAR_VALUE``, as at the
+    start pose.
+
+    Raises:
+        ScenarioError: naming the arm, the time and the pose.
+    """
+    reference = make_reference(scenario)
+    for t in sample_times(scenario, step):
+        r_d = reference(float(t))[0]
+        for i, arm in enumerate(scenario.arms):
+            kin = model.arm_kinematics[arm.name]
+            p = r_d[:2] + rotate_planar(r_d[2], arm.grasp.position)
+            pose = np.array([p[0], p[1], r_d[2] + arm.grasp.angle])
+            field = f"arms[{i}] ({arm.name})"
+            where = f"the desired path at t = {t:.3f} s (object at {np.round(r_d, 4).tolist()})"
+            try:
+                q = kin.inverse_kinematics(pose, elbow=arm.elbow)
+            except KinematicsError as e:
+                raise ScenarioError(field, pose.round(4).tolist(), f"cannot follow {where}: {e}") from None
+            sigma_min = np.linalg.svd(kin.jacobian(q), compute_uv=False)[-1]
+            if sigma_min < MIN_JACOBIAN_SINGULAR_VALUE:
+                raise ScenarioError(
+                    field, pose.round(4).tolist(),
+                    f"comes too close to a singular configuration on {where}: smallest singular value "
+                    f"of the Jacobian {sigma_min:.4f} < {MIN_JACOBIAN_SINGULAR_VALUE}",
+                )
 
 
 def AddKawasakiControllers(builder, scenario, station, model):
     """Adds the K §3-§5 controllers; returns {name: system} of what it added."""
     c = scenario.controller
     gains = c.kawasaki
-    variant = VARIANTS[gains.variant]
+    variant = KAWASAKI_VARIANTS[gains.variant]
     h = c.control_period
     gravity = -model.plant.gravity_field().gravity_vector()[2]
     object_state = station.GetOutputPort(f"{OBJECT_NAME}.state_estimated")
 
-    trajectory = AddDesiredTrajectory(builder, scenario)
+    trajectory = builder.AddNamedSystem("trajectory", DesiredObjectTrajectory(make_reference(scenario)))
     sigma_o_0 = object_initial_estimate(scenario)
     robust = gains.robust
+    Gamma_o = np.asarray(gains.object_adaptation_gain, dtype=float)
     reference_model = builder.AddNamedSystem(
         f"{OBJECT_NAME}.reference_model",
         ObjectReferenceModel(
-            period=h, rho=gains.rho, object_gain=gains.object_gain,
-            adaptation_gain=gains.object_adaptation_gain,
+            period=h, rho=gains.rho, object_gain=gains.object_gain, adaptation_gain=Gamma_o,
             initial_estimate=sigma_o_0,
             adapt=variant.adapt_object, feedback=variant.object_feedback, gravity=gravity,
-            robust=robust_adaptation(robust, Gamma=np.asarray(gains.object_adaptation_gain, dtype=float),
-                                     sigma_0=sigma_o_0, sigma_gain=robust.object_sigma_gain,
+            robust=robust_adaptation(robust, Gamma=Gamma_o, sigma_0=sigma_o_0, sigma_gain=robust.object_sigma_gain,
                                      lower=robust.object_lower, upper=robust.object_upper),
         ),
     )
@@ -100,8 +119,8 @@ def AddKawasakiControllers(builder, scenario, station, model):
         "force_distributor",
         ForceDistributor(arm_names=names, grasp_points=[a.grasp.position for a in scenario.arms]),
     )
-    f_int = np.asarray(c.internal_force or np.zeros(3 * len(names)), dtype=float)
-    internal_force = builder.AddNamedSystem("internal_force", ConstantVectorSource(f_int))
+    internal_force = builder.AddNamedSystem(
+        "internal_force", ConstantVectorSource(stacked_per_arm(c.internal_force, names, 3)))
     builder.Connect(internal_force.get_output_port(), distributor.GetInputPort("internal_force"))
     builder.Connect(reference_model.GetOutputPort("wrench_desired"), distributor.GetInputPort("wrench_desired"))
     builder.Connect(object_state, distributor.GetInputPort("object_state"))
@@ -117,7 +136,7 @@ def AddKawasakiControllers(builder, scenario, station, model):
         Gamma=gains.arm_adaptation_gain, filter_time_constant=gains.force_filter_time_constant,
     )
     for arm in scenario.arms:
-        regressor = ArmRegressor.from_arm_config(arm)
+        regressor = arm_regressor(arm)
         sigma_i = regressor.true_parameters()
         sigma_i_0 = np.zeros_like(sigma_i) if variant.adapt_arms else sigma_i
         controller = builder.AddNamedSystem(
@@ -142,3 +161,25 @@ def AddKawasakiControllers(builder, scenario, station, model):
         connect(controller.GetOutputPort("actuation"), station.GetInputPort(f"{arm.name}.actuation"))
         added[f"{arm.name}.controller"] = controller
     return added
+
+
+class Kawasaki(Controller):
+    """The registry object of the Kawasaki et al. controllers."""
+
+    def label(self, scenario):
+        return f"kawasaki/{scenario.controller.kawasaki.variant}"
+
+    def check_path(self, scenario, model):
+        check_desired_path(scenario, model)
+
+    def add_systems(self, builder, scenario, station, model):
+        return AddKawasakiControllers(builder, scenario, station, model)
+
+    def metrics(self, scenario, built, log):
+        return kawasaki_metrics(log, scenario, built)
+
+    def figures(self, scenario, built, log):
+        return {"kawasaki.png": lambda path: write_kawasaki_figure(path, log, scenario)}
+
+
+KAWASAKI = Kawasaki()

@@ -3,10 +3,16 @@
 import numpy as np
 
 from coopmanip.diagrams.analysis import external_and_internal_forces, per_cycle, rms
-from coopmanip.diagrams.kawasaki import VARIANTS, make_reference, true_object_parameters
+from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS
 from coopmanip.diagrams.station import MakeArmPlant
+from coopmanip.diagrams.trajectory import make_reference
 from coopmanip.systems.lyapunov import kawasaki_lyapunov
 from coopmanip.systems.object_model import object_mass_matrix
+
+
+def true_object_parameters(scenario):
+    """sigma_o = (m, I) of the simulated object."""
+    return np.array([scenario.object.mass, scenario.object.rotational_inertia()])
 
 
 def desired_object_motion(log, scenario):
@@ -32,7 +38,7 @@ def task_space_inertia(arm_config, kinematics, q):
 def lyapunov_from_log(log, scenario, built):
     """V of K 35 (K 39, K 41 for the variants that know parameters)."""
     gains = scenario.controller.kawasaki
-    variant = VARIANTS[gains.variant]
+    variant = KAWASAKI_VARIANTS[gains.variant]
     sigma_o = true_object_parameters(scenario)
     arms = []
     for arm in scenario.arms:

@@ -391,6 +391,12 @@ def per_arm(mapping, arm_names):
     return out
 
 
+def stacked_per_arm(mapping, arm_names, size):
+    """A per-arm map as one vector in arm order, zeros where an arm has none."""
+    values = per_arm(mapping, arm_names)
+    return np.concatenate([np.zeros(size) if values[name] is None else values[name] for name in arm_names])
+
+
 def named_scenarios():
     """Returns the names of the shipped scenarios."""
     return sorted(path.stem for path in SCENARIO_DIR.glob("*.yaml"))

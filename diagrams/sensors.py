@@ -39,7 +39,8 @@ from pydrake.systems.primitives import (
     Saturation,
 )
 
-from coopmanip.diagrams.scenario import ScenarioError
+from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.diagrams.scenario import per_arm
 from coopmanip.diagrams.station import OBJECT_NAME
 from coopmanip.systems.coulomb_friction import CoulombJointFriction
 from coopmanip.systems.encoder import QuantizedEncoder
@@ -48,19 +49,6 @@ from coopmanip.systems.encoder import QuantizedEncoder
 MEASURED_PREFIX = "measured."
 # Log key suffix of the torque the plant receives after saturation.
 APPLIED_SUFFIX = ".actuation_applied"
-
-
-def per_arm(values, k, n, field):
-    """``values`` (empty, n entries for every arm, or n k in arm order) as k
-    arrays of n, or None when empty."""
-    if len(values) == 0:
-        return None
-    values = np.asarray(values, dtype=float)
-    if len(values) == n:
-        return [values.copy() for _ in range(k)]
-    if len(values) == n * k:
-        return [values[i * n:(i + 1) * n].copy() for i in range(k)]
-    raise ScenarioError(field, values.tolist(), f"must have {n} entries (every arm) or {n * k} ({n} per arm)")
 
 
 def noise_seed(random_seed, index):
@@ -138,23 +126,21 @@ def AddSensorLayer(builder, scenario, station, model):
     e = scenario.sensors
     h = scenario.controller.control_period
     names = scenario.arm_names()
-    k = len(names)
     plant = model.plant
     interface = StationInterface(station=station, random_seed=e.random_seed)
-    noise_std = per_arm(e.wrench_noise_std, k, 3, "sensors.wrench_noise_std")
-    bias = per_arm(e.wrench_bias, k, 3, "sensors.wrench_bias")
+    noise_std = per_arm(e.wrench_noise_std, names)
+    bias = per_arm(e.wrench_bias, names)
     joints = {name: plant.num_velocities(model.arm_instances[name]) for name in names}
-    n = joints[names[0]]
-    limits = per_arm(scenario.actuators.torque_limit, k, n, "actuators.torque_limit")
+    limits = per_arm(scenario.actuators.torque_limit, names)
 
-    for i, arm in enumerate(names):
+    for arm in names:
         # Wrist wrench: F_i + b_i + w_i.
         port_name = f"{arm}.wrench_measured"
         terms = [station.GetOutputPort(port_name)]
-        if noise_std is not None and np.any(noise_std[i] > 0):
-            terms.append(_white_noise(builder, interface, f"{arm}.wrench", noise_std[i], h))
-        if bias is not None and np.any(bias[i] != 0):
-            terms.append(builder.AddNamedSystem(f"{arm}.wrench_bias", ConstantVectorSource(bias[i]))
+        if noise_std[arm] is not None and np.any(noise_std[arm] > 0):
+            terms.append(_white_noise(builder, interface, f"{arm}.wrench", noise_std[arm], h))
+        if bias[arm] is not None and np.any(bias[arm] != 0):
+            terms.append(builder.AddNamedSystem(f"{arm}.wrench_bias", ConstantVectorSource(bias[arm]))
                          .get_output_port())
         if len(terms) > 1:
             interface.outputs[port_name] = _sum(builder, f"{arm}.wrench_sensor", terms, 3)
@@ -166,18 +152,18 @@ def AddSensorLayer(builder, scenario, station, model):
             builder.Connect(station.GetOutputPort(port_name), encoder.get_input_port())
             interface.outputs[port_name] = encoder.get_output_port()
         # Actuators: saturation.
-        if limits is not None:
-            if joints[arm] != n:
-                raise ScenarioError("actuators.torque_limit", scenario.actuators.torque_limit,
-                                    f"arm '{arm}' has {joints[arm]} joints, not {n}")
-            limit = np.where(limits[i] > 0, limits[i], np.inf)
+        if limits[arm] is not None:
+            if len(limits[arm]) != joints[arm]:
+                raise ScenarioError(f"actuators.torque_limit.{arm}", limits[arm].tolist(),
+                                    f"arm '{arm}' has {joints[arm]} joints")
+            limit = np.where(limits[arm] > 0, limits[arm], np.inf)
             if np.all(np.isinf(limit)):
                 continue
             saturation = builder.AddNamedSystem(f"{arm}.torque_limit", Saturation(-limit, limit))
             builder.Connect(saturation.get_output_port(), station.GetInputPort(f"{arm}.actuation"))
             interface.inputs[f"{arm}.actuation"] = saturation.get_input_port()
             interface.signals[f"{arm}{APPLIED_SUFFIX}"] = saturation.get_output_port()
-            interface.torque_limits[arm] = limits[i].tolist()
+            interface.torque_limits[arm] = limits[arm].tolist()
 
     # Object state: pose noise, then delay. The delay's buffer starts at zero,
     # so it carries the change from the initial state x_0 (at rest at the
@@ -219,18 +205,18 @@ def AddPlantFriction(builder, scenario, station, model):
     f = scenario.plant_friction
     names = scenario.arm_names()
     plant = model.plant
-    n = plant.num_velocities(model.arm_instances[names[0]])
-    coulomb = per_arm(f.coulomb, len(names), n, "plant_friction.coulomb")
-    if coulomb is None or not any(np.any(c > 0) for c in coulomb):
+    coulomb = per_arm(f.coulomb, names)
+    if not any(c is not None and np.any(c > 0) for c in coulomb.values()):
         return None
     everything = np.arange(plant.num_velocities(), dtype=float)
     arms = []
-    for i, name in enumerate(names):
+    for name in names:
         indices = plant.GetVelocitiesFromArray(model.arm_instances[name], everything).astype(int)
-        if len(indices) != n:
-            raise ScenarioError("plant_friction.coulomb", list(f.coulomb),
-                                f"arm '{name}' has {len(indices)} joints, not {n}")
-        arms.append((name, indices, coulomb[i]))
+        friction = coulomb[name] if coulomb[name] is not None else np.zeros(len(indices))
+        if len(friction) != len(indices):
+            raise ScenarioError(f"plant_friction.coulomb.{name}", friction.tolist(),
+                                f"arm '{name}' has {len(indices)} joints")
+        arms.append((name, indices, friction))
     friction = builder.AddNamedSystem(
         "plant.coulomb_friction",
         CoulombJointFriction(arms=arms, num_velocities=plant.num_velocities(), velocity_scale=f.velocity_scale),

@@ -1,44 +1,44 @@
 """Runs a scenario and writes its results.
 
-``simulate(scenario, out_dir=...)`` builds the diagram, simulates it, and
-writes into ``out_dir``: ``log.npz``, ``summary.json``, ``recording.html`` (and
-figures where the controller has them). Everything is written into a
-temporary sibling folder first and moved into place at the end, so a failed
-run never leaves a folder that looks complete.
+``simulate(scenario, out_dir=...)`` builds the diagram once (the station, the
+path check, the controller), simulates it, and writes into ``out_dir``:
+``log.npz``, ``summary.json``, ``recording.html`` (and the controller's
+figures), atomically (``diagrams/results.py``).
+
+A run that stops early raises a ``RunStopped`` carrying its log so far
+(``diagrams/errors.py``): ``DivergenceError`` for the divergence guard or a
+failure of the simulation itself (the plant refusing a NaN, a solver that
+cannot factor a diverged state), ``RunCrashed`` for a programming error in a
+system (a Python ``TypeError``, ``IndexError``, ...: a bug, not physics),
+``RunInterrupted`` for Ctrl-C. ``simulate`` writes such a run's log marked
+incomplete.
 """
 
-import json
-import math
-import shutil
 import sys
-import tempfile
 import time
-from pathlib import Path
+import traceback
 
-import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from coopmanip.diagrams.analysis import grasp_violation
+from coopmanip.diagrams.analysis import run_summary
 from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.guard import (
-    DivergenceError,
-    DivergenceGuard,
-    RunInterrupted,
-    check_desired_path,
-    stopped_run,
-    write_incomplete_results,
-)
+from coopmanip.diagrams.errors import DivergenceError, RunCrashed, RunInterrupted, RunStopped, ScenarioError
+from coopmanip.diagrams.guard import DivergenceGuard
 from coopmanip.diagrams.replay import animate_wrench_arrows, draw_paths
-from coopmanip.diagrams.scenario import ScenarioError
-from coopmanip.diagrams.sensors import saturation_report
-from coopmanip.diagrams.station import MakeStation
+from coopmanip.diagrams.results import collect_log, finite_or_null, write_incomplete_results, write_results
+from coopmanip.diagrams.viewer import StartMeshcat
 
 # Simulated time advanced between progress checks.
 _PROGRESS_CHUNK_S = 0.25
+# Exceptions from Python code inside a run that are programming errors, not a
+# diverging physical loop (the simulator's own failures are RuntimeErrors;
+# numpy's on a diverged state are LinAlgError, FloatingPointError).
+_PROGRAMMING_ERRORS = (TypeError, AttributeError, IndexError, KeyError, NameError, AssertionError,
+                       ImportError, NotImplementedError)
 
 
 def run(scenario, *, meshcat=None, record=False, progress=None):
-    """Simulates ``scenario``; returns (log dict, summary dict, built diagram).
+    """Builds and simulates ``scenario``; returns (log, summary, built).
 
     Args:
         meshcat: a Meshcat to draw in, or None.
@@ -51,8 +51,8 @@ def run(scenario, *, meshcat=None, record=False, progress=None):
 
 def make_simulator(scenario, built):
     """(Simulator, guard or None) set up for a run of ``built``: the context
-    prepared for the mode, noise sources seeded, the divergence guard as the
-    monitor. Not yet initialized."""
+    prepared for the controller's start, noise sources seeded, the divergence
+    guard as the monitor. Not yet initialized."""
     simulator = Simulator(built.diagram)
     root = simulator.get_mutable_context()
     if built.prepare_context is not None:
@@ -96,24 +96,13 @@ def run_built(scenario, built, *, meshcat=None, record=False, progress=None):
     except ScenarioError:
         raise
     except (Exception, KeyboardInterrupt) as e:  # noqa: BLE001 - any failure keeps the log so far
-        # The divergence guard, a failure inside the simulation (a singular
-        # matrix in a diverged controller, the plant refusing NaN) or Ctrl-C
-        # stopped the run: raise DivergenceError / RunInterrupted carrying
-        # the log so far.
         raise stopped_run(e, scenario=scenario, built=built, simulator=simulator, guard=guard,
-                          wall_time=time.perf_counter() - wall_start) from None
+                          wall_time=time.perf_counter() - wall_start) from e
     wall = time.perf_counter() - wall_start
     log = collect_log(built, simulator.get_context())
-    summary = summarize(scenario, built, log, wall)
+    summary = run_summary(scenario, built, log, wall)
     summary["complete"] = True
-    if scenario.controller.type == "kawasaki":
-        from coopmanip.diagrams.kawasaki_report import kawasaki_metrics
-
-        summary.update(kawasaki_metrics(log, scenario, built))
-    elif scenario.controller.type == "choi":
-        from coopmanip.diagrams.choi import choi_summary
-
-        choi_summary(scenario, built, log, summary)
+    summary.update(built.controller.metrics(scenario, built, log))
     if record and built.visualizer is not None:
         built.visualizer.StopRecording()
         desired = log.get("object.position_desired")
@@ -124,92 +113,77 @@ def run_built(scenario, built, *, meshcat=None, record=False, progress=None):
     return log, summary, built
 
 
-def collect_log(built, root_context):
-    """{"time": t, name: samples x size} from every logger."""
-    log = {}
-    for name, logger in built.loggers.items():
-        data = logger.FindLog(root_context)
-        if "time" not in log:
-            log["time"] = data.sample_times().copy()
-        log[name] = data.data().T.copy()
-    return log
+def _programming_error(error):
+    """The programming error behind ``error``, or None: Drake re-raises a
+    Python system's exception as it was, so its type tells."""
+    return error if isinstance(error, _PROGRAMMING_ERRORS) else None
 
 
-def summarize(scenario, built, log, wall_time):
-    violations = grasp_violation(log, scenario, built.model.arm_kinematics)
-    r_o = log["object.state_estimated"][:, :3]
-    controller = scenario.controller.type
-    if controller == "kawasaki":
-        controller = f"kawasaki/{scenario.controller.kawasaki.variant}"
-    summary = {
-        "scenario": scenario.name,
-        "controller": controller,
-        "arms": scenario.arm_names(),
-        "duration_s": scenario.duration,
-        "wall_time_s": wall_time,
-        "real_time_factor": scenario.duration / wall_time if wall_time > 0 else math.inf,
-        "max_grasp_violation_m": float(max(d.max() for d, _ in violations.values())),
-        "max_grasp_angle_violation_rad": float(max(a.max() for _, a in violations.values())),
-        "max_grasp_violation_per_arm_m": {k: float(d.max()) for k, (d, _) in violations.items()},
-        "object_final_pose": r_o[-1].tolist(),
-        "object_max_drift_m": float(np.linalg.norm(r_o[:, :2] - r_o[0, :2], axis=1).max()),
-        "final_wrench_measured": {
-            arm: log[f"{arm}.wrench_measured"][-1].tolist() for arm in scenario.arm_names()
-        },
-    }
-    interface = getattr(built, "interface", None)
-    if interface is not None and interface.torque_limits:
-        summary["torque_saturation"] = saturation_report(log, interface)
-    return summary
-
-
-def write_results(out_dir, log, summary, *, html=None, figures=None, files=None,
-                  summary_name="summary.json"):
-    """Writes the results into ``out_dir`` atomically: everything goes into a
-    temporary sibling folder, renamed into place only once complete (the
-    summary last of all). An existing ``out_dir`` is replaced then.
-
-    Args:
-        log: arrays for ``log.npz`` (nothing written if empty).
-        summary: the JSON summary.
-        html: the meshcat replay, or None.
-        figures: {file name: writer(path)}.
-        files: {file name: text}.
-    """
-    out_dir = Path(out_dir).resolve()
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
-    try:
-        tmp.chmod(0o755)
-        if log:
-            np.savez(tmp / "log.npz", **log)
-        if html is not None:
-            (tmp / "recording.html").write_text(html)
-        for name, text in (files or {}).items():
-            (tmp / name).write_text(text)
-        for name, writer in (figures or {}).items():
-            writer(tmp / name)
-        (tmp / summary_name).write_text(json.dumps(summary, indent=2) + "\n")
-        if out_dir.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old-", dir=out_dir.parent))
-            out_dir.rename(old / out_dir.name)
-            tmp.rename(out_dir)
-            shutil.rmtree(old)
+def stopped_run(error, *, scenario, built, simulator, guard, wall_time):
+    """The RunStopped to raise for ``error`` (the guard's stop, any failure
+    inside the simulation, a programming error, or a KeyboardInterrupt),
+    with the log so far and a partial summary."""
+    root = simulator.get_context()
+    t = root.get_time()
+    bug = _programming_error(error)
+    if isinstance(error, KeyboardInterrupt):
+        kind, signal, reason = RunInterrupted, None, "interrupted (SIGINT)"
+    elif bug is not None:
+        kind, signal = RunCrashed, "program"
+        reason = f"a programming error: {type(bug).__name__}: {bug}"
+    else:
+        kind = DivergenceError
+        found = guard.tripped if guard is not None else None
+        if found is not None:
+            t, signal, reason = found
         else:
-            tmp.rename(out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out_dir
+            found = guard.check(root) if guard is not None else None
+            first_line = (str(error).strip().splitlines() or [""])[0]
+            if not isinstance(error, RuntimeError):
+                first_line = f"{type(error).__name__}: {first_line}"
+            if found is not None:
+                signal, reason = found[0], f"{found[1]} ({first_line})"
+            else:
+                signal, reason = "simulator", first_line
+    try:
+        log = collect_log(built, root)
+    except Exception:  # noqa: BLE001 - the run is already lost; keep what can be kept
+        log = {}
+    if signal is None:
+        message = f"run stopped at t = {t:.4f} s: {reason}"
+    elif signal == "simulator":
+        message = f"run stopped at t = {t:.4f} s: the simulator failed: {reason}"
+    elif signal == "program":
+        message = f"run stopped at t = {t:.4f} s by {reason}"
+    else:
+        message = f"run stopped at t = {t:.4f} s: {signal} {reason}"
+    summary = partial_summary(scenario, built, log, wall_time, time=t, signal=signal, reason=reason)
+    if bug is not None:
+        summary["traceback"] = "".join(traceback.format_exception(bug))
+    return kind(message, time=t, signal=signal, log=log, summary=summary, built=built)
 
 
-def preflight(scenario):
-    """Raises ScenarioError if the scenario cannot be built (an arm that
-    cannot take its grasp, a model that does not parse) or its desired path
-    takes an arm out of reach or near a singularity (diagrams/guard.py),
-    before anything starts or is written."""
-    _, model = MakeStation(scenario)
-    check_desired_path(scenario, model)
+def partial_summary(scenario, built, log, wall_time, *, time, signal, reason):
+    """The summary of a stopped run: what could be computed from its log,
+    ``"complete": false`` and the reason; NaN and infinities as null."""
+    summary = {"scenario": scenario.name, "duration_s": scenario.duration}
+    if log.get("time") is not None and len(log["time"]) > 1:
+        for compute in (lambda: run_summary(scenario, built, log, wall_time),
+                        lambda: built.controller.metrics(scenario, built, log)):
+            try:
+                summary.update(compute())
+            except Exception as e:  # noqa: BLE001 - a diverged log may defeat any metric
+                summary.setdefault("metrics_errors", []).append(f"{type(e).__name__}: {e}")
+    if wall_time > 0 and "real_time_factor" in summary:
+        summary["real_time_factor"] = float(time) / wall_time
+    summary.update(
+        complete=False,
+        stopped_at_s=float(time),
+        stop_signal=signal,
+        stop_reason=reason,
+        logged_until_s=float(log["time"][-1]) if log.get("time") is not None and len(log["time"]) else None,
+    )
+    return finite_or_null(summary)
 
 
 def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr):
@@ -220,34 +194,23 @@ def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr):
 
     Returns:
         The summary dict (also written as ``summary.json``).
+
+    Raises:
+        ScenarioError: before anything is simulated or written.
+        RunStopped: after writing the log so far, marked incomplete.
     """
     record = scenario.visualization.record and out_dir is not None
-    preflight(scenario)
     if record and meshcat is None:
-        from coopmanip.diagrams.viewer import StartMeshcat
-
         meshcat = StartMeshcat()
+    built = MakeCooperativeDiagram(scenario, meshcat=meshcat)
     try:
-        log, summary, built = run(scenario, meshcat=meshcat, record=record, progress=progress)
-    except (DivergenceError, RunInterrupted) as stopped:
-        # The log so far, marked incomplete ("complete": false, INCOMPLETE).
+        log, summary, built = run_built(scenario, built, meshcat=meshcat, record=record, progress=progress)
+    except RunStopped as stopped:
         if out_dir is not None:
             write_incomplete_results(out_dir, stopped)
         raise
     if out_dir is not None:
         html = meshcat.StaticHtml() if record else None
-        write_results(out_dir, log, summary, html=html, figures=figures_for(scenario, log))
+        write_results(out_dir, log, summary, html=html,
+                      figures=built.controller.figures(scenario, built, log))
     return summary
-
-
-def figures_for(scenario, log):
-    """{file name: writer(path)} of the figures a run's controller has."""
-    if scenario.controller.type == "kawasaki":
-        from coopmanip.diagrams.kawasaki_report import write_kawasaki_figure
-
-        return {"kawasaki.png": lambda path: write_kawasaki_figure(path, log, scenario)}
-    if scenario.controller.type == "choi":
-        from coopmanip.diagrams.choi import choi_figure
-
-        return {"choi.png": choi_figure(scenario, log)}
-    return {}

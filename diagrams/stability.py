@@ -58,7 +58,7 @@ from pydrake.systems.framework import InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import Linearize
 
 from coopmanip.diagrams.choi import MakeChainModel, MakeLinearizationDiagram, choi_configuration
-from coopmanip.diagrams.scenario import ScenarioError
+from coopmanip.diagrams.errors import ScenarioError
 from coopmanip.systems import closed_chain as cc
 from coopmanip.systems.choi_controller import ChoiGains, closed_loop_matrices, decoupling_residuals, gain_matrices
 
@@ -77,7 +77,7 @@ DEFAULT_SAMPLES = 24
 
 def chains_of(scenario):
     """The chains a scenario's mode uses: ["closed"], ["open"] or both."""
-    mode = scenario.controller.mode
+    mode = scenario.controller.choi.mode
     return {"closed": ["closed"], "open": ["open"], "switch": ["open", "closed"]}[mode]
 
 
@@ -251,7 +251,7 @@ class Analyzer:
         self.scenario = scenario
         self.chain = MakeChainModel(scenario)
         self.context = self.chain.plant.CreateDefaultContext()
-        self.gains = ChoiGains.from_config(scenario.controller)
+        self.gains = ChoiGains.from_config(scenario.controller.choi)
 
     @property
     def layout(self):
@@ -309,8 +309,8 @@ def trajectory_poses(scenario, samples=DEFAULT_SAMPLES):
     """Object poses along the desired path: one revolution of the circle,
     the carry of the mode switch, or the start alone (hold)."""
     r0 = np.asarray(scenario.object.initial_pose, dtype=float)
-    if scenario.controller.mode == "switch":
-        goal = np.asarray(scenario.controller.schedule.goal_pose, dtype=float)
+    if scenario.controller.choi.mode == "switch":
+        goal = np.asarray(scenario.controller.choi.schedule.goal_pose, dtype=float)
         return [r0 + s * (goal - r0) for s in np.linspace(0.0, 1.0, samples)]
     t = scenario.trajectory
     if t.type == "circle" and t.radius > 0:
@@ -366,12 +366,12 @@ def analyze(scenario, *, at="pose", pose=None, samples=DEFAULT_SAMPLES, grid=DEF
         "scenario": scenario.name,
         "at": at,
         "controller": {
-            "decoupling": scenario.controller.decoupling,
-            "mode": scenario.controller.mode,
-            "arm_damping": list(scenario.controller.arm_damping),
-            "arm_stiffness": list(scenario.controller.arm_stiffness),
-            "object_damping": list(scenario.controller.object_damping),
-            "object_stiffness": list(scenario.controller.object_stiffness),
+            "decoupling": scenario.controller.choi.decoupling,
+            "mode": scenario.controller.choi.mode,
+            "arm_damping": list(scenario.controller.choi.arm_damping),
+            "arm_stiffness": list(scenario.controller.choi.arm_stiffness),
+            "object_damping": list(scenario.controller.choi.object_damping),
+            "object_stiffness": list(scenario.controller.choi.object_stiffness),
         },
         "time_step": scenario.plant.time_step,
         "chains": chains,
@@ -565,7 +565,7 @@ def figure_writer(report):
 def write_report(report, out_dir):
     """Writes stability.json and stability.png into ``out_dir`` atomically
     (``diagrams.simulate.write_results``)."""
-    from coopmanip.diagrams.simulate import write_results
+    from coopmanip.diagrams.results import write_results
 
     return write_results(out_dir, {}, _jsonable(report), summary_name="stability.json",
                          figures={"stability.png": figure_writer(report)})
@@ -596,7 +596,7 @@ def simulate_perturbed(scenario, perturbation, *, duration=1.0):
     from coopmanip.diagrams.choi import run_choi
 
     s = copy.deepcopy(scenario)
-    s.controller.mode = "closed"
+    s.controller.choi.mode = "closed"
     s.trajectory.type = "hold"
     s.duration = duration
     s.visualization.record = False
@@ -613,7 +613,7 @@ def simulate_perturbed(scenario, perturbation, *, duration=1.0):
 
 
 def _cmd_stability(args):
-    from coopmanip.diagrams.cli import _scenario_from
+    from coopmanip.diagrams.arguments import scenario_from_args as _scenario_from
 
     if args.scenario is None and args.scenario_file is None:
         args.scenario = "choi_closed"
@@ -638,7 +638,7 @@ def _cmd_stability(args):
 
 def register(subparsers):
     """Adds ``coop stability``."""
-    from coopmanip.diagrams.cli import _add_scenario_options
+    from coopmanip.diagrams.arguments import add_scenario_options as _add_scenario_options
 
     p = subparsers.add_parser(
         "stability", help="stability of Choi's scheme: decoupling, eigenvalues, Lyapunov condition",

@@ -39,7 +39,8 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, PlanarJoint
 from pydrake.systems.framework import DiagramBuilder
 
-from coopmanip.diagrams.scenario import ScenarioError
+from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.systems.arm_regressor import ArmRegressor
 from coopmanip.systems.planar_arm import KinematicsError, PlanarArm, link_lengths_from_plant
 from coopmanip.systems.wrist_sensor import WristWrenchSensor
 
@@ -113,6 +114,21 @@ def MakeArmPlant(arm):
     return plant
 
 
+# Regressors derived by ``arm_regressor``, per model file. An ArmRegressor is
+# immutable after construction, so one instance serves every controller of
+# the same arm model in this process (and a sweep worker's later samples).
+_REGRESSORS = {}
+
+
+def arm_regressor(arm):
+    """The ArmRegressor (K 25) of a scenario arm's own model plant
+    (``MakeArmPlant``), derived once per model file: the base is a
+    translation only, which changes no dynamics."""
+    if arm.model not in _REGRESSORS:
+        _REGRESSORS[arm.model] = ArmRegressor(MakeArmPlant(arm))
+    return _REGRESSORS[arm.model]
+
+
 @dc.dataclass
 class StationModel:
     """What the builder needs to know about the plant it made."""
@@ -170,7 +186,7 @@ def AddPlantWithArmsAndObject(builder, scenario):
         X_WC = X_WO @ X_OC
         pose = np.array([X_WC.translation()[0], X_WC.translation()[2], r_o[2] + arm.grasp.angle])
         try:
-            q0 = kin.inverse(pose, elbow=arm.elbow)
+            q0 = kin.inverse_kinematics(pose, elbow=arm.elbow)
         except KinematicsError as e:
             raise ScenarioError(f"arms[{i}] ({arm.name})", pose.round(4).tolist(), str(e)) from None
         sigma_min = np.linalg.svd(kin.jacobian(q0), compute_uv=False)[-1]

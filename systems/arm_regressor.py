@@ -170,24 +170,6 @@ class ArmRegressor:
         self._default_parameters = self.true_parameters(plant.CreateDefaultContext())
         self._default_parameters.flags.writeable = False
 
-    @staticmethod
-    def from_arm_config(arm_config):
-        """The regressor of the arm of a scenario's ``ArmConfig``.
-
-        Builds ``MakeArmPlant(arm_config)`` (the arm alone, continuous, welded
-        at its base) and derives from it. Derivations are cached per (name,
-        model file, base), so every controller of the same arm shares one.
-        """
-        # Imported here: systems/ must not need diagrams/ to import (the
-        # station builder imports systems/).
-        from coopmanip.diagrams.station import MakeArmPlant
-
-        # The fields MakeArmPlant reads.
-        key = (arm_config.name, arm_config.model, tuple(float(b) for b in arm_config.base))
-        if key not in _DERIVED:
-            _DERIVED[key] = ArmRegressor(MakeArmPlant(arm_config))
-        return _DERIVED[key]
-
     @property
     def plant(self):
         """The plant the regressor was derived from (do not modify it)."""
@@ -288,11 +270,6 @@ class ArmRegressor:
         names += [f"viscous_{name}" for name in self._joint_names]
         names += [f"coulomb_{name}" for name in self._joint_names]
         return names
-
-
-# Regressors derived by ``ArmRegressor.from_arm_config``. An ArmRegressor is
-# immutable after construction, so one instance can serve every controller.
-_DERIVED = {}
 
 
 # --- The derivation ---------------------------------------------------------

@@ -98,7 +98,7 @@ class PlanarArm:
         J_dot = np.array([[-d for d in dz_dot], dx_dot, [0.0] * n])
         return J, J_dot
 
-    def inverse(self, pose, *, elbow="up", min_sin_elbow=0.05):
+    def inverse_kinematics(self, pose, *, elbow="up", min_sin_elbow=0.05):
         """Joint angles placing the wrist sensor frame at ``pose`` (3 joints).
 
         Args:

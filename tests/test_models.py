@@ -90,7 +90,7 @@ def test_closed_form_kinematics_match_drake(arm):
 def test_inverse_kinematics_round_trip(elbow):
     kin = PlanarArm(base=(-0.12, 0.0), lengths=PAPER_LENGTHS["arm_a"])
     pose = np.array([-0.022, 0.12, 0.3])
-    q = kin.inverse(pose, elbow=elbow)
+    q = kin.inverse_kinematics(pose, elbow=elbow)
     np.testing.assert_allclose(kin.forward(q), pose, atol=1e-12)
     elbow_z = kin.joint_positions(q)[1, 1]
     wrist = kin.joint_positions(q)[2]
@@ -105,6 +105,6 @@ def test_inverse_kinematics_refuses_unreachable_and_singular():
 
     kin = PlanarArm(base=(0.0, 0.0), lengths=(0.1, 0.1, 0.05))
     with pytest.raises(KinematicsError, match="out of reach"):
-        kin.inverse([0.5, 0.0, 0.0])
+        kin.inverse_kinematics([0.5, 0.0, 0.0])
     with pytest.raises(KinematicsError, match="singularity"):
-        kin.inverse([0.24999, 0.0, 0.0])
+        kin.inverse_kinematics([0.24999, 0.0, 0.0])
