@@ -431,8 +431,8 @@ def run_choi(scenario, *, initial_pose=None, **kwargs):
             configuration stays the scenario's. This is the perturbed start
             of ``diagrams.stability.simulate_perturbed``.
     """
-    from coopmanip.diagrams.build import MakeCooperativeDiagram  # noqa: PLC0415 - to be moved (helper B)
-    from coopmanip.diagrams.simulate import run_built  # noqa: PLC0415
+    from coopmanip.diagrams.build import MakeCooperativeDiagram
+    from coopmanip.diagrams.simulate import run_built
 
     built = MakeCooperativeDiagram(scenario, meshcat=kwargs.pop("meshcat", None))
     if initial_pose is not None:

@@ -27,7 +27,8 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from coopmanip.diagrams.errors import ScenarioError
-from coopmanip.diagrams.validation import EVERY_ARM, TRAJECTORY_TYPES, validate as _validate
+from coopmanip.diagrams.validation import EVERY_ARM
+from coopmanip.diagrams.validation import validate as _validate
 
 SCENARIO_DIR = Path(str(resources.files("coopmanip.diagrams.scenarios")))
 DEFAULT_SCENARIO = "kawasaki_experiment"

@@ -95,7 +95,7 @@ def run_built(scenario, built, *, meshcat=None, record=False, progress=None):
             raise RuntimeError("divergence guard")
     except ScenarioError:
         raise
-    except (Exception, KeyboardInterrupt) as e:  # noqa: BLE001 - any failure keeps the log so far
+    except (Exception, KeyboardInterrupt) as e:  # any failure keeps the log so far
         raise stopped_run(e, scenario=scenario, built=built, simulator=simulator, guard=guard,
                           wall_time=time.perf_counter() - wall_start) from e
     wall = time.perf_counter() - wall_start

@@ -1,0 +1,140 @@
+"""The bench's targets and tables, from a bench.json dict."""
+
+import math
+import os
+import platform
+from importlib.metadata import PackageNotFoundError, version
+
+import numpy as np
+
+# The targets of the performance issue: (key, what, how it is compared, bound).
+TARGETS = (
+    ("kawasaki_ratio", "adaptive pipeline / plant alone", "<=", 2.0),
+    ("choi_ratio", "Choi (closed chain) / plant alone", "<=", 1.5),
+    ("analytic_configurations_per_s", "analytic stability check, configurations/s", ">=", 1000.0),
+    ("linearize_ms_per_configuration", "Linearize stability check, ms/configuration", "<=", 100.0),
+    ("kawasaki_real_time_factor", "kawasaki_experiment (15 s) real-time factor", ">=", 3.0),
+)
+
+
+def evaluate_targets(result):
+    runs, stability = result["runs"], result["stability"]
+    values = {
+        "kawasaki_ratio": runs["kawasaki"].get("ratio_to_plant"),
+        "choi_ratio": runs["choi"].get("ratio_to_plant"),
+        "analytic_configurations_per_s": stability.get("analytic_configurations_per_s"),
+        "linearize_ms_per_configuration": stability.get("linearize_ms_per_configuration"),
+        "kawasaki_real_time_factor": runs["kawasaki"].get("real_time_factor"),
+    }
+    targets = []
+    for key, what, relation, bound in TARGETS:
+        value = values[key]
+        met = None if value is None else (value <= bound if relation == "<=" else value >= bound)
+        targets.append({"key": key, "what": what, "target": f"{relation} {bound:g}", "value": value,
+                        "met": met})
+    return targets
+
+
+def machine():
+    try:
+        drake = version("drake")
+    except PackageNotFoundError:
+        drake = "?"
+    return {
+        "cores": len(os.sched_getaffinity(0)),
+        "load_average_start": os.getloadavg(),
+        "python": platform.python_version(),
+        "drake": drake,
+        "numpy": np.__version__,
+        "platform": platform.platform(),
+    }
+
+
+
+def _table(header, rows, align=None):
+    """A Markdown table; ``align`` one of "l", "r" per column (default: the
+    first left, the others right)."""
+    align = align or "l" + "r" * (len(header) - 1)
+    rule = ["---" if a == "l" else "---:" for a in align]
+    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(rule) + " |"]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return lines
+
+
+def format_report(result):
+    """The tables ``coop bench`` prints (Markdown)."""
+    m = result["machine"]
+    end_load = m.get("load_average_end", [math.nan])[0]
+    lines = [(f"machine: {m['cores']} cores, Python {m['python']}, drake {m['drake']}, numpy {m['numpy']}; "
+              f"load average {m['load_average_start'][0]:.2f} at start, {end_load:.2f} at the end")]
+    runs = result["runs"]
+    some = next(r for r in runs.values() if r.get("available"))
+    lines += ["", (f"## kawasaki_experiment, {some['arms']} arms, {1e3 / some['control_rate_hz']:g} ms, "
+                   f"{some['simulated_s']:g} s simulated (median of {len(some['wall_s_runs'])})"), ""]
+    rows = []
+    for row in runs.values():
+        if not row.get("available"):
+            rows.append([row["label"], f"not available: {row['reason']}", "", "", "", "", ""])
+            continue
+        rows.append([row["label"], f"{row['wall_s']:.2f}", f"{row['real_time_factor']:.2f}",
+                     f"{row['us_per_tick']:.0f}", f"{row['ratio_to_plant']:.2f}", f"{row['cpu_s']:.2f}",
+                     f"{row['cpu_ratio_to_plant']:.2f}"])
+    lines += _table(["run", "wall (s)", "real-time factor", "µs per tick", "× plant alone", "CPU (s)",
+                     "× plant, CPU"], rows)
+    lines += ["", "## Per-tick cost of every Python system (profiled µs per tick; callbacks per tick)", ""]
+    for row in runs.values():
+        if "profile" not in row:
+            continue
+        p = row["profile"]
+        lines += [f"{row['label']}: profiled total {p['total_us_per_tick']:.0f} µs per tick", ""]
+        calls = p["callbacks_per_tick"]
+        lines += _table(["system", "µs per tick", "callbacks per tick"], [
+            [name, f"{us:.1f}", f"{calls[name]:.0f}" if name in calls else ""]
+            for name, us in p["us_per_tick"].items()
+        ])
+        lines.append("")
+    functions = result.get("kawasaki_functions") or []
+    if functions:
+        lines += ["Kawasaki adaptive, top functions by own time (cProfile, µs per tick):", ""]
+        lines += _table(["function", "calls per tick", "own µs", "cumulative µs"], [
+            [f"`{r['function']}`", f"{r['calls_per_tick']:.1f}", f"{r['own_us_per_tick']:.1f}",
+             f"{r['cumulative_us_per_tick']:.1f}"]
+            for r in functions
+        ])
+        lines.append("")
+    options = result["options"]
+    for axis, title, unit in (("arms", "number of arms", "arms"), ("rate", "control rate", "Hz")):
+        table = result["scaling"][axis]
+        if not table:
+            continue
+        lines += [(f"## Scaling with the {title} ({options['scaling_duration']:g} s simulated, "
+                   f"median of {options['scaling_repeats']})"), ""]
+        lines += _table(
+            [unit, "plant µs/tick", "plant real-time factor", "adaptive µs/tick", "adaptive real-time factor",
+             "× plant", "× plant, CPU"],
+            [[r[axis], f"{r['plant_us_per_tick']:.0f}", f"{r['plant_real_time_factor']:.2f}",
+              f"{r['kawasaki_us_per_tick']:.0f}", f"{r['kawasaki_real_time_factor']:.2f}",
+              f"{r['ratio']:.2f}", f"{r['cpu_ratio']:.2f}"] for r in table],
+            align="r" * 7,
+        )
+        lines.append("")
+    s = result["stability"]
+    lines += ["## Stability analysis throughput", ""]
+    if s.get("available"):
+        lines.append(f"- analytic check: {s['analytic_configurations_per_s']:.0f} configurations/s "
+                     f"({s['analytic_configurations']} grid poses, {s['analytic_reachable']} reachable, "
+                     f"in {s['analytic_s']:.2f} s)")
+        lines.append(f"- Drake check: {s['linearize_ms_per_configuration']:.0f} ms per configuration "
+                     f"(median of {s['linearize_configurations']}; of which the Linearize call "
+                     f"{s['linearize_call_ms']:.0f} ms)")
+    else:
+        lines.append(f"not available: {s['reason']}")
+    lines += ["", "## Targets", ""]
+    lines += _table(["target", "bound", "measured", "met"], [
+        [t["what"], t["target"], "n/a" if t["value"] is None else f"{t['value']:.4g}",
+         "n/a" if t["met"] is None else ("yes" if t["met"] else "NO")]
+        for t in result["targets"]
+    ], align="lrrl")
+    return "\n".join(lines)
+
+
