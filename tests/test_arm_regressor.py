@@ -8,8 +8,8 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import MultibodyForces, SpatialInertia
 
 from coopmanip.diagrams.scenario import Scenario
-from coopmanip.diagrams.station import MakeArmPlant
-from coopmanip.systems.arm_regressor import ArmRegressor, joint_torques, task_space_references, task_space_regressor
+from coopmanip.diagrams.station import MakeArmPlant, arm_regressor
+from coopmanip.systems.arm_regressor import joint_torques, task_space_references, task_space_regressor
 from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
 
 NUM_STATES = 25
@@ -26,7 +26,7 @@ class Arm:
 
     def __init__(self, config):
         self.config = config
-        self.regressor = ArmRegressor.from_arm_config(config)
+        self.regressor = arm_regressor(config)
         self.sigma = self.regressor.true_parameters()
         # Built again, not taken from the regressor: the reference dynamics
         # are Drake's double-valued plant of the model file.

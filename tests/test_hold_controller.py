@@ -3,8 +3,7 @@
 import numpy as np
 
 from coopmanip.diagrams.scenario import Scenario
-from coopmanip.diagrams.station import MakeArmPlant
-from coopmanip.systems.arm_regressor import ArmRegressor
+from coopmanip.diagrams.station import MakeArmPlant, arm_regressor
 from coopmanip.systems.hold_controller import HoldController
 from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
 
@@ -15,7 +14,7 @@ def test_contract_and_output():
     kin = PlanarArm(*link_lengths_from_plant(plant, plant.GetModelInstanceByName(arm.name)))
     q0 = np.array([2.0, -1.7, -0.4])
     F_d = np.array([0.3, 0.25, 0.01])
-    controller = HoldController(regressor=ArmRegressor.from_arm_config(arm), kinematics=kin,
+    controller = HoldController(regressor=arm_regressor(arm), kinematics=kin,
                                 wrench_desired=F_d, q0=q0,
                                 stiffness=5.0, damping=0.5)
     assert controller.GetInputPort("estimated_state").size() == 6

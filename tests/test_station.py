@@ -44,7 +44,7 @@ def _hold(text="", duration=2.0):
 def test_hold_keeps_still_and_forces_carry_the_weight(mass_text):
     scenario, log, summary = _hold(mass_text)
     assert summary["max_grasp_violation_m"] < 10e-6
-    assert summary["object_max_drift_m"] < 0.1e-3
+    assert summary["object_max_distance_from_start_m"] < 0.1e-3
     vertical = sum(log[f"{arm}.wrench_measured"][-1, 1] for arm in scenario.arm_names())
     weight = scenario.object.mass * G
     assert vertical == pytest.approx(weight, rel=0.01)
@@ -52,7 +52,7 @@ def test_hold_keeps_still_and_forces_carry_the_weight(mass_text):
 
 def test_hold_squeeze_shows_in_the_wrist_readings():
     f = 2.0
-    scenario, log, summary = _hold(f"{{controller: {{internal_force: [{f}, 0, 0, {-f}, 0, 0]}}}}")
+    scenario, log, summary = _hold(f"{{controller: {{internal_force: {{arm_a: [{f}, 0, 0], arm_b: [{-f}, 0, 0]}}}}}}")
     F_a = log["arm_a.wrench_measured"][-1]
     F_b = log["arm_b.wrench_measured"][-1]
     # Along the grasp axis (x): arm A pushes +f, arm B -f; their difference is 2f.
@@ -75,6 +75,6 @@ def test_three_arms_hold():
     assert len(scenario.arms) == 3
     log, summary, _ = run(scenario)
     assert summary["max_grasp_violation_m"] < 10e-6
-    assert summary["object_max_drift_m"] < 0.1e-3
+    assert summary["object_max_distance_from_start_m"] < 0.1e-3
     vertical = sum(log[f"{arm}.wrench_measured"][-1, 1] for arm in scenario.arm_names())
     assert vertical == pytest.approx(scenario.object.mass * G, rel=0.01)
