@@ -17,8 +17,8 @@ parameters:
     distribution: uniform
     low: 0.02
     high: 0.2
-metrics: [object_max_drift_m, max_grasp_violation_m]
+metrics: [object_max_distance_from_start_m, max_grasp_violation_m]
 success:
   # The block moves less than 10 um from its start.
-  - metric: object_max_drift_m
+  - metric: object_max_distance_from_start_m
     max: 1.0e-5

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.scenario import load_scenario
+from coopmanip.diagrams.scenario import load_scenario, per_arm
 from coopmanip.diagrams.simulate import simulate
 from coopmanip.diagrams.sweep import (
     TIMING_COLUMNS,
@@ -73,7 +73,7 @@ def test_seeds_and_values_follow_the_documented_rule(tmp_path):
 seed: 11
 samples: 3
 parameters:
-  - {field: controller.hold_damping, distribution: grid, values: [0.1, 0.2]}
+  - {field: controller.hold.arm_damping, distribution: grid, values: [0.1, 0.2]}
   - {field: object.mass, distribution: uniform, low: 0.02, high: 0.2}
   - {field: controller.kawasaki.variant, distribution: choice, values: [adaptive, known], weights: [1, 3]}
   - {field: object.inertia, distribution: normal, mean: 1e-5, std: 1e-6}
@@ -85,7 +85,7 @@ parameters:
         assert seed == expected_seed
         rng = np.random.default_rng(seed)
         assert values == {
-            "controller.hold_damping": [0.1, 0.2][i // 3],
+            "controller.hold.arm_damping": [0.1, 0.2][i // 3],
             "object.mass": rng.uniform(0.02, 0.2),
             "controller.kawasaki.variant": ["adaptive", "known"][rng.choice(2, p=[0.25, 0.75])],
             "object.inertia": rng.normal(1e-5, 1e-6),
@@ -144,6 +144,26 @@ parameters:
         # Everything else is the base scenario's (the study's scenario_text on the default scenario).
         assert scenario.arms[0] == load_scenario(text=SHORT).arms[0]
         assert scenario.duration == 0.2 and scenario.controller.type == "hold"
+
+
+def test_a_per_arm_map_entry_starts_from_the_all_entry(tmp_path):
+    study = write_study(tmp_path / "s.yaml", """
+scenario_text: "{sensors: {wrench_bias: {all: [0.1, 0.2, 0.0]}}}"
+parameters:
+  - {field: "sensors.wrench_bias.arm_b[1]", distribution: grid, values: [0.5, 0.7]}
+""")
+    tasks = make_tasks(study)
+    for task, value in zip(tasks, [0.5, 0.7]):
+        scenario = load_scenario(text=task.scenario_text)
+        bias = per_arm(scenario.sensors.wrench_bias, scenario.arm_names())
+        # arm_b's bias is the "all" entry with one component sampled; arm_a keeps "all".
+        assert bias["arm_b"].tolist() == [0.1, value, 0.0]
+        assert bias["arm_a"].tolist() == [0.1, 0.2, 0.0]
+    # Without an "all" entry there is nothing to start from: the study names the field.
+    with pytest.raises(StudyError) as e:
+        make_tasks(write_study(tmp_path / "s.yaml", (
+            "parameters: [{field: 'sensors.wrench_bias.arm_b[1]', distribution: uniform, low: 0, high: 1}]")))
+    assert e.value.field == "parameters.field" and "no field 'arm_b'" in str(e.value)
 
 
 def test_a_scenario_seed_field_receives_the_sample_seed(tmp_path):
@@ -214,21 +234,21 @@ def test_table_matches_direct_simulate_calls_and_reruns_reproduce_it(tmp_path, s
         assert seed == int(np.random.SeedSequence(1, spawn_key=(i,)).generate_state(1, dtype=np.uint32)[0])
         damping = [0.2, 1.0][i // 4]
         mass = np.random.default_rng(seed).uniform(0.02, 0.2)
-        assert float(row["controller.hold_damping"]) == damping
+        assert float(row["controller.hold.arm_damping"]) == damping
         assert float(row["object.mass"]) == mass
         scenario = load_scenario(text=SHORT[:-1] + f", object: {{mass: {mass!r}}}, "
-                                      f"controller: {{type: hold, hold_damping: {damping!r}}}}}")
+                                      f"controller: {{type: hold, hold: {{arm_damping: {damping!r}}}}}}}")
         direct = simulate(scenario, progress=None)
         assert row["status"] == "ok" and row["error"] == ""
-        for key in ("max_grasp_violation_m", "object_max_drift_m", "object_final_pose[1]",
+        for key in ("max_grasp_violation_m", "object_max_distance_from_start_m", "object_final_pose[1]",
                     "final_wrench_measured.arm_a[1]"):
             assert float(row[key]) == pytest.approx(_dig(direct, key), rel=1e-9, abs=1e-15), key
         # The weight is carried: 9.81 m/s^2 times the sampled mass, shared by the two arms.
         weight = float(row["final_wrench_measured.arm_a[1]"]) + float(row["final_wrench_measured.arm_b[1]"])
         assert weight == pytest.approx(9.81 * mass, rel=1e-3)
-        assert row["success"] == str(float(row["object_max_drift_m"]) <= 1e-5)
+        assert row["success"] == str(float(row["object_max_distance_from_start_m"]) <= 1e-5)
     figures = sorted(p.name for p in (tmp_path / "a" / "figures").iterdir())
-    assert figures == ["controller.hold_damping.png", "object.mass.png"]
+    assert figures == ["controller.hold.arm_damping.png", "object.mass.png"]
     assert all((tmp_path / "a" / "figures" / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for f in figures)
     # A rerun into a fresh folder reproduces every column but the timings.
     run_study(study, tmp_path / "b", scheduler=scheduler, progress=None)
@@ -249,9 +269,9 @@ def _dig(summary, key):
 
 def fake_stability(scenario):
     """An analysis kind for the tests: numbers from the scenario alone."""
-    if scenario.controller.hold_damping > 0.8:
+    if scenario.controller.hold.arm_damping > 0.8:
         raise RuntimeError("no analysis above 0.8")
-    return {"max_real_part": -scenario.controller.hold_damping, "certified": scenario.object.mass < 0.1,
+    return {"max_real_part": -scenario.controller.hold.arm_damping, "certified": scenario.object.mass < 0.1,
             "eigenvalues": np.array([-1.0 + 2.0j, -1.0 - 2.0j])}
 
 
@@ -262,7 +282,7 @@ scenario_text: "{SHORT}"
 seed: 3
 samples: 3
 parameters:
-  - {{field: controller.hold_damping, distribution: grid, values: [0.5, -1.0, 0.9]}}
+  - {{field: controller.hold.arm_damping, distribution: grid, values: [0.5, -1.0, 0.9]}}
   - {{field: object.mass, distribution: uniform, low: 0.05, high: 0.15}}
 metrics: [max_real_part]
 success: [{{metric: certified, min: 1}}]
@@ -271,11 +291,11 @@ success: [{{metric: certified, min: 1}}]
     rows = read_table(tmp_path / "out" / "results.csv")
     assert len(rows) == summary["samples"] == 9
     for row in rows:
-        damping, mass = float(row["controller.hold_damping"]), float(row["object.mass"])
+        damping, mass = float(row["controller.hold.arm_damping"]), float(row["object.mass"])
         if damping < 0:  # the scenario's validation applies to every sample
             assert row["status"] == "failed"
-            assert row["error"] == ("ScenarioError: scenario field 'controller.hold_damping' = -1.0: "
-                                    "must be >= 0")
+            assert row["error"] == ("ScenarioError: scenario field 'controller.hold.arm_damping' = -1.0: "
+                                    "must be a finite number >= 0")
         elif damping > 0.8:
             assert row["status"] == "failed" and row["error"] == "RuntimeError: no analysis above 0.8"
         else:
@@ -376,9 +396,9 @@ def test_shipped_studies_load():
     choi = load_study(STUDIES / "choi_gains.yaml")
     assert choi.kind == "coopmanip.diagrams.stability:analyze" and num_samples(choi) == 100
     values = [sample_values(choi, i)[1] for i in range(100)]
-    stiffness = sorted({v["controller.object_stiffness[0]"] for v in values})
+    stiffness = sorted({v["controller.choi.object_stiffness[0]"] for v in values})
     assert stiffness == pytest.approx(np.linspace(-250, 2000, 10))
     assert 0.0 in stiffness  # the stability boundary is on the grid
-    damping = sorted({v["controller.object_damping[0]"] for v in values})
+    damping = sorted({v["controller.choi.object_damping[0]"] for v in values})
     assert damping == pytest.approx(np.geomspace(1, 1000, 10))
     assert len({tuple(v.values()) for v in values}) == 100
