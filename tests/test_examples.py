@@ -1,0 +1,139 @@
+"""The examples run and say something physical: the diagram scripts of
+examples/ as subprocesses (briefly, in a temporary folder), and the tutorial
+notebook top to bottom in a python3 kernel.
+
+The Kawasaki script wires K 13-29 by hand and the notebook runs the same
+experiment through the registry; both print the first revolution's RMS
+position error, which must agree: the hand-wired diagram is the library's.
+"""
+
+import json
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+from nbclient import NotebookClient
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+# Wall time allowed to one script or one notebook cell: generous, the
+# machine is shared (the longest, 3 s of Kawasaki, takes ~15 s loaded).
+TIMEOUT_S = 300
+NUMBER = r"([-+0-9.eE]+|nan|inf)"
+
+
+def run_script(name, tmp_path, *args):
+    """The stdout of ``examples/{name}`` run with ``args`` in ``tmp_path``."""
+    done = subprocess.run([sys.executable, str(EXAMPLES / name), *args], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=TIMEOUT_S)
+    assert done.returncode == 0, f"{name} failed:\n{done.stdout}\n{done.stderr}"
+    return done.stdout
+
+
+def number(pattern, text):
+    """The float that follows ``pattern`` in ``text``."""
+    match = re.search(pattern + r"\s*" + NUMBER, text)
+    assert match, f"no {pattern!r} in:\n{text}"
+    return float(match.group(1))
+
+
+@pytest.fixture(scope="module")
+def kawasaki_output(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("kawasaki")
+    # One revolution of the circle (3 s), the shortest run with a per-revolution error.
+    return run_script("kawasaki_by_hand.py", tmp, "--duration", "3", "--out", str(tmp / "out")), tmp / "out"
+
+
+@pytest.fixture(scope="module")
+def notebook(tmp_path_factory):
+    """The tutorial executed in a python3 kernel, in a temporary folder."""
+    tmp = tmp_path_factory.mktemp("tutorial")
+    nb = nbformat.read(EXAMPLES / "tutorial.ipynb", as_version=4)
+    # Raises CellExecutionError (with the cell and traceback) on any error.
+    NotebookClient(nb, timeout=TIMEOUT_S, kernel_name="python3", resources={"metadata": {"path": str(tmp)}}).execute()
+    return nb, tmp
+
+
+def notebook_text(nb):
+    """Every stream and text/plain output of the executed notebook, joined."""
+    parts = []
+    for cell in nb.cells:
+        for output in cell.get("outputs", []):
+            if output.get("output_type") == "stream":
+                parts.append(output["text"])
+            elif "data" in output:
+                parts.append(output["data"].get("text/plain", ""))
+    return "\n".join(parts)
+
+
+def test_kawasaki_by_hand_tracks_the_circle_and_holds_the_grasp(kawasaki_output):
+    text, out = kawasaki_output
+    rms = number(r"rms position error per revolution \(mm\):", text)
+    mass = number(r"mass estimate \(kg\):", text)
+    violation = number(r"max grasp violation \(m\):", text)
+    # Measured 1.03 mm on a 30 mm circle with every estimate starting at zero;
+    # a wrong sign or a missing connection leaves the circle by tens of mm
+    # or trips the simulation.
+    assert math.isfinite(rms) and 0.1 < rms < 2.0
+    # m^ rises from 0 towards the true 0.05 kg as gravity excites it (0.0295
+    # after 3 s); K §3 promises no convergence to the true value, only that it
+    # stays bounded (Theorem 1).
+    assert 0.01 < mass < 0.1
+    # The weld constraints hold the wrists on the block to micrometres (1.6e-6 m).
+    assert violation < 1e-4
+    assert "meshcat" in (out / "recording.html").read_text().lower()
+
+
+def test_choi_by_hand_carries_the_block_and_is_stable_at_the_start(tmp_path):
+    text = run_script("choi_by_hand.py", tmp_path, "--duration", "1", "--out", str(tmp_path / "out"))
+    assert "stability at the start pose: asymptotically_stable" in text
+    assert number(r"max real part", text) < 0
+    final = number(r"final object position error \(mm\):", text)
+    # Measured FINAL_CHOI mm after 1 s on the circle (the desired path moves
+    # without an x_d'' feedforward, C 8-9 being for a fixed configuration).
+    assert math.isfinite(final) and final < 2.0
+    assert number(r"max grasp violation \(m\):", text) < 1e-4
+    assert (tmp_path / "out" / "recording.html").stat().st_size > 10_000
+
+
+def test_custom_controller_runs_through_the_registry_and_simulate(tmp_path):
+    out = tmp_path / "out"
+    text = run_script("custom_controller.py", tmp_path, "--duration", "2", "--out", str(out))
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["controller"] == "joint_pd/kp=20/kd=1"
+    assert summary["complete"] is True
+    # Exact gravity compensation plus the weight share: the block stays put
+    # (measured 6.9e-7 m drift, 6.9e-7 m grasp violation).
+    assert summary["max_grasp_violation_m"] < 1e-5
+    assert summary["object_max_distance_from_start_m"] < 1e-4
+    assert number(r"max grasp violation \(m\):", text) == pytest.approx(summary["max_grasp_violation_m"], rel=1e-3)
+    # Holding 2 x 3 joints with the arms' and the block's weight needs some torque.
+    assert 0.05 < summary["max_joint_torque_Nm"] < 5.0
+    assert (out / "recording.html").exists() and (out / "log.npz").exists()
+
+
+def test_tutorial_matches_its_generator(tmp_path):
+    run_script("make_tutorial.py", tmp_path, "--out", str(tmp_path / "tutorial.ipynb"))
+    written = nbformat.read(tmp_path / "tutorial.ipynb", as_version=4)
+    committed = nbformat.read(EXAMPLES / "tutorial.ipynb", as_version=4)
+    assert [(c.cell_type, c.source) for c in written.cells] == [(c.cell_type, c.source) for c in committed.cells], (
+        "examples/tutorial.ipynb is stale: run examples/make_tutorial.py")
+
+
+def test_tutorial_runs_and_agrees_with_the_script(notebook, kawasaki_output):
+    nb, tmp = notebook
+    text = notebook_text(nb)
+    rms = number(r"RMS position error, first revolution:", text)
+    # The registry's diagram and the hand-wired one are the same systems
+    # with the same gains: the same number to the printed digits.
+    assert rms == pytest.approx(number(r"rms position error per revolution \(mm\):", kawasaki_output[0]), abs=1e-4)
+    assert number(r"max grasp violation:", text) < 1e-4
+    assert "verdict: asymptotically_stable" in text
+    # The Choi run of the notebook: the block carried with the grasp intact.
+    assert number(r"final object error:", text) < 2.0
+    figures = sum("image/png" in o.get("data", {}) for c in nb.cells for o in c.get("outputs", []))
+    assert figures == 2
+    assert "meshcat" in (tmp / "out" / "kawasaki_replay.html").read_text().lower()
