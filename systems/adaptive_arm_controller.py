@@ -27,9 +27,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 
 class ArmReference(NamedTuple):
-    """The results here are built several times a control tick: NamedTuples,
-    immutable like the frozen dataclasses elsewhere, at a fraction of their
-    construction cost."""
+    """The task-space reference motion of one arm (K 23)."""
 
     rd_r: np.ndarray  # r'_ir (K 23)
     rdd_r: np.ndarray  # r''_ir
@@ -55,9 +53,9 @@ def arm_reference(r_o, rd_o, r_d, rd_d, rdd_d, p_oc_object, *, rho, force_term=N
         force_term: Omega dF + Psi eta (None for the force-sensorless variant).
         force_term_rate: its time derivative, Omega dF' + Psi dF.
     """
-    # Component by component on Python floats: this runs several times a
-    # control tick, where a dozen numpy calls on 3-vectors cost several times
-    # as much.
+    # Component by component on Python floats: it runs on the control tick,
+    # where numpy's per-call cost on 3-vectors dominates (benchmarks/README.md;
+    # its numpy twin is in tests/test_fast_paths.py).
     r_o, rd_o, r_d, rd_d, rdd_d = _floats(r_o), _floats(rd_o), _floats(r_d), _floats(rd_d), _floats(rdd_d)
     c, s = math.cos(r_o[2]), math.sin(r_o[2])
     p_x = c * p_oc_object[0] - s * p_oc_object[1]  # p_oci = R(theta_o) p_oci^O
@@ -75,32 +73,48 @@ def arm_reference(r_o, rd_o, r_d, rd_d, rdd_d, p_oc_object, *, rho, force_term=N
     return ArmReference(rd_r=rd_r, rdd_r=rdd_r)
 
 
-def inverse(A):
-    """A^-1 of a square matrix; a 3 x 3 one (the Jacobian of every planar arm)
-    in closed form, from its cofactors.
+# Below this reciprocal condition number (Frobenius) the inverse keeps
+# fewer than about four correct digits (relative error ~ cond * eps); for a
+# Jacobian it means the arm is at a singularity, which K A1 excludes.
+MIN_RECIPROCAL_CONDITION = 1e-12
 
-    Inside a running simulation ``np.linalg.inv`` costs about 10 us for a
-    3 x 3 matrix, nearly all of it in its Python-level checks; the closed
-    form costs about 1.5 us.
+
+def inverse_3x3(A):
+    """A^-1 of a 3 x 3 matrix (the Jacobian of a planar arm), in closed form
+    from its cofactors, A^-1 = adj(A) / det(A).
 
     Raises:
-        numpy.linalg.LinAlgError: A is singular.
+        ValueError: A is not 3 x 3.
+        numpy.linalg.LinAlgError: A is singular to working precision: its
+            reciprocal condition number 1 / (|A|_F |A^-1|_F) =
+            |det A| / (|A|_F |adj A|_F) is below MIN_RECIPROCAL_CONDITION,
+            or an entry is not finite.
     """
-    if A.shape != (3, 3):
-        return np.linalg.inv(A)
-    (a, b, c), (d, e, f), (g, h, i) = A.tolist()
-    cof_a, cof_b, cof_c = e * i - f * h, f * g - d * i, d * h - e * g
-    det = a * cof_a + b * cof_b + c * cof_c
-    if det == 0.0:
-        raise np.linalg.LinAlgError("singular matrix")
-    return np.array([
-        [cof_a, c * h - b * i, b * f - c * e],
-        [cof_b, a * i - c * g, c * d - a * f],
-        [cof_c, b * g - a * h, a * e - b * d],
-    ]) / det
+    if np.shape(A) != (3, 3):
+        raise ValueError(f"inverse_3x3 needs a 3 x 3 matrix, not shape {np.shape(A)}")
+    (a, b, c), (d, e, f), (g, h, i) = A.tolist() if isinstance(A, np.ndarray) else A
+    A00, A01, A02 = e * i - f * h, c * h - b * i, b * f - c * e
+    A10, A11, A12 = f * g - d * i, a * i - c * g, c * d - a * f
+    A20, A21, A22 = d * h - e * g, b * g - a * h, a * e - b * d
+    det = a * A00 + b * A10 + c * A20
+    norm2 = a * a + b * b + c * c + d * d + e * e + f * f + g * g + h * h + i * i
+    adj_norm2 = (A00 * A00 + A01 * A01 + A02 * A02 + A10 * A10 + A11 * A11 + A12 * A12
+                 + A20 * A20 + A21 * A21 + A22 * A22)
+    if not math.isfinite(det):
+        raise np.linalg.LinAlgError(f"3 x 3 matrix with entries that are not finite: {np.asarray(A)}")
+    # Squared, to stay in float multiplications.
+    if det == 0.0 or det * det < MIN_RECIPROCAL_CONDITION**2 * norm2 * adj_norm2:
+        rcond = abs(det) / math.sqrt(norm2 * adj_norm2) if det != 0.0 else 0.0
+        raise np.linalg.LinAlgError(
+            f"3 x 3 matrix singular to working precision: reciprocal condition number "
+            f"{rcond:.3g} < {MIN_RECIPROCAL_CONDITION:g} (det {det:.3g}, |A|_F {math.sqrt(norm2):.3g})"
+        )
+    return np.array([[A00, A01, A02], [A10, A11, A12], [A20, A21, A22]]) / det
 
 
 class ArmControlTerms(NamedTuple):
+    """What the outputs and the update of one tick share (the cache entry)."""
+
     s: np.ndarray  # s_i (K 26)
     dF: np.ndarray  # F_i^d - F_i
     dF_rate: np.ndarray  # filtered dF_i'
@@ -109,6 +123,8 @@ class ArmControlTerms(NamedTuple):
 
 
 class AdaptiveLaw(NamedTuple):
+    """K 26-29 of one arm at one instant."""
+
     s: np.ndarray  # s_i = r'_i - r'_ir (K 26)
     tau: np.ndarray  # tau_i = J^T u_i (K 26, K 29)
     adaptation_rate: np.ndarray  # -Gamma_i Y_i^T s_i (K 28)
@@ -131,7 +147,7 @@ def adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma
     """
     J, J_dot = kinematics.jacobian_and_derivative(q, v)
     # One inverse serves the three solves; J is square and invertible (K A1).
-    J_inv = inverse(J)
+    J_inv = inverse_3x3(J)
     s = J @ v - reference.rd_r
     qd_r = J_inv @ reference.rd_r
     qdd_r = J_inv @ (reference.rdd_r - J_dot @ qd_r)
@@ -142,7 +158,13 @@ def adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma
 
 @dc.dataclass(frozen=True)
 class AdaptiveArmGains:
-    """Gains of one arm (K 23, 26, 28); diagonals as vectors."""
+    """Gains of one arm (K 23, 26, 28); diagonals as vectors (x, z, theta).
+
+    Raises:
+        ValueError: a diagonal is not 3 finite numbers, K_i, rho or the
+            filter time constant is not positive, Omega_i or Psi_i has a
+            negative entry, or Gamma is not finite.
+    """
 
     K: np.ndarray  # K_i
     rho: float
@@ -150,6 +172,29 @@ class AdaptiveArmGains:
     Psi: np.ndarray  # Psi_i
     Gamma: float  # every diagonal element of Gamma_i
     filter_time_constant: float
+
+    def __post_init__(self):
+        for name, positive in (("K", True), ("Omega", False), ("Psi", False)):
+            value = np.array(getattr(self, name), dtype=float)
+            if value.shape != (3,) or not np.all(np.isfinite(value)):
+                raise ValueError(
+                    f"AdaptiveArmGains.{name} must be 3 finite numbers, not {getattr(self, name)!r}")
+            if np.any(value <= 0.0) if positive else np.any(value < 0.0):
+                raise ValueError(
+                    f"AdaptiveArmGains.{name} must be {'positive' if positive else '>= 0'}: {value}")
+            value.flags.writeable = False
+            object.__setattr__(self, name, value)
+        for name in ("rho", "filter_time_constant"):
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"AdaptiveArmGains.{name} must be finite and positive, not {value}")
+            object.__setattr__(self, name, value)
+        # Gamma's sign is left free: scenario validation requires it positive,
+        # and the negative case of the Theorem 1 test runs the law with it
+        # flipped (tests/test_kawasaki_closed_loop.py).
+        if not math.isfinite(float(self.Gamma)):
+            raise ValueError(f"AdaptiveArmGains.Gamma must be finite, not {self.Gamma}")
+        object.__setattr__(self, "Gamma", float(self.Gamma))
 
 
 class AdaptiveArmController(LeafSystem):
@@ -179,16 +224,27 @@ class AdaptiveArmController(LeafSystem):
         regressor: the arm's ArmRegressor (Y_q).
         grasp_point: p_oci^O of this arm.
         gains: AdaptiveArmGains.
-        initial_estimate: sigma_i^(0).
+        period: the control period h (s).
+        initial_estimate: sigma_i^(0), one entry per regressor parameter.
         adapt: update sigma_i^ (False: K §4/§5, sigma known).
         use_force: keep the force terms of K 23 (False: force-sensorless).
         robust: a systems.robust_adaptation.RobustAdaptation modifying K 28,
             or None for the paper's law.
+
+    Raises:
+        ValueError: the arm is not non-redundant in the plane (3 joints, K
+            A1), or sigma_i^(0) does not have one entry per parameter.
     """
 
     def __init__(self, *, kinematics, regressor, grasp_point, gains, period, initial_estimate,
                  adapt=True, use_force=True, robust=None):
         super().__init__()
+        if kinematics.num_joints != 3:
+            raise ValueError(f"the planar task space needs a 3-joint arm (square J, K A1), "
+                             f"not {kinematics.num_joints} joints")
+        if np.shape(initial_estimate) != (regressor.num_parameters,):
+            raise ValueError(f"initial_estimate has shape {np.shape(initial_estimate)}; the regressor has "
+                             f"{regressor.num_parameters} parameters")
         self._robust = robust
         self._kin = kinematics
         self._regressor = regressor
@@ -258,9 +314,8 @@ class AdaptiveArmController(LeafSystem):
     def _update(self, context, discrete_state):
         terms = self._terms.Eval(context)
         h = self._period
-        # Whole groups through DiscreteValues.get_value / set_value: half the
-        # calls into Drake of get_discrete_state(i).get_value() and
-        # get_mutable_vector(i).SetFromVector(...).
+        # Whole groups through DiscreteValues.get_value / set_value: the
+        # fewest calls into Drake (benchmarks/README.md).
         state = context.get_discrete_state()
         if self._adapt:
             sigma = state.get_value(self._sigma)

@@ -39,17 +39,34 @@ class CoulombJointFriction(LeafSystem):
             Coulomb friction per joint)], in arm order.
         num_velocities: size of the plant's velocity vector.
         velocity_scale: v_s (rad/s).
+
+    Raises:
+        ValueError: an arm's friction does not have one entry per index, an
+            index is outside the velocity vector or repeats, or v_s is not
+            positive.
     """
 
     def __init__(self, *, arms, num_velocities, velocity_scale):
         super().__init__()
-        self._arms = []
-        for name, indices, coulomb in arms:
-            n = len(indices)
-            port = self.DeclareVectorInputPort(f"{name}.state", 2 * n)
-            self._arms.append((port, np.asarray(indices, dtype=int), np.asarray(coulomb, dtype=float)))
         self._nv = int(num_velocities)
         self._v_s = float(velocity_scale)
+        if not (np.isfinite(self._v_s) and self._v_s > 0.0):
+            raise ValueError(f"velocity_scale must be finite and positive, not {velocity_scale}")
+        self._arms = []
+        taken = set()
+        for name, indices, coulomb in arms:
+            indices = np.asarray(indices, dtype=int)
+            coulomb = np.asarray(coulomb, dtype=float)
+            if coulomb.shape != indices.shape or indices.ndim != 1:
+                raise ValueError(f"arm {name}: {coulomb.size} friction values for {indices.size} joints")
+            fresh = set(indices.tolist())
+            outside = np.any(indices < 0) or np.any(indices >= self._nv)
+            if outside or len(fresh) != indices.size or taken & fresh:
+                raise ValueError(f"arm {name}: velocity indices {indices.tolist()} outside "
+                                 f"0..{self._nv - 1}, repeated, or shared with another arm")
+            taken |= fresh
+            port = self.DeclareVectorInputPort(f"{name}.state", 2 * indices.size)
+            self._arms.append((port, indices, coulomb))
         self.DeclareVectorOutputPort("generalized_force", BasicVector(self._nv), self._calc,
                                      prerequisites_of_calc={self.all_input_ports_ticket()})
 

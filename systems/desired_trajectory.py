@@ -56,22 +56,6 @@ class CircleReference:
         return r, rd, rdd
 
 
-@dc.dataclass(frozen=True)
-class PiecewisePolynomialReference:
-    """r^d from a Drake PiecewisePolynomial (at least C^2 for K A3)."""
-
-    trajectory: object
-
-    def __call__(self, t):
-        traj = self.trajectory
-        t = min(max(t, traj.start_time()), traj.end_time())
-        return (
-            traj.value(t).ravel(),
-            traj.EvalDerivative(t, 1).ravel(),
-            traj.EvalDerivative(t, 2).ravel(),
-        )
-
-
 class DesiredObjectTrajectory(LeafSystem):
     """Publishes the desired object motion as a function of time.
 

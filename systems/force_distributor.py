@@ -19,8 +19,9 @@ class ObjectFrameDistribution:
     W(theta) = R3 W^O B^T, W^+(theta) = B W^+O R3^T and
     I - W^+ W = B (I - W^+O W^O) B^T, where W^O is the grasp matrix at
     theta = 0: the wrenches are turned into the object frame, distributed
-    there and turned back. The same result as ``grasp.distribute_wrench``,
-    without building and inverting W at every evaluation.
+    there and turned back. The same result as ``grasp.distribute_wrench``
+    (tests/test_fast_paths.py), without building and inverting W at every
+    evaluation.
 
     Args:
         grasp_points: p_oci^O of each arm, in the object frame.
@@ -68,10 +69,17 @@ class ForceDistributor(LeafSystem):
     Args:
         arm_names: the arms, in the order of f_int^d.
         grasp_points: p_oci^O of each arm, in the object frame.
+
+    Raises:
+        ValueError: the numbers of names and grasp points differ, or a name
+            repeats.
     """
 
     def __init__(self, *, arm_names, grasp_points):
         super().__init__()
+        if len(arm_names) != len(grasp_points) or len(set(arm_names)) != len(arm_names):
+            raise ValueError(f"one grasp point per arm, and distinct arm names: {list(arm_names)}, "
+                             f"{len(grasp_points)} grasp points")
         self._arm_names = list(arm_names)
         self._distribute = ObjectFrameDistribution(grasp_points)
         k = len(self._arm_names)

@@ -16,8 +16,7 @@ from coopmanip.systems.object_model import STANDARD_GRAVITY, object_regressor
 
 
 class ObjectReferenceTerms(NamedTuple):
-    """K 13-16 at one instant (a NamedTuple: it is built twice a control tick,
-    and costs a fraction of a frozen dataclass's construction)."""
+    """K 13-16 at one instant."""
 
     e_o: np.ndarray
     s_o: np.ndarray

@@ -21,9 +21,9 @@ def planar_wrench(R_WJ, F_J):
         R_WJ: 3 x 3 rotation of frame J in the world.
         F_J: spatial force as (torque, force), expressed in J, about J's origin.
     """
-    # One product turns both: columns (torque_W, force_W) = R_WJ (torque_J, force_J).
-    turned = R_WJ @ np.reshape(F_J, (2, 3)).T
-    return np.array([turned[0, 1], turned[2, 1], -turned[1, 0]])
+    torque_W = R_WJ @ F_J[:3]
+    force_W = R_WJ @ F_J[3:]
+    return np.array([force_W[0], force_W[2], -torque_W[1]])
 
 
 class WristWrenchSensor(LeafSystem):
@@ -40,6 +40,11 @@ class WristWrenchSensor(LeafSystem):
 
     ``wrench_measured`` is F_i = (f_x, f_z, n), applied by the arm to the
     object at its grasp point, in the world frame.
+
+    Args:
+        joint_index: index of the sensor's WeldJoint in the plant (into
+            ``reaction_forces``).
+        sensor_body_index: index of the sensor body (into ``body_poses``).
     """
 
     def __init__(self, *, joint_index, sensor_body_index):
@@ -54,16 +59,13 @@ class WristWrenchSensor(LeafSystem):
         )
         # The reading depends on the two inputs alone. Saying so (instead of
         # the default, every source including time) keeps it cached from the
-        # controllers' update at the end of a plant step to the publish at the
-        # next tick's time: one evaluation a tick instead of two.
+        # controllers' update at the end of a plant step to the next tick.
         self.DeclareVectorOutputPort(
             "wrench_measured", BasicVector(3), self._calc_wrench,
             prerequisites_of_calc={self._reaction_forces.ticket(), self._body_poses.ticket()},
         )
 
     def _calc_wrench(self, context, output):
-        # Each Eval converts the plant's whole list (every joint, every body)
-        # to Python: about 3 us each, the bulk of this sensor's cost.
         F_J = self._reaction_forces.Eval(context)[self._joint].get_coeffs()
         R_WJ = self._body_poses.Eval(context)[self._body].rotation().matrix()
         output.SetFromVector(planar_wrench(R_WJ, F_J))

@@ -1,4 +1,6 @@
-"""Contract tests of the Kawasaki et al. LeafSystems, against hand computation."""
+"""Contract tests of the desired trajectory and the force distributor (K 17-18,
+SPEC §3), against hand computation; the object reference model and the arm
+controller have their own files."""
 
 import math
 
@@ -7,9 +9,8 @@ import pytest
 
 from coopmanip.systems.desired_trajectory import CircleReference, DesiredObjectTrajectory, minimum_jerk
 from coopmanip.systems.force_distributor import ForceDistributor
-from coopmanip.systems.grasp import grasp_block
+from coopmanip.systems.grasp import grasp_block, grasp_pseudo_inverse, internal_force_projector, rotate_planar
 from coopmanip.systems.object_model import object_regressor
-from coopmanip.systems.object_reference_model import ObjectReferenceModel, object_reference
 
 G = 9.81
 
@@ -44,12 +45,23 @@ def test_circle_reference_by_hand_and_by_differences():
 def test_desired_trajectory_contract():
     system = DesiredObjectTrajectory(CircleReference((0.0, 0.12, 0.0), 0.015, 3.0, 5))
     assert system.num_input_ports() == 0
-    assert system.GetOutputPort("desired_state").size() == 6
-    assert system.GetOutputPort("desired_acceleration").size() == 3
+    assert [(system.get_output_port(i).get_name(), system.get_output_port(i).size())
+            for i in range(system.num_output_ports())] == [("desired_state", 6), ("desired_acceleration", 3)]
+    assert system.num_continuous_states() == 0 and system.num_discrete_state_groups() == 0
     context = system.CreateDefaultContext()
     context.SetTime(1.5)
-    np.testing.assert_allclose(system.GetOutputPort("desired_state").Eval(context)[:3], [-0.03, 0.12, 0.0],
-                               atol=1e-15)
+    # Mid-revolution: phi = pi, phi' = 2 pi 1.875 / 3, phi'' = 0, so
+    # r' = R phi' (0, -1) and r'' = R phi'^2 (1, 0), the centripetal pull.
+    dphi = 2 * math.pi * 1.875 / 3.0
+    np.testing.assert_allclose(system.GetOutputPort("desired_state").Eval(context),
+                               [-0.03, 0.12, 0.0, 0.0, -0.015 * dphi, 0.0], atol=1e-15)
+    np.testing.assert_allclose(system.GetOutputPort("desired_acceleration").Eval(context),
+                               [0.015 * dphi**2, 0.0, 0.0], atol=1e-14)
+    context.SetTime(0.75)
+    r, rd, rdd = CircleReference((0.0, 0.12, 0.0), 0.015, 3.0, 5)(0.75)
+    np.testing.assert_array_equal(system.GetOutputPort("desired_state").Eval(context),
+                                  np.concatenate([r, rd]))
+    np.testing.assert_array_equal(system.GetOutputPort("desired_acceleration").Eval(context), rdd)
 
 
 def test_object_regressor_is_the_object_dynamics():
@@ -58,51 +70,17 @@ def test_object_regressor_is_the_object_dynamics():
     np.testing.assert_allclose(object_regressor(a) @ [m, inertia], [m * a[0], m * (a[1] + G), inertia * a[2]])
 
 
-def test_object_reference_model_contract():
-    system = ObjectReferenceModel(period=5e-4, rho=100.0, object_gain=[5.0, 5.0, 0.05],
-                                  adaptation_gain=[0.01, 0.001], initial_estimate=[0.04, 1e-5])
-    for name, size in [("desired_state", 6), ("desired_acceleration", 3), ("object_state", 6)]:
-        assert system.GetInputPort(name).size() == size
-    for name, size in [("wrench_desired", 3), ("residual", 3), ("reference_velocity", 3),
-                       ("reference_acceleration", 3), ("parameter_estimate", 2)]:
-        assert system.GetOutputPort(name).size() == size
-    assert system.num_discrete_state_groups() == 1
-    context = system.CreateDefaultContext()
-    r_d, rd_d, rdd_d = np.array([0.01, 0.12, 0.0]), np.array([0.1, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
-    r_o, rd_o = np.array([0.0, 0.121, 0.001]), np.array([0.05, 0.01, 0.0])
-    system.GetInputPort("desired_state").FixValue(context, np.concatenate([r_d, rd_d]))
-    system.GetInputPort("desired_acceleration").FixValue(context, rdd_d)
-    system.GetInputPort("object_state").FixValue(context, np.concatenate([r_o, rd_o]))
-    # By hand: e_o = (0.01, -0.001, -0.001); r'_or = r'_d + 100 e_o = (1.1, -0.1, -0.1);
-    # s_o = r'_o - r'_or = (-1.05, 0.11, 0.1); r''_or = r''_d + 100 (r'_d - r'_o) = (5, 0, 0).
-    s_o = np.array([-1.05, 0.11, 0.1])
-    np.testing.assert_allclose(system.GetOutputPort("residual").Eval(context), s_o, atol=1e-12)
-    np.testing.assert_allclose(system.GetOutputPort("reference_velocity").Eval(context), [1.1, -0.1, -0.1],
-                               atol=1e-12)
-    np.testing.assert_allclose(system.GetOutputPort("reference_acceleration").Eval(context), [5.0, 0, 0],
-                               atol=1e-12)
-    F_expected = np.array([0.04 * 5.0, 0.04 * G, 0.0]) - np.array([5.0, 5.0, 0.05]) * s_o
-    np.testing.assert_allclose(system.GetOutputPort("wrench_desired").Eval(context), F_expected, atol=1e-12)
-    # One step of K 15: sigma^ - h Gamma_o Y_o^T s_o.
-    update = system.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).CopyToVector()
-    Y = object_regressor([5.0, 0.0, 0.0])
-    np.testing.assert_allclose(update, [0.04, 1e-5] - 5e-4 * np.array([0.01, 0.001]) * (Y.T @ s_o), atol=1e-15)
-
-
-def test_known_variant_has_no_object_feedback():
-    terms = object_reference(np.zeros(3), np.ones(3), np.zeros(3), np.zeros(3), np.zeros(3),
-                             np.array([0.05, 7.5e-6]), rho=100.0, K_o=np.ones(3), feedback=False)
-    np.testing.assert_allclose(terms.F_o_desired, terms.Y_o @ [0.05, 7.5e-6])
-
-
 @pytest.mark.parametrize("k", [2, 3])
 def test_force_distributor_contract(k):
     names = ["arm_a", "arm_b", "arm_c"][:k]
     grasps = [[-0.022, 0.0], [0.022, 0.0], [0.0, 0.022]][:k]
     system = ForceDistributor(arm_names=names, grasp_points=grasps)
-    assert system.GetInputPort("wrench_desired").size() == 3
-    assert system.GetInputPort("object_state").size() == 6
-    assert system.GetInputPort("internal_force").size() == 3 * k
+    assert [(system.get_input_port(i).get_name(), system.get_input_port(i).size())
+            for i in range(system.num_input_ports())] == [
+        ("wrench_desired", 3), ("object_state", 6), ("internal_force", 3 * k)]
+    assert [(system.get_output_port(i).get_name(), system.get_output_port(i).size())
+            for i in range(system.num_output_ports())] == [(f"{n}.wrench_desired", 3) for n in names]
+    assert system.num_continuous_states() == 0 and system.num_discrete_state_groups() == 0
     context = system.CreateDefaultContext()
     theta = 0.3
     F_o = np.array([0.1, 0.49, 0.002])
@@ -123,3 +101,47 @@ def test_force_distributor_contract(k):
         F = [system.GetOutputPort(f"{n}.wrench_desired").Eval(context) for n in names]
         np.testing.assert_allclose(F[0], [0.05, 0.245, 0.0], atol=1e-12)
         np.testing.assert_allclose(F[1], [0.05, 0.245, 0.0], atol=1e-12)
+
+
+def distribute(system, names, theta, F_o, f_int):
+    context = system.CreateDefaultContext()
+    system.GetInputPort("wrench_desired").FixValue(context, F_o)
+    system.GetInputPort("object_state").FixValue(context, [0.0, 0.12, theta, 0.1, -0.2, 0.3])
+    system.GetInputPort("internal_force").FixValue(context, f_int)
+    return np.concatenate([system.GetOutputPort(f"{n}.wrench_desired").Eval(context) for n in names])
+
+
+@pytest.mark.parametrize("k", [2, 3])
+def test_force_distributor_invariants(k):
+    """K 17-18 at a turned object: the internal part makes no net wrench,
+    W (I - W^+ W) f = 0, and W W^+ = I, so the arms apply F_o^d exactly; the
+    part from F_o^d is the least-norm one, orthogonal to the internal part."""
+    names = ["arm_a", "arm_b", "arm_c"][:k]
+    grasps = [[-0.022, 0.0], [0.022, 0.0], [0.0, 0.022]][:k]
+    system = ForceDistributor(arm_names=names, grasp_points=grasps)
+    rng = np.random.default_rng(10 + k)
+    theta = 0.4
+    p = [rotate_planar(theta, g) for g in grasps]
+    W = np.hstack([grasp_block(pi) for pi in p])
+    for _ in range(5):
+        F_o, f_int = rng.normal(size=3), rng.normal(size=3 * k)
+        internal = distribute(system, names, theta, np.zeros(3), f_int)
+        external = distribute(system, names, theta, F_o, np.zeros(3 * k))
+        both = distribute(system, names, theta, F_o, f_int)
+        # The grasp lever arms are 2 cm: |W| ~ 1, so 1e-12 is rounding.
+        np.testing.assert_allclose(W @ internal, 0.0, atol=1e-12)
+        np.testing.assert_allclose(W @ external, F_o, atol=1e-12)
+        np.testing.assert_allclose(both, external + internal, atol=1e-12)
+        assert abs(external @ internal) < 1e-12 * np.linalg.norm(external) * np.linalg.norm(internal) + 1e-15
+        # Least norm: adding any null-space wrench only lengthens it.
+        assert np.linalg.norm(external) <= np.linalg.norm(both) + 1e-15
+    W_pinv = grasp_pseudo_inverse(W)
+    np.testing.assert_allclose(W @ W_pinv, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(W @ internal_force_projector(W, W_pinv), 0.0, atol=1e-12)
+
+
+def test_force_distributor_refuses_mismatched_arms():
+    with pytest.raises(ValueError, match="one grasp point per arm"):
+        ForceDistributor(arm_names=["arm_a", "arm_b"], grasp_points=[[0.0, 0.0]])
+    with pytest.raises(ValueError, match="distinct"):
+        ForceDistributor(arm_names=["arm_a", "arm_a"], grasp_points=[[-0.02, 0.0], [0.02, 0.0]])

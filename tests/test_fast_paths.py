@@ -1,0 +1,121 @@
+"""The hand-unrolled code of the control tick against plain numpy twins.
+
+Each fast path the controllers run (K 17-18, K 23, K 25-29) is kept only
+because it measurably pays (benchmarks/README.md); its twin here is the
+textbook form, in matrices, and the two agree to rounding at random inputs.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from coopmanip.diagrams.scenario import Scenario
+from coopmanip.diagrams.station import MakeArmPlant
+from coopmanip.systems.adaptive_arm_controller import ArmReference, adaptive_law, arm_reference, inverse_3x3
+from coopmanip.systems.arm_regressor import ArmRegressor
+from coopmanip.systems.force_distributor import ObjectFrameDistribution
+from coopmanip.systems.grasp import distribute_wrench, grasp_block, rotate_planar
+from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
+
+SAMPLES = 50
+
+
+def assert_twin(fast, twin):
+    """Equal to 1e-12 relative to the result's largest entry: the two round
+    differently (measured: below 2e-15 at these inputs)."""
+    twin = np.asarray(twin)
+    np.testing.assert_allclose(fast, twin, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(twin).max()))
+
+
+def arm_reference_twin(r_o, rd_o, r_d, rd_d, rdd_d, p_O, rho, force_term=None, force_term_rate=None):
+    """K 23 and its time derivative with the matrices W_i^T (K 4, K 20)."""
+    c, s = np.cos(r_o[2]), np.sin(r_o[2])
+    R = np.array([[c, -s], [s, c]])
+    p = R @ np.asarray(p_O)
+    p_dot = rd_o[2] * np.array([[0.0, -1.0], [1.0, 0.0]]) @ p
+    W_T = grasp_block(p).T
+    W_T_dot = np.zeros((3, 3))
+    W_T_dot[0, 2], W_T_dot[1, 2] = -p_dot[1], p_dot[0]
+    v = rd_d + rho * (r_d - r_o)
+    a = rdd_d + rho * (rd_d - rd_o)
+    rd_r, rdd_r = W_T @ v, W_T @ a + W_T_dot @ v
+    if force_term is not None:
+        rd_r, rdd_r = rd_r + force_term, rdd_r + force_term_rate
+    return rd_r, rdd_r
+
+
+def adaptive_law_twin(kinematics, regressor, q, v, reference, F_d, sigma, K, Gamma):
+    """K 25-29 with linear solves and Y_i = J^-T Y_q formed explicitly."""
+    J, J_dot = kinematics.jacobian(q), kinematics.jacobian_dot(q, v)
+    s = J @ v - reference.rd_r
+    qd_r = np.linalg.solve(J, reference.rd_r)
+    qdd_r = np.linalg.solve(J, reference.rdd_r - J_dot @ qd_r)
+    Y_i = np.linalg.solve(J.T, regressor.joint_regressor(q, v, qd_r, qdd_r))
+    return s, J.T @ (Y_i @ sigma + F_d - K * s), -Gamma * Y_i.T @ s
+
+
+@pytest.mark.parametrize("forced", [False, True])
+def test_arm_reference(forced):
+    rng = np.random.default_rng(int(forced))
+    for _ in range(SAMPLES):
+        r_o, rd_o, r_d, rd_d, rdd_d = rng.normal(size=(5, 3))
+        r_o[2] = rng.uniform(-math.pi, math.pi)
+        p_O = tuple(rng.uniform(-0.05, 0.05, 2))
+        extra = {"force_term": rng.normal(size=3), "force_term_rate": rng.normal(size=3)} if forced else {}
+        fast = arm_reference(r_o, rd_o, r_d, rd_d, rdd_d, p_O, rho=100.0, **extra)
+        rd_r, rdd_r = arm_reference_twin(r_o, rd_o, r_d, rd_d, rdd_d, p_O, 100.0, **extra)
+        assert_twin(fast.rd_r, rd_r)
+        assert_twin(fast.rdd_r, rdd_r)
+
+
+def test_inverse_3x3():
+    rng = np.random.default_rng(4)
+    for _ in range(SAMPLES):
+        # Condition numbers up to 1e2 (those of the arms' Jacobians): two
+        # algorithms differ by about cond * eps relative to |A^-1|.
+        U, _, Vt = np.linalg.svd(rng.normal(size=(3, 3)))
+        A = rng.uniform(0.1, 10.0) * U @ np.diag(np.geomspace(1.0, rng.uniform(1e-2, 1.0), 3)) @ Vt
+        assert_twin(inverse_3x3(A), np.linalg.inv(A))
+
+
+@pytest.fixture(scope="module", params=[0, 1], ids=["arm_a", "arm_b"])
+def arm(request):
+    config = Scenario().arms[request.param]
+    plant = MakeArmPlant(config)
+    kinematics = PlanarArm(*link_lengths_from_plant(plant, plant.GetModelInstanceByName(config.name)))
+    # The lead is moving construction to ArmRegressor.from_plant(plant).
+    from_plant = getattr(ArmRegressor, "from_plant", None)
+    regressor = from_plant(plant) if from_plant else ArmRegressor(plant)
+    start = [config.grasp.position[0], 0.12, config.grasp.angle]  # the experiment's start pose
+    q0 = kinematics.inverse_kinematics(start, elbow=config.elbow)
+    return kinematics, regressor, q0
+
+
+def test_adaptive_law(arm):
+    kinematics, regressor, q0 = arm
+    rng = np.random.default_rng(6)
+    K = np.array([500.0, 500.0, 5.0])
+    for _ in range(SAMPLES):
+        q, v = q0 + rng.uniform(-0.2, 0.2, 3), rng.normal(size=3)
+        reference = ArmReference(rng.normal(size=3), rng.normal(0, 10, 3))
+        F_d, sigma = rng.normal(size=3), rng.normal(0, 0.05, regressor.num_parameters)
+        law = adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, K=K, Gamma=1e-3)
+        s, tau, rate = adaptive_law_twin(kinematics, regressor, q, v, reference, F_d, sigma, K, 1e-3)
+        assert_twin(law.s, s)
+        assert_twin(law.tau, tau)
+        assert_twin(law.adaptation_rate, rate)
+
+
+@pytest.mark.parametrize("k", [2, 3])
+def test_object_frame_distribution(k):
+    """K 17-18 turned into the object frame, against W and W^+ built at theta."""
+    rng = np.random.default_rng(k)
+    grasps = rng.uniform(-0.05, 0.05, (k, 2))
+    distribution = ObjectFrameDistribution(grasps)
+    for _ in range(SAMPLES):
+        theta = rng.uniform(-math.pi, math.pi)
+        F_o, f_int = rng.normal(size=3), rng.normal(size=3 * k)
+        p = [rotate_planar(theta, g) for g in grasps]
+        assert_twin(distribution(theta, F_o, f_int), distribute_wrench(F_o, p, f_int))
+        assert_twin(distribution(theta, F_o), distribute_wrench(F_o, p))
