@@ -54,8 +54,12 @@ The friction columns follow the base parameters, n viscous then n Coulomb:
   passive damping D s, which only adds −sᵀ D s to the Lyapunov derivative
   (K 35–36). The regressor stays a function of the reference, as K 25 has it.
 - Coulomb diag(sign v), on the actual velocity. The friction F_c sign(v) is
-  then matched exactly by Y σ; with sign(v_r) the residue F_c (sign v −
-  sign v_r) would be neither proportional to s nor passive.
+  then matched exactly by Y σ. A column on sign(v_r) would be valid too: its
+  residue F_c (sign v − sign v_r) is passive, since sign is monotone and so
+  (v − v_r)(sign v − sign v_r) ≥ 0. The price of sign(v) is that the
+  commanded torque jumps with the sign of the measured velocity: near rest,
+  encoder or velocity noise flips it from sample to sample and the torque
+  chatters by ±F̂_c (docs/kawasaki.md).
 
 Drake's ``CalcInverseDynamics`` excludes joint damping (checked on drake
 1.51.1; the damping is a force element, with gravity), so the "true"
