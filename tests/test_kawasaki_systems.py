@@ -123,6 +123,8 @@ def test_force_distributor_invariants(k):
     theta = 0.4
     p = [rotate_planar(theta, g) for g in grasps]
     W = np.hstack([grasp_block(pi) for pi in p])
+    # K 18 written out here, independent of grasp.py.
+    projector = np.eye(3 * k) - W.T @ np.linalg.inv(W @ W.T) @ W
     for _ in range(5):
         F_o, f_int = rng.normal(size=3), rng.normal(size=3 * k)
         internal = distribute(system, names, theta, np.zeros(3), f_int)
@@ -132,6 +134,10 @@ def test_force_distributor_invariants(k):
         np.testing.assert_allclose(W @ internal, 0.0, atol=1e-12)
         np.testing.assert_allclose(W @ external, F_o, atol=1e-12)
         np.testing.assert_allclose(both, external + internal, atol=1e-12)
+        # The internal part is f_int^d projected, and not nothing: for k >= 2
+        # the null space of W has dimension 3 (k - 1).
+        np.testing.assert_allclose(internal, projector @ f_int, atol=1e-12)
+        assert np.linalg.norm(internal) > 0.1 * np.linalg.norm(f_int)
         assert abs(external @ internal) < 1e-12 * np.linalg.norm(external) * np.linalg.norm(internal) + 1e-15
         # Least norm: adding any null-space wrench only lengthens it.
         assert np.linalg.norm(external) <= np.linalg.norm(both) + 1e-15
