@@ -36,7 +36,8 @@ def task_space_inertia(arm_config, kinematics, q):
 
 
 def lyapunov_from_log(log, scenario, built):
-    """V of K 35 (K 39, K 41 for the variants that know parameters)."""
+    """V of K 35 (K 39, K 41 for the variants that know parameters), with the
+    gains the built systems hold (not re-read from the scenario)."""
     gains = scenario.controller.kawasaki
     variant = KAWASAKI_VARIANTS[gains.variant]
     sigma_o = true_object_parameters(scenario)
@@ -50,15 +51,15 @@ def lyapunov_from_log(log, scenario, built):
             "s": log[f"{arm.name}.controller.residual"],
             "M": task_space_inertia(arm, built.model.arm_kinematics[arm.name], q),
             "dsigma": log[f"{arm.name}.controller.parameter_estimate"] - sigma_i if variant.adapt_arms else None,
-            "Gamma": gains.arm_adaptation_gain,
+            "Gamma": controller.gains().Gamma,
             "eta": log[f"{arm.name}.controller.force_integral"] if variant.use_force else None,
-            "Psi": gains.force_integral_gain,
+            "Psi": controller.gains().Psi,
         })
     return kawasaki_lyapunov(
         s_o=log["object.reference_model.residual"],
         M_o=object_mass_matrix(sigma_o),
         dsigma_o=(log["object.reference_model.parameter_estimate"] - sigma_o) if variant.adapt_object else None,
-        Gamma_o=gains.object_adaptation_gain,
+        Gamma_o=built.controllers["object.reference_model"].adaptation_gain(),
         arms=arms,
     )
 

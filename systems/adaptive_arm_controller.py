@@ -281,6 +281,11 @@ class AdaptiveArmController(LeafSystem):
         """The arm model (Y_q and its true parameters) this controller uses."""
         return self._regressor
 
+    def gains(self):
+        """The AdaptiveArmGains (K_i, rho, Omega_i, Psi_i, Gamma_i, tau_f) this
+        controller runs with: what a report (V of K 35) must use."""
+        return self._gains
+
     def _calc_terms(self, context, value):
         g = self._gains
         x = self._state.Eval(context)

@@ -105,6 +105,11 @@ class ObjectReferenceModel(LeafSystem):
         if self._adapt:
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
 
+
+    def adaptation_gain(self):
+        """Gamma_o (K 15), the diagonal as a vector: what V of K 35 must use."""
+        return self._Gamma_o.copy()
+
     def _calc_terms(self, context, value):
         x_d = self._desired_state.Eval(context)
         x_o = self._object_state.Eval(context)
