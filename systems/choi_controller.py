@@ -42,11 +42,15 @@ with F' = W^+ C_0 (so W F' = C_0). Then C_hat - C = G F' lies in
 range(G) = null(P), so P (C_hat - C) = 0 at every state and C 9 holds
 exactly (with the exact model the controller has of the plant).
 
-The gain functions are pure and T-generic (float or AutoDiffXd);
-``ChoiDecouplingController`` is the ``TemplateSystem`` around them.
+The gain functions are pure and T-generic (float or AutoDiffXd; the
+matrix ones also take stacks of states, for the stability analysis);
+``ChoiDecouplingController`` is the ``TemplateSystem`` around them, with its
+model plant's context in a cache entry (``plant_context_cache``, as Drake's
+``InverseDynamics``).
 """
 
 import dataclasses as dc
+import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -68,6 +72,13 @@ class ChoiGains:
         object_damping: D_o (N s/m, N s/m, N m s/rad).
         object_stiffness: K_o (N/m, N/m, N m/rad).
         decoupling: "arm_arm" (C 10-11) or "arm_object" (C 12).
+
+    Any finite values are accepted, negative ones too: the stability
+    analysis crosses the boundary on purpose.
+
+    Raises:
+        ValueError: a gain is not three finite numbers, or the decoupling is
+            not one of ``DECOUPLINGS``.
     """
 
     arm_damping: tuple = (0.3, 0.3, 0.3)
@@ -77,44 +88,44 @@ class ChoiGains:
     decoupling: str = "arm_arm"
 
     def __post_init__(self):
+        for name in ("arm_damping", "arm_stiffness", "object_damping", "object_stiffness"):
+            value = getattr(self, name)
+            try:
+                value = tuple(float(v) for v in value)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must be three numbers, not {value!r}") from None
+            if len(value) != 3 or not all(math.isfinite(v) for v in value):
+                raise ValueError(f"{name} must be three finite numbers, not {value!r}")
+            # Frozen: store the checked tuple of floats.
+            object.__setattr__(self, name, value)
         if self.decoupling not in DECOUPLINGS:
             raise ValueError(f"decoupling must be one of {DECOUPLINGS}, not {self.decoupling!r}")
 
-    @classmethod
-    def from_config(cls, c):
-        """From a scenario's ControllerConfig."""
-        return cls(
-            arm_damping=tuple(c.arm_damping),
-            arm_stiffness=tuple(c.arm_stiffness),
-            object_damping=tuple(c.object_damping),
-            object_stiffness=tuple(c.object_stiffness),
-            decoupling=c.decoupling,
-        )
-
 
 def _block(A, i, j, n=3):
-    return A[i * n : (i + 1) * n, j * n : (j + 1) * n]
+    return A[..., i * n : (i + 1) * n, j * n : (j + 1) * n]
 
 
 def _set_block(A, i, j, value, n=3):
-    A[i * n : (i + 1) * n, j * n : (j + 1) * n] = value
+    A[..., i * n : (i + 1) * n, j * n : (j + 1) * n] = value
 
 
 def _grasp_pinv_rows(terms):
     """(W^+)_i, i = 1, 2: the 3 x 3 block rows of W^+ = W^T (W W^T)^{-1} (K 18),
     W = [W_1 W_2] with the grasp vectors the chain terms use."""
-    return [terms.W_pinv[:3], terms.W_pinv[3:]]
+    return [terms.W_pinv[..., :3, :], terms.W_pinv[..., 3:, :]]
 
 
 def object_column(terms, task_gain):
     """[J_i^T (W^+)_i diag(task_gain)] for both arms: a task-space gain on
     the object pose error made into object-column joint blocks."""
     D = np.diag(np.asarray(task_gain, dtype=float))
-    return [J.T @ Wp @ D for J, Wp in zip(terms.J, _grasp_pinv_rows(terms))]
+    return [np.swapaxes(J, -1, -2) @ Wp @ D for J, Wp in zip(terms.J, _grasp_pinv_rows(terms))]
 
 
 def gain_matrices(terms, gains):
-    """K_1, K_2 of C 8 at the state of ``terms`` (3n x 3n closed, 2n x 2n open).
+    """K_1, K_2 of C 8 at the state of ``terms`` (3n x 3n closed, 2n x 2n open;
+    stacks of states give stacks).
 
     Returns:
         (K_1, K_2), the last block row zero on the closed chain.
@@ -122,28 +133,24 @@ def gain_matrices(terms, gains):
     n = 3
     kd = np.diag(np.asarray(gains.arm_damping, dtype=float))
     kp = np.diag(np.asarray(gains.arm_stiffness, dtype=float))
-    dtype = terms.P.dtype
+    size = 3 * n if terms.closed else 2 * n
+    shape = terms.P.shape[:-2] + (size, size)
+    K1 = np.zeros(shape, dtype=terms.P.dtype)
+    K2 = np.zeros(shape, dtype=terms.P.dtype)
+    for i in range(2):
+        _set_block(K1, i, i, kd)
+        _set_block(K2, i, i, kp)
     if not terms.closed:
-        K1 = np.zeros((2 * n, 2 * n), dtype=dtype)
-        K2 = np.zeros((2 * n, 2 * n), dtype=dtype)
-        for i in range(2):
-            _set_block(K1, i, i, kd)
-            _set_block(K2, i, i, kp)
         return K1, K2
     P, R = terms.P, terms.R
     p = lambda i, j: _block(P, i - 1, j - 1)
     r = lambda i, j: _block(R, i - 1, j - 1)
-    K1 = np.zeros((3 * n, 3 * n), dtype=dtype)
-    K2 = np.zeros((3 * n, 3 * n), dtype=dtype)
-    for i in range(2):
-        _set_block(K1, i, i, kd)
-        _set_block(K2, i, i, kp)
     k_obj = object_column(terms, gains.object_damping)
     g_obj = object_column(terms, gains.object_stiffness)
-    inv = cc.inv
+    inverse = cc.matrix_inverse
     if gains.decoupling == "arm_arm":
         # C 11 (corrected, SPEC §5).
-        p11_inv, p22_inv = inv(p(1, 1)), inv(p(2, 2))
+        p11_inv, p22_inv = inverse(p(1, 1)), inverse(p(2, 2))
         _set_block(K1, 0, 1, -p11_inv @ (p(1, 2) @ kd + r(1, 2)))
         _set_block(K1, 1, 0, -p22_inv @ (p(2, 1) @ kd + r(2, 1)))
         _set_block(K2, 0, 1, -p11_inv @ p(1, 2) @ kp)
@@ -153,21 +160,22 @@ def gain_matrices(terms, gains):
             _set_block(K2, i, 2, g_obj[i])
     else:
         # C 12: zero the 13 blocks through arm 1's object column ...
-        p11_inv = inv(p(1, 1))
+        p11_inv = inverse(p(1, 1))
         _set_block(K1, 1, 2, k_obj[1])
         _set_block(K2, 1, 2, g_obj[1])
         _set_block(K1, 0, 2, -p11_inv @ (p(1, 2) @ k_obj[1] + r(1, 3)))
         _set_block(K2, 0, 2, -p11_inv @ p(1, 2) @ g_obj[1])
         # ... and the 31 blocks through k_21, g_21.
-        p32_inv = inv(p(3, 2))
+        p32_inv = inverse(p(3, 2))
         _set_block(K1, 1, 0, -p32_inv @ (p(3, 1) @ kd + r(3, 1)))
         _set_block(K2, 1, 0, -p32_inv @ p(3, 1) @ kp)
     return K1, K2
 
 
 def feedforward(terms):
-    """C_hat (module docstring): the arms' bias plus, on the closed chain, the
-    torques J_i^T F'_i that carry the object's bias C_0 through the grasp."""
+    """C_hat (module docstring) at one state: the arms' bias plus, on the
+    closed chain, the torques J_i^T F'_i that carry the object's bias C_0
+    through the grasp."""
     n = 3
     C = terms.C
     if not terms.closed:
@@ -191,15 +199,18 @@ def decoupling_residuals(terms, K1, K2):
     Returns:
         {"K1_12": ||(P K_1 + R)_12||, "K1_21", "K2_12", "K2_21", "K1_13",
         "K1_31", "K2_13", "K2_31", and "scale": ||P K_1 + R|| + ||P K_2||}
-        (floats; the 13 and 31 entries only on the closed chain).
+        (floats, or arrays over a stack; the 13 and 31 entries only on the
+        closed chain).
     """
     A1, A2 = closed_loop_matrices(terms, K1, K2)
     pairs = [(0, 1), (1, 0)] + ([(0, 2), (2, 0)] if terms.closed else [])
     out = {}
     for name, A in (("K1", A1), ("K2", A2)):
         for i, j in pairs:
-            out[f"{name}_{i + 1}{j + 1}"] = float(np.linalg.norm(_block(A, i, j)))
-    out["scale"] = float(np.linalg.norm(A1) + np.linalg.norm(A2))
+            out[f"{name}_{i + 1}{j + 1}"] = np.linalg.norm(_block(A, i, j), axis=(-2, -1))
+    out["scale"] = np.linalg.norm(A1, axis=(-2, -1)) + np.linalg.norm(A2, axis=(-2, -1))
+    if A1.ndim == 2:
+        out = {k: float(v) for k, v in out.items()}
     return out
 
 
@@ -266,19 +277,19 @@ def ChoiDecouplingController_(T):
         system is feed-through, so a diagram with it and a SAP plant built
         with ``use_sampled_output_ports = False`` is single-rate and can be
         linearized (SPEC §6).
+
+        The controller's own model (a MultibodyPlant of the same arms and
+        object, converted to T) is evaluated in a context held by the cache
+        entry ``plant_context_cache`` (one per context of this system, its
+        prerequisites the state inputs), as Drake's ``InverseDynamics`` does.
         """
 
         def _construct(self, plant, layout, gains, closed=True, model_owner=None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             # Whatever owns ``plant`` (e.g. its Diagram), kept alive with us.
             self._model_owner = model_owner
-            # The controller's own model: a MultibodyPlant of the same arms and
-            # object, converted to T. Its context is the evaluation workspace
-            # of the model (like a cache: written before every read, never
-            # carried between evaluations), not state of this system.
             self._plant_double = plant
             self._plant = plant if T is float else plant.ToScalarType[T]()
-            self._plant_context = self._plant.CreateDefaultContext()
             self._layout = layout
             self._gains = gains
             self._closed_default = bool(closed)
@@ -291,12 +302,22 @@ def ChoiDecouplingController_(T):
             self._closed_index = self.DeclareNumericParameter(
                 BasicVector_[T]([1.0 if closed else 0.0])
             )
+            state_tickets = {port.ticket() for port in self._arm_ports + [self._object_port]}
+            self._plant_context_cache = self.DeclareCacheEntry(
+                description="plant_context_cache",
+                value_producer=ValueProducer(
+                    allocate=lambda: AbstractValue.Make(self._plant.CreateDefaultContext()),
+                    calc=self._calc_plant_context,
+                ),
+                prerequisites_of_calc=state_tickets,
+            )
             self._u_cache = self.DeclareCacheEntry(
                 description="choi_actuation",
                 value_producer=ValueProducer(
                     allocate=lambda: AbstractValue.Make(object()), calc=self._calc_u
                 ),
-                prerequisites_of_calc={self.all_input_ports_ticket(), self.all_parameters_ticket()},
+                prerequisites_of_calc={self._plant_context_cache.ticket(), self._desired_port.ticket(),
+                                       self.all_parameters_ticket()},
             )
             for i, name in enumerate(layout.arm_names):
                 self.DeclareVectorOutputPort(
@@ -333,20 +354,23 @@ def ChoiDecouplingController_(T):
                 0, 1.0 if closed else 0.0
             )
 
-        def chain_terms(self, context):
-            """ChainTerms of the model at the measured state in ``context``."""
-            layout, plant, ctx = self._layout, self._plant, self._plant_context
-            closed = self.is_closed(context)
-            q = np.array(plant.GetPositions(ctx))
-            v = np.array(plant.GetVelocities(ctx))
+        def _calc_plant_context(self, context, abstract_value):
+            layout, plant = self._layout, self._plant
+            plant_context = abstract_value.get_mutable_value()
+            q = np.array(plant.GetPositions(plant_context))
+            v = np.array(plant.GetVelocities(plant_context))
             for port, qi, vi in zip(self._arm_ports, layout.arm_q, layout.arm_v):
                 s = port.Eval(context)
                 q[qi], v[vi] = s[:3], s[3:]
             s = self._object_port.Eval(context)
             q[layout.object_q], v[layout.object_v] = s[:3], s[3:]
-            plant.SetPositions(ctx, q)
-            plant.SetVelocities(ctx, v)
-            return cc.chain_terms(plant, ctx, layout, closed=closed)
+            plant.SetPositions(plant_context, q)
+            plant.SetVelocities(plant_context, v)
+
+        def chain_terms(self, context):
+            """ChainTerms of the model at the measured state in ``context``."""
+            plant_context = self._plant_context_cache.Eval(context)
+            return cc.chain_terms(self._plant, plant_context, self._layout, closed=self.is_closed(context))
 
         def _calc_u(self, context, abstract_value):
             terms = self.chain_terms(context)

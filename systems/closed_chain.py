@@ -35,8 +35,12 @@ The open chain (two free arms, no object) has x = (q_1, q_2), P = M^{-1} and
 R = 0 (SPEC §5).
 
 Every function here accepts float or AutoDiffXd arrays (numpy ``object``
-arrays); nothing is cached and nothing is mutated except the context given
-to ``set_choi_state``.
+arrays), and the kinematic and algebraic ones (everything after
+``chain_terms_from``'s inputs: Jacobians, G, alpha_x, P, R, N) also stacks
+of states, x of shape (..., 3n), float only: the stability analysis
+evaluates a grid of configurations in one pass. Nothing is cached and
+nothing is mutated except the context given to ``set_choi_state`` or
+``mass_matrices``.
 """
 
 import dataclasses as dc
@@ -149,16 +153,32 @@ def set_choi_state(plant, context, layout, x, xdot, *, closed=True):
     plant.SetVelocities(context, v)
 
 
-def _is_float(*arrays):
-    return all(np.asarray(a).dtype != object for a in arrays)
-
-
 def _dtype(*arrays):
-    return float if _is_float(*arrays) else object
+    """object if any of the arrays holds AutoDiffXd, else float (a loop,
+    not ``np.asarray`` on each: this runs a dozen times a control tick)."""
+    for a in arrays:
+        if getattr(a, "dtype", None) == object:
+            return object
+    return float
 
 
-def inv(A):
-    """Matrix inverse for float or AutoDiffXd matrices."""
+def _is_float(*arrays):
+    return _dtype(*arrays) is float
+
+
+def _transpose(A):
+    return A.T if A.ndim == 2 else np.swapaxes(A, -1, -2)
+
+
+def _last_axis(parts):
+    """np.stack(parts, axis=-1), faster for scalars (the per-tick case)."""
+    out = np.array(parts)
+    return out if out.ndim == 1 else np.moveaxis(out, 0, -1)
+
+
+def matrix_inverse(A):
+    """A^{-1} of a float matrix (or a stack of them) or of an AutoDiffXd
+    matrix (Drake's ``inv``, which carries the gradient)."""
     A = np.asarray(A)
     return np.linalg.inv(A) if A.dtype != object else drake_math.inv(A)
 
@@ -168,22 +188,30 @@ def inv(A):
 
 def _split(layout, x):
     n = layout.n
-    return [x[i * n : (i + 1) * n] for i in range(len(layout.arm_names))]
+    return [x[..., i * n : (i + 1) * n] for i in range(len(layout.arm_names))]
 
 
 def wrist_pose(kin, q):
     """(x, z, phi) of arm ``kin``'s wrist sensor frame (T-generic)."""
-    phi = np.cumsum(q)
+    phi = np.asarray(q).cumsum(axis=-1)
     L = np.asarray(kin.lengths, dtype=float)
-    return np.array([kin.base[0] + np.cos(phi) @ L, kin.base[1] + np.sin(phi) @ L, phi[-1]])
+    return _last_axis([kin.base[0] + np.cos(phi) @ L, kin.base[1] + np.sin(phi) @ L, phi[..., -1]])
 
 
 def _rotate(theta, p):
     c, s = np.cos(theta), np.sin(theta)
-    return np.array([c * p[0] - s * p[1], s * p[0] + c * p[1]])
+    return _last_axis([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]])
 
 
-_TAIL = {3: np.triu(np.ones((3, 3)))}
+# tail.T for n joints: tail[j, k] = 1 for k >= j, so that column j of J
+# sums the links j..n-1 (made once per n: this runs every control tick).
+_TAIL_T = {}
+
+
+def _tail_transpose(n):
+    if n not in _TAIL_T:
+        _TAIL_T[n] = np.tril(np.ones((n, n)))
+    return _TAIL_T[n]
 
 
 def arm_jacobian(kin, q, v=None):
@@ -194,25 +222,25 @@ def arm_jacobian(kin, q, v=None):
     for float or AutoDiffXd.
     """
     n = len(kin.lengths)
-    phi = np.cumsum(q)
+    phi = np.asarray(q).cumsum(axis=-1)
     L = np.asarray(kin.lengths, dtype=float)
     lx, lz = L * np.cos(phi), L * np.sin(phi)
-    tail = _TAIL[n] if n in _TAIL else np.triu(np.ones((n, n)))  # row j sums links j..n-1
+    tail_T = _tail_transpose(n)
     dtype = _dtype(q) if v is None else _dtype(q, v)
-    J = np.empty((3, n), dtype=dtype)
-    J[0], J[1], J[2] = -(tail @ lz), tail @ lx, 1.0
+    J = np.empty(np.shape(q)[:-1] + (3, n), dtype=dtype)
+    J[..., 0, :], J[..., 1, :], J[..., 2, :] = -(lz @ tail_T), lx @ tail_T, 1.0
     if v is None:
         return J
-    w = np.cumsum(v)
-    Jdot = np.empty((3, n), dtype=dtype)
-    Jdot[0], Jdot[1], Jdot[2] = -(tail @ (lx * w)), -(tail @ (lz * w)), 0.0
+    w = np.asarray(v).cumsum(axis=-1)
+    Jdot = np.empty(J.shape, dtype=dtype)
+    Jdot[..., 0, :], Jdot[..., 1, :], Jdot[..., 2, :] = -((lx * w) @ tail_T), -((lz * w) @ tail_T), 0.0
     return J, Jdot
 
 
 def grasp_vectors(layout, x):
     """p_oci = R(theta_i) p_oci^O per arm, theta_i through arm i's kinematics."""
     return [
-        _rotate(np.sum(q) - a, p)
+        _rotate(q.sum(axis=-1) - a, p)
         for q, a, p in zip(_split(layout, x), layout.grasp_angles, layout.grasp_positions)
     ]
 
@@ -221,9 +249,9 @@ def object_pose_through_arm(layout, i, q):
     """r_i(q_i) of C 3: the object pose implied by arm i's joint angles."""
     kin, a, p_O = layout.kinematics[i], layout.grasp_angles[i], layout.grasp_positions[i]
     r_w = wrist_pose(kin, q)
-    theta = r_w[2] - a
+    theta = r_w[..., 2] - a
     p = _rotate(theta, p_O)
-    return np.array([r_w[0] - p[0], r_w[1] - p[1], theta])
+    return _last_axis([r_w[..., 0] - p[..., 0], r_w[..., 1] - p[..., 1], theta])
 
 
 def arm_jacobians(layout, x):
@@ -237,29 +265,30 @@ def arm_jacobian_dots(layout, x, xdot):
             for kin, q, v in zip(layout.kinematics, _split(layout, x), _split(layout, xdot))]
 
 
-def _A(J, p):
-    """A_i = W_i^{-T} J_i, W_i^{-T} = [[1, 0, p_z], [0, 1, -p_x], [0, 0, 1]] (C 4)."""
+def grasp_constraint_block(J, p):
+    """A_i = W_i^{-T} J_i, W_i^{-T} = [[1, 0, p_z], [0, 1, -p_x], [0, 0, 1]]
+    (C 4): the object twist seen through arm i is A_i q_i'. (The last row of
+    a planar arm's J_i is ones.)"""
     A = J.copy()
-    A[0] = J[0] + p[1] * J[2]
-    A[1] = J[1] - p[0] * J[2]
+    A[..., 0, :] += p[..., 1, None]
+    A[..., 1, :] -= p[..., 0, None]
     return A
 
 
-def _A_dot(J, Jdot, p, w):
-    """A_i' = (W_i^{-T})' J_i + W_i^{-T} J_i', p' = w (-p_z, p_x); the last
-    row of J_i' is zero."""
-    pdot = (-w * p[1], w * p[0])
+def _grasp_constraint_block_dot(Jdot, p, w):
+    """A_i' = (W_i^{-T})' J_i + W_i^{-T} J_i' with p' = w (-p_z, p_x); the
+    last row of J_i is ones, that of J_i' zero."""
     Ad = Jdot.copy()
-    Ad[0] = Jdot[0] + pdot[1] * J[2] + p[1] * Jdot[2]
-    Ad[1] = Jdot[1] - pdot[0] * J[2] - p[0] * Jdot[2]
+    Ad[..., 0, :] += np.asarray(w * p[..., 0])[..., None]
+    Ad[..., 1, :] += np.asarray(w * p[..., 1])[..., None]
     return Ad
 
 
 def _W(p):
     """W_i = L_i^T (K 4, planar), T-generic form of ``systems.grasp.grasp_block``."""
-    W = np.zeros((3, 3), dtype=_dtype(p))
-    W[0, 0] = W[1, 1] = W[2, 2] = 1.0
-    W[2, 0], W[2, 1] = -p[1], p[0]
+    W = np.zeros(np.shape(p)[:-1] + (3, 3), dtype=_dtype(p))
+    W[..., 0, 0] = W[..., 1, 1] = W[..., 2, 2] = 1.0
+    W[..., 2, 0], W[..., 2, 1] = -p[..., 1], p[..., 0]
     return W
 
 
@@ -269,23 +298,23 @@ def _W(p):
 def alpha(layout, x):
     """alpha(x) = (r_1(q_1) - x_0, r_2(q_2) - x_0) (C 4), angles wrapped."""
     qs = _split(layout, x)
-    x0 = x[2 * layout.n : 3 * layout.n]
+    x0 = x[..., 2 * layout.n : 3 * layout.n]
     parts = []
     for i, q in enumerate(qs[:2]):
         d = object_pose_through_arm(layout, i, q) - x0
         # The angle residual is defined modulo 2 pi (the joint angles are).
         if _is_float(d):
-            d[2] = np.angle(np.exp(1j * d[2]))
+            d[..., 2] = np.angle(np.exp(1j * d[..., 2]))
         parts.append(d)
-    return np.concatenate(parts)
+    return np.concatenate(parts, axis=-1)
 
 
 def _assemble_alpha_x(blocks, n, dtype, eye):
-    out = np.zeros((2 * n, 3 * n), dtype=dtype)
+    out = np.zeros(blocks[0].shape[:-2] + (2 * n, 3 * n), dtype=dtype)
     for i, A in enumerate(blocks):
-        out[i * n : (i + 1) * n, i * n : (i + 1) * n] = A
+        out[..., i * n : (i + 1) * n, i * n : (i + 1) * n] = A
         if eye:
-            out[i * n : (i + 1) * n, 2 * n :] = -np.eye(n)
+            out[..., i * n : (i + 1) * n, 2 * n :] = -np.eye(n)
     return out
 
 
@@ -293,18 +322,18 @@ def constraint_jacobian(layout, x, *, J=None, p=None):
     """alpha_x = [[A_1, 0, -I], [0, A_2, -I]], A_i = W_i^{-T} J_i (C 4), 2n x 3n."""
     J = arm_jacobians(layout, x) if J is None else J
     p = grasp_vectors(layout, x) if p is None else p
-    return _assemble_alpha_x([_A(J[i], p[i]) for i in range(2)], layout.n, _dtype(x, *J), True)
+    blocks = [grasp_constraint_block(J[i], p[i]) for i in range(2)]
+    return _assemble_alpha_x(blocks, layout.n, _dtype(x, *J), True)
 
 
-def constraint_jacobian_dot(layout, x, xdot, *, J=None, Jdot=None, p=None):
+def constraint_jacobian_dot(layout, x, xdot, *, Jdot=None, p=None):
     """alpha_x' = [[A_1', 0, 0], [0, A_2', 0]] with
     A_i' = (W_i^{-T})' J_i + W_i^{-T} J_i', p_oci' = phi_i' (-p_z, p_x)."""
-    J = arm_jacobians(layout, x) if J is None else J
     Jdot = arm_jacobian_dots(layout, x, xdot) if Jdot is None else Jdot
     p = grasp_vectors(layout, x) if p is None else p
-    w = [np.sum(v) for v in _split(layout, xdot)[:2]]
-    blocks = [_A_dot(J[i], Jdot[i], p[i], w[i]) for i in range(2)]
-    return _assemble_alpha_x(blocks, layout.n, _dtype(x, xdot, *J), False)
+    w = [v.sum(axis=-1) for v in _split(layout, xdot)[:2]]
+    blocks = [_grasp_constraint_block_dot(Jdot[i], p[i], w[i]) for i in range(2)]
+    return _assemble_alpha_x(blocks, layout.n, _dtype(x, xdot, *Jdot), False)
 
 
 def grasp_map(layout, x, *, J=None, p=None):
@@ -312,10 +341,10 @@ def grasp_map(layout, x, *, J=None, p=None):
     n = layout.n
     J = arm_jacobians(layout, x) if J is None else J
     p = grasp_vectors(layout, x) if p is None else p
-    out = np.zeros((3 * n, 2 * n), dtype=_dtype(x, *J))
+    out = np.zeros(J[0].shape[:-2] + (3 * n, 2 * n), dtype=_dtype(x, *J))
     for i in range(2):
-        out[i * n : (i + 1) * n, i * n : (i + 1) * n] = J[i].T
-        out[2 * n :, i * n : (i + 1) * n] = -_W(p[i])
+        out[..., i * n : (i + 1) * n, i * n : (i + 1) * n] = _transpose(J[i])
+        out[..., 2 * n :, i * n : (i + 1) * n] = -_W(p[i])
     return out
 
 
@@ -324,7 +353,9 @@ def manifold_basis(layout, x, *, J=None, p=None):
     z the object pose error (the reduced coordinates of SPEC §5)."""
     n = layout.n
     Ax = constraint_jacobian(layout, x, J=J, p=p)
-    return np.vstack([inv(Ax[:n, :n]), inv(Ax[n:, n : 2 * n]), np.eye(n)])
+    eye = np.broadcast_to(np.eye(n), Ax.shape[:-2] + (n, n))
+    return np.concatenate([matrix_inverse(Ax[..., :n, :n]), matrix_inverse(Ax[..., n:, n : 2 * n]), eye],
+                          axis=-2)
 
 
 # --- C 1-2 and C 6-7: the dynamics ---------------------------------------------
@@ -335,6 +366,21 @@ def mass_matrix(plant, context, layout, *, closed=True):
     idx = _indices(layout, closed, "v")
     M = plant.CalcMassMatrix(context)
     return M[np.ix_(idx, idx)]
+
+
+def mass_matrices(plant, context, layout, X, *, closed=True):
+    """M (C 2) at every configuration of the stack X (..., 3n) (float): the
+    positions are written into ``context`` one after the other."""
+    X = np.asarray(X, dtype=float)
+    idx_q, idx_v = _indices(layout, closed, "q"), _indices(layout, closed, "v")
+    q = np.array(plant.GetPositions(context))
+    flat = X.reshape(-1, X.shape[-1])
+    out = np.empty((len(flat), plant.num_velocities(), plant.num_velocities()))
+    for k, x in enumerate(flat):
+        q[idx_q] = x
+        plant.SetPositions(context, q)
+        out[k] = plant.CalcMassMatrix(context)
+    return out[:, idx_v[:, None], idx_v[None, :]].reshape(X.shape[:-1] + (len(idx_v), len(idx_v)))
 
 
 def bias(plant, context, layout, *, closed=True):
@@ -349,27 +395,15 @@ def bias(plant, context, layout, *, closed=True):
     return (full + damping * v)[idx]
 
 
-def projector(M, G, alpha_x):
-    """P = M^{-1} [I - G (alpha_x M^{-1} G)^{-1} alpha_x M^{-1}] (C 7)."""
-    Minv = inv(M)
-    MinvG = Minv @ G
-    S = inv(alpha_x @ MinvG)
-    return Minv - MinvG @ S @ (alpha_x @ Minv)
-
-
-def velocity_coupling(M, G, alpha_x, alpha_x_dot):
-    """R = M^{-1} G (alpha_x M^{-1} G)^{-1} alpha_x' (C 7 corrected, SPEC §5)."""
-    MinvG = inv(M) @ G
-    return MinvG @ inv(alpha_x @ MinvG) @ alpha_x_dot
-
-
 @dc.dataclass
 class ChainTerms:
-    """Every term of C 1-7 at one state (float or AutoDiffXd arrays).
+    """Every term of C 1-7 at one state, or at a stack of states (float or
+    AutoDiffXd arrays, leading dimensions the stack's).
 
     For the open chain G, alpha_x, alpha_x_dot and W_pinv are None,
     P = M^{-1}, R = 0. ``W_pinv`` is W^+ = W^T (W W^T)^{-1} (K 18) of
-    W = [W_1 W_2], with the same grasp vectors as G.
+    W = [W_1 W_2], with the same grasp vectors as G. ``C`` is None where the
+    caller did not need the bias (the linearization at rest).
     """
 
     closed: bool
@@ -388,12 +422,37 @@ class ChainTerms:
     W_pinv: np.ndarray = None
 
     def accelerations(self, u):
-        """x'' = P (u - C) - R x' (C 7); ``u`` has 3n (closed) or 2n entries,
-        or 2n for the arms only (the object row is then zero)."""
+        """x'' = P (u - C) - R x' (C 7) at one state; ``u`` has 3n (closed)
+        or 2n entries, or 2n for the arms only (the object row is then zero)."""
         u = np.asarray(u)
         if u.shape[0] < self.C.shape[0]:
             u = np.concatenate([u, np.zeros(self.C.shape[0] - u.shape[0])])
         return self.P @ (u - self.C) - self.R @ self.xdot
+
+
+def chain_terms_from(layout, x, xdot, M, C=None, *, closed=True):
+    """C 1-7 from the state (x, x') and the plant's M and C in Choi's order
+    (one state, or stacks with M of shape (..., 3n, 3n)); returns ChainTerms."""
+    J, Jdot = zip(*[arm_jacobian(kin, q, v) for kin, q, v in
+                    zip(layout.kinematics, _split(layout, x), _split(layout, xdot))])
+    J, Jdot = list(J), list(Jdot)
+    Minv = matrix_inverse(M)
+    if not closed:
+        return ChainTerms(False, x, xdot, M, C, J, Jdot, None, None, None, None, Minv, np.zeros_like(Minv))
+    p = grasp_vectors(layout, x)
+    G = grasp_map(layout, x, J=J, p=p)
+    Ax = constraint_jacobian(layout, x, J=J, p=p)
+    Axd = constraint_jacobian_dot(layout, x, xdot, Jdot=Jdot, p=p)
+    # C 7, corrected (SPEC §5), with the shared factors computed once:
+    # P = M^{-1} [I - G S alpha_x M^{-1}], R = M^{-1} G S alpha_x',
+    # S = (alpha_x M^{-1} G)^{-1}.
+    MinvG = Minv @ G
+    S = matrix_inverse(Ax @ MinvG)
+    P = Minv - MinvG @ S @ (Ax @ Minv)
+    R = MinvG @ S @ Axd
+    W = -G[..., 2 * layout.n :, :]
+    W_pinv = _transpose(W) @ matrix_inverse(W @ _transpose(W))
+    return ChainTerms(True, x, xdot, M, C, J, Jdot, p, G, Ax, Axd, P, R, W_pinv)
 
 
 def chain_terms(plant, context, layout, *, closed=True):
@@ -402,23 +461,4 @@ def chain_terms(plant, context, layout, *, closed=True):
     x, xdot = choi_state(layout, q, v, closed=closed)
     M = mass_matrix(plant, context, layout, closed=closed)
     C = bias(plant, context, layout, closed=closed)
-    J, Jdot = zip(*[arm_jacobian(kin, q, v) for kin, q, v in
-                    zip(layout.kinematics, _split(layout, x), _split(layout, xdot))])
-    J, Jdot = list(J), list(Jdot)
-    if not closed:
-        P = inv(M)
-        R = np.zeros_like(P)
-        return ChainTerms(False, x, xdot, M, C, J, Jdot, None, None, None, None, P, R)
-    p = grasp_vectors(layout, x)
-    G = grasp_map(layout, x, J=J, p=p)
-    Ax = constraint_jacobian(layout, x, J=J, p=p)
-    Axd = constraint_jacobian_dot(layout, x, xdot, J=J, Jdot=Jdot, p=p)
-    # Shared factors of P and R (C 7).
-    Minv = inv(M)
-    MinvG = Minv @ G
-    S = inv(Ax @ MinvG)
-    P = Minv - MinvG @ S @ (Ax @ Minv)
-    R = MinvG @ S @ Axd
-    W = -G[2 * layout.n :]
-    W_pinv = W.T @ inv(W @ W.T)
-    return ChainTerms(True, x, xdot, M, C, J, Jdot, p, G, Ax, Axd, P, R, W_pinv)
+    return chain_terms_from(layout, x, xdot, M, C, closed=closed)

@@ -8,7 +8,8 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from coopmanip.diagrams.choi import MakeChainModel, chain_layout_of, choi_configuration
+from coopmanip.diagrams.choi import MakeChainModel, chain_layout_of
+from coopmanip.diagrams.choi_schedule import choi_configuration
 from coopmanip.diagrams.scenario import load_scenario
 from coopmanip.diagrams.station import AddPlantWithArmsAndObject
 from coopmanip.systems import closed_chain as cc
