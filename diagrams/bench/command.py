@@ -55,7 +55,7 @@ from coopmanip.diagrams.bench.cases import (
 )
 from coopmanip.diagrams.bench.profile import function_profile, profile_case
 from coopmanip.diagrams.bench.report import evaluate_targets, format_report, machine
-from coopmanip.diagrams.bench.throughput import stability_throughput
+from coopmanip.diagrams.stability_analysis import stability_throughput
 
 DEFAULT_OUT = Path("out") / "bench.json"
 
