@@ -1,4 +1,4 @@
-"""Drake's linearization of Choi's loop at rest (SPEC §6), for the stability check.
+"""Drake's linearization of Choi's loop at rest (docs/drake_notes.md), for the stability check.
 
 ``MakeLinearizationDiagram(scenario)`` is the simulated loop reduced to what
 ``Linearize`` can take: the discrete SAP plant built with

@@ -2,7 +2,7 @@
 
 Loaded with Drake's ``yaml_load_typed`` from a named scenario or a file, then
 overridden by ``--scenario-text`` (the house style of Drake's ``hardware_sim``).
-Defaults are the reference scenario of SPEC §3 (the paper's experiment, K §6).
+Defaults are the reference scenario of docs/scenarios.md (the paper's experiment, K §6).
 Unknown keys are rejected before Drake's loader sees them, by their dotted path
 with the nearest valid name; bad values by ``validate``, which names the field
 and the value.
@@ -36,7 +36,7 @@ DEFAULT_SCENARIO = "kawasaki_experiment"
 
 @dc.dataclass
 class GraspConfig:
-    # Grasp point C_i in the object frame, (x, z) in metres: p_oci^O of SPEC §2.
+    # Grasp point C_i in the object frame, (x, z) in metres: p_oci^O of docs/conventions.md.
     position: list[float] = dc.field(default_factory=lambda: [-0.022, 0.0])
     # Angle (rad) of the wrist sensor frame relative to the object frame: 0 for
     # a hand whose last link points along +x of the object, pi for one pointing
@@ -94,7 +94,7 @@ class ObjectConfig:
 
 @dc.dataclass
 class TrajectoryConfig:
-    # Desired object motion: "circle" (SPEC §3) or "hold" (stay at the start).
+    # Desired object motion: "circle" (docs/scenarios.md) or "hold" (stay at the start).
     type: str = "circle"
     # Circle radius (m): p^d = p_0 + R (cos(phi) - 1, sin(phi)).
     radius: float = 0.015

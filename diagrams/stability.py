@@ -1,6 +1,6 @@
 """``coop stability``: Choi's stability analysis printed and written.
 
-Runs ``diagrams.stability_analysis.analyze`` (C 9-23, SPEC §5: decoupling
+Runs ``diagrams.stability_analysis.analyze`` (C 9-23, docs/choi.md: decoupling
 residuals, eigenvalues on the constraint manifold against Drake's
 linearization, the Lyapunov condition, a verdict) at one pose, along the
 desired path or over a grid of object poses; prints a table and writes

@@ -1,4 +1,4 @@
-"""Stability of Choi's scheme at configurations (C 9-23, SPEC §5): the analysis.
+"""Stability of Choi's scheme at configurations (C 9-23, docs/choi.md): the analysis.
 
 At each configuration (an object pose, the arms by inverse kinematics, at
 rest) and for each chain the scenario's mode uses (closed, open, or both for
@@ -17,7 +17,7 @@ rest) and for each chain the scenario's mode uses (closed, open, or both for
     one to (b), the others the compliant weld's fast modes, listed apart
     (open chain: the arms' states only; the locked object's are
     ``fixture``);
-(d) ``lyapunov``: C 13-23 as corrected by SPEC §5 on the reduced loop of
+(d) ``lyapunov``: C 13-23 as corrected by docs/choi.md on the reduced loop of
     (b); ``lyapunov_3n`` the same test on the paper's 3n x 3n matrices of
     C 9, unrestricted;
 (e) ``verdict`` from (b), and ``verdict_drake`` the same test on the slow

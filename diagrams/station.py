@@ -1,7 +1,7 @@
 """The station: k planar arms rigidly holding one block, with wrist sensors.
 
 ``MakeStation(scenario)`` returns a ``Diagram`` holding a discrete SAP
-``MultibodyPlant`` (SPEC §6) and its ``SceneGraph``. The grasp is closed by
+``MultibodyPlant`` (docs/drake_notes.md) and its ``SceneGraph``. The grasp is closed by
 one weld constraint per arm between its wrist sensor body and the block at
 p_oci; the initial arm configuration is solved from the object pose so that
 every weld holds at t = 0.
@@ -10,7 +10,7 @@ Exported ports, for every arm name ``{arm}``:
 
 - ``{arm}.actuation`` (input, n joint torques),
 - ``{arm}.state_estimated`` (q, q'),
-- ``{arm}.wrench_measured`` (F_i = (f_x, f_z, n), SPEC §2),
+- ``{arm}.wrench_measured`` (F_i = (f_x, f_z, n), docs/conventions.md),
 
 and ``object.state_estimated`` (r_o, r_o'), ``query_object``,
 ``body_poses``; input ``applied_generalized_force`` (the plant's, for
@@ -160,7 +160,7 @@ def AddPlantWithArmsAndObject(builder, scenario):
     (object_instance,) = parser.AddModelsFromString(_object_sdf(parser, scenario.object), "sdf")
     block = plant.GetBodyByName(OBJECT_BODY, object_instance)
     # The planar joint's frames are turned +90 deg about x so that its
-    # coordinates are (x, z, theta) with theta about -y (SPEC §2).
+    # coordinates are (x, z, theta) with theta about -y (docs/conventions.md).
     X_turn = RigidTransform(RollPitchYaw(math.pi / 2, 0, 0), [0, 0, 0])
     F = plant.AddFrame(FixedOffsetFrame("object_planar_F", plant.world_frame(), X_turn))
     M = plant.AddFrame(FixedOffsetFrame("object_planar_M", block.body_frame(), X_turn))

@@ -1,5 +1,5 @@
 """The desired object motion of a scenario (``trajectory``), as a function of
-time: the circle of the paper's experiment (SPEC §3) or a hold at the start."""
+time: the circle of the paper's experiment (docs/scenarios.md) or a hold at the start."""
 
 import numpy as np
 

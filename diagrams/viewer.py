@@ -1,4 +1,4 @@
-"""Drake's own Meshcat, served on loopback only (SPEC §6)."""
+"""Drake's own Meshcat, served on loopback only (docs/drake_notes.md)."""
 
 import logging
 

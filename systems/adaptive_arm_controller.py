@@ -8,7 +8,7 @@ sigma_i^' = -Gamma_i Y_i^T s_i                                   (K 28)
 tau_i  = J_i^T u_i                                               (K 29)
 
 with Y_i = J^-T Y_q(q, q', q'_r, q''_r), q'_r = J^-1 r'_ir and
-q''_r = J^-1 (r''_ir - J' q'_r) (SPEC §4). r''_ir differentiates K 23: the
+q''_r = J^-1 (r''_ir - J' q'_r) (docs/kawasaki.md). r''_ir differentiates K 23: the
 grasp vector turns with the object (W_i^T' from theta_o'), and dF_i' comes
 from a first-order filter of dF_i (time constant tau_f):
 z' = (dF_i - z) / tau_f, dF_i' ~ (dF_i - z) / tau_f.
@@ -134,7 +134,7 @@ def adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma
     """K 25-29 in joint space, for one arm at one instant.
 
     With q'_r = J^-1 r'_ir, q''_r = J^-1 (r''_ir - J' q'_r) and
-    Y_i = J^-T Y_q(q, q', q'_r, q''_r) (SPEC §4):
+    Y_i = J^-T Y_q(q, q', q'_r, q''_r) (docs/kawasaki.md):
     tau_i = J^T (Y_i sigma_i^ + F_i^d - K_i s_i) = Y_q sigma_i^ + J^T (F_i^d - K_i s_i)
     and Y_i^T s_i = Y_q^T J^-1 s_i.
 

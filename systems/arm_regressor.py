@@ -1,4 +1,4 @@
-"""The Slotine–Li regressor of one arm, derived from its model file (SPEC §4, K 8–9, K 25, K 29).
+"""The Slotine–Li regressor of one arm, derived from its model file (docs/kawasaki.md, K 8–9, K 25, K 29).
 
 An arm's controller needs, at 2 kHz, the joint-space regressor Y_q with
 
@@ -9,7 +9,7 @@ viscous and F_c the Coulomb joint friction, and its task-space form
 Y_i = J^{-T} Y_q (K 9, K 25).
 
 ``ArmRegressor`` derives Y_q once, symbolically, from the arm's own
-``MultibodyPlant`` (SPEC §4):
+``MultibodyPlant`` (docs/kawasaki.md):
 
 1. ``plant.ToSymbolic()``; in the symbolic context every *link* (the child
    body of a joint with degrees of freedom, together with the bodies welded to
@@ -34,7 +34,7 @@ Y_i = J^{-T} Y_q (K 9, K 25).
    so the columns of W are linearly dependent as functions exactly when their
    coefficient vectors are. The lumped set is rank deficient (a 3-link planar
    arm: 13 lumped parameters with rotor inertias, rank 11; without them 11,
-   rank 9, as SPEC §6 records): the masses of the
+   rank 9, as docs/drake_notes.md records): the masses of the
    distal links enter only through combinations with the first moments and
    inertias of the proximal links (the classical base-parameter regrouping of
    Gautier and Khalil). We keep a basis of columns, preferring lumped
@@ -99,7 +99,7 @@ class RegressorDerivationError(RuntimeError):
 
 
 class ArmRegressor:
-    """The joint-space Slotine–Li regressor Y_q of one arm (SPEC §4, K 9, K 25).
+    """The joint-space Slotine–Li regressor Y_q of one arm (docs/kawasaki.md, K 9, K 25).
 
     Y_q(q, v, v_r, a_r) @ σ = H(q) a_r + C(q, v) v_r − τ_g(q) + D v_r + F_c sign(v)
 
@@ -368,7 +368,7 @@ def _parametrize_rotor(sym_plant, sym_context, actuator):
 
 
 def _slotine_li_torque(sym_plant, sym_context, q, v, v_r, a_r):
-    """H a_r + C(q, v) v_r − τ_g by the polarization identity of SPEC §4."""
+    """H a_r + C(q, v) v_r − τ_g by the polarization identity of docs/kawasaki.md."""
     sym_plant.SetPositions(sym_context, q)
     zero = np.array([Expression(0.0)] * len(q))
     no_forces = MultibodyForces_[Expression](sym_plant)
@@ -572,7 +572,7 @@ class JointReferences(NamedTuple):
 
 def task_space_references(kinematics, q, v, rd_r, rdd_r):
     """q'_r and q''_r of the task reference velocity r'_ir and acceleration
-    r''_ir (K 23, K 25; SPEC §4).
+    r''_ir (K 23, K 25; docs/kawasaki.md).
 
     From r'_ir = J q'_r, differentiated along the actual motion:
     r''_ir = J q''_r + J'(q, q') q'_r. The arm is non-redundant (K A1): J is
@@ -593,7 +593,7 @@ def task_space_references(kinematics, q, v, rd_r, rdd_r):
 
 
 def task_space_regressor(J, Y_q):
-    """Y_i = J^{-T} Y_q (K 9, K 25; SPEC §4): with q'_r, q''_r from
+    """Y_i = J^{-T} Y_q (K 9, K 25; docs/kawasaki.md): with q'_r, q''_r from
     ``task_space_references``, Y_i σ = M_i r''_ir + C_i r'_ir + g_i + J^{-T}
     (friction), the task-space reference model of K 25."""
     return np.linalg.solve(np.asarray(J).T, Y_q)

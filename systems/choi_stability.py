@@ -1,4 +1,4 @@
-"""Stability of Choi's closed loop at rest (C 9, C 13-23, SPEC §5): pure algebra.
+"""Stability of Choi's closed loop at rest (C 9, C 13-23, docs/choi.md): pure algebra.
 
 At a configuration on the constraint manifold, at rest (x' = 0), R = 0 and
 the r_ij terms of k_12, k_21 vanish, and P (C_hat - C) = 0 at every state
@@ -14,7 +14,7 @@ error) and range(P) in range(N) (``systems.closed_chain``):
 whose eigenvalues are those of [[0, I], [-K_r, -D_r]] (2n). Open chain:
 x = (q_1, q_2), K_r = M^{-1} K_2, D_r = M^{-1} K_1 (4n).
 
-The Lyapunov condition is C 13-23 as corrected by SPEC §5, on that reduced
+The Lyapunov condition is C 13-23 as corrected by docs/choi.md, on that reduced
 loop: K_d = diag(D_r), K_p = diag(K_r) (the diagonal entries), Q the rest,
 so ||Q|| <= lambda_2 (||z|| + ||z'||) with
 lambda_2 = max(||K_r - K_p||_2, ||D_r - K_d||_2); lambda_d, lambda_p the
@@ -88,7 +88,7 @@ def second_order_eigenvalues(K, D):
 
 
 def lyapunov_condition(K, D):
-    """SPEC §5's corrected C 13-23 sufficient condition for z'' + D z' + K z = 0.
+    """docs/choi.md's corrected C 13-23 sufficient condition for z'' + D z' + K z = 0.
 
     Returns:
         {"lambda_d", "lambda_p", "lambda_3", "lambda_2", "Lambda_2",

@@ -1,11 +1,11 @@
-"""Two planar arms and one object as a closed kinematic chain (C 1-7, SPEC §5).
+"""Two planar arms and one object as a closed kinematic chain (C 1-7, docs/choi.md).
 
 Pure functions over a ``MultibodyPlant`` at a context (double or AutoDiffXd)
 and over Choi's coordinates
 
     x = (q_1, q_2, x_0)  (3n = 9),  x' = (q_1', q_2', x_0'),
 
-x_0 = (x, z, theta) the object pose (SPEC §2). They give the terms of C 2
+x_0 = (x, z, theta) the object pose (docs/conventions.md). They give the terms of C 2
 
     M(x) x'' = u - C(x, x') + G(x) F,
 
@@ -19,7 +19,7 @@ the constraint of C 3-4, alpha(x) = (r_1(q_1) - x_0, r_2(q_2) - x_0) with
 r_i(q_i) the object pose seen through arm i's grasp, its Jacobian
 alpha_x = [[A_1, 0, -I], [0, A_2, -I]] with A_i = W_i^{-T} J_i, and alpha_x'
 (needs J_i' as a matrix); and the constrained dynamics of C 6-7 as
-corrected by SPEC §5,
+corrected by docs/choi.md,
 
     x'' = P (u - C) - R x',
     P = M^{-1} [I - G (alpha_x M^{-1} G)^{-1} alpha_x M^{-1}],
@@ -32,7 +32,7 @@ alpha = 0; then P G = 0 identically, P is symmetric and P = N (N^T M N)^{-1}
 N^T with N = [A_1^{-1}; A_2^{-1}; I] a basis of null(alpha_x).
 
 The open chain (two free arms, no object) has x = (q_1, q_2), P = M^{-1} and
-R = 0 (SPEC §5).
+R = 0 (docs/choi.md).
 
 Every function here accepts float or AutoDiffXd arrays (numpy ``object``
 arrays), and the kinematic and algebraic ones (everything after
@@ -350,7 +350,7 @@ def grasp_map(layout, x, *, J=None, p=None):
 
 def manifold_basis(layout, x, *, J=None, p=None):
     """N = [A_1^{-1}; A_2^{-1}; I] (3n x n): alpha_x N = 0, and x = N z with
-    z the object pose error (the reduced coordinates of SPEC §5)."""
+    z the object pose error (the reduced coordinates of docs/choi.md)."""
     n = layout.n
     Ax = constraint_jacobian(layout, x, J=J, p=p)
     eye = np.broadcast_to(np.eye(n), Ax.shape[:-2] + (n, n))
@@ -443,7 +443,7 @@ def chain_terms_from(layout, x, xdot, M, C=None, *, closed=True):
     G = grasp_map(layout, x, J=J, p=p)
     Ax = constraint_jacobian(layout, x, J=J, p=p)
     Axd = constraint_jacobian_dot(layout, x, xdot, Jdot=Jdot, p=p)
-    # C 7, corrected (SPEC §5), with the shared factors computed once:
+    # C 7, corrected (docs/choi.md), with the shared factors computed once:
     # P = M^{-1} [I - G S alpha_x M^{-1}], R = M^{-1} G S alpha_x',
     # S = (alpha_x M^{-1} G)^{-1}.
     MinvG = Minv @ G

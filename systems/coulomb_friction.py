@@ -9,7 +9,7 @@ controllers meet it as a disturbance:
 
 a smoothed sign with velocity scale v_s. The plant applies input forces
 explicitly over a step, so the slope F_c / v_s acts like an explicit damper:
-with the reflected inertia I of SPEC §3 a step h is stable for
+with the reflected inertia I of docs/scenarios.md a step h is stable for
 h F_c / (v_s I) < 2 (for F_c = 0.05 N m, v_s = 0.01 rad/s, I = 0.02 kg m^2,
 h = 0.5 ms: 0.125).
 """

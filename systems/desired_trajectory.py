@@ -1,4 +1,4 @@
-"""The desired object motion r_o^d(t) and its derivatives (SPEC §3, K A3)."""
+"""The desired object motion r_o^d(t) and its derivatives (docs/scenarios.md, K A3)."""
 
 import dataclasses as dc
 import math
@@ -23,7 +23,7 @@ def minimum_jerk(tau):
 
 @dc.dataclass(frozen=True)
 class CircleReference:
-    """p^d = p_0 + R (cos phi - 1, sin phi), theta^d = theta_0 (SPEC §3).
+    """p^d = p_0 + R (cos phi - 1, sin phi), theta^d = theta_0 (docs/scenarios.md).
 
     phi rises 0 -> 2 pi in each revolution of ``period`` seconds along a
     minimum-jerk profile, so the motion is C^2 and rests between revolutions.

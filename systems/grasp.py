@@ -1,6 +1,6 @@
 """Grasp matrix, its pseudo-inverse and the internal-force projector (K 3-5, 17-19).
 
-Generic in the task dimension: n = 3 for the planar case of SPEC §2
+Generic in the task dimension: n = 3 for the planar case of docs/conventions.md
 (F = (f_x, f_z, n), p = (p_x, p_z)) and n = 6 for the spatial case of K 4
 (F = (f, n), p in R^3). Wrenches are those applied by the arms to the object,
 at the grasp points, in the task frame.
@@ -62,7 +62,7 @@ def distribute_wrench(F_o, p_ocs, f_int=None):
 
 
 def rotate_planar(theta, p_object):
-    """p_oci = R(theta) p_oci^O for a planar grasp vector (SPEC §2)."""
+    """p_oci = R(theta) p_oci^O for a planar grasp vector (docs/conventions.md)."""
     c, s = np.cos(theta), np.sin(theta)
     x, z = p_object
     return np.array([c * x - s * z, s * x + c * z])

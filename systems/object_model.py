@@ -1,4 +1,4 @@
-"""The object's rigid-body model in regressor form (K 6-7, SPEC §4).
+"""The object's rigid-body model in regressor form (K 6-7, docs/kawasaki.md).
 
 Planar: M_o = diag(m, m, I), C_o = 0, g_o = (0, m g, 0), sigma_o = (m, I), and
 M_o v' + C_o v + g_o = Y_o(v') sigma_o with

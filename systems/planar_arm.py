@@ -1,4 +1,4 @@
-"""Kinematics of a planar revolute arm in the x-z plane (SPEC §2).
+"""Kinematics of a planar revolute arm in the x-z plane (docs/conventions.md).
 
 The task pose of an arm is r = (x, z, phi) of its wrist sensor frame, phi the
 sum of the joint angles (joints turn about -y, counter-clockwise in the x-z

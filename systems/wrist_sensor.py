@@ -1,4 +1,4 @@
-"""Wrist force/torque sensor: the wrench an arm applies to the object (SPEC §2, §6).
+"""Wrist force/torque sensor: the wrench an arm applies to the object (docs/conventions.md, §6).
 
 A massless sensor body sits on a ``WeldJoint`` at the tip of the last link. The
 joint's reaction force on that body is what the arm transmits through the
