@@ -1,4 +1,5 @@
-"""Speed-up of 2 Dask workers over 1 on a study, and the engine's cost per sample.
+"""A study on 1 and 2 Dask workers against the same samples run directly in one
+process, and the engine's cost per sample.
 
   python -m benchmarks.sweep_speedup [--samples N] [--duration S] [--trivial M] [--repeat R]
 
@@ -13,6 +14,11 @@
    (other work on the machine only ever slows a run down). Each run also
    says how many cores other programs kept busy meanwhile (/proc/stat less
    this process tree): a speed-up means something only where that is ~0.
+   Beside the wall times, the CPU seconds a sample took (in this process
+   run directly; in the nannies and workers on Dask), which other
+   programs' load barely moves: the overhead of a worker shows there first.
+   Targets: 1 worker within 10 % of the direct loop, 2 workers >= 1.8x
+   faster than it.
 2. The engine alone: M samples of a kind that returns at once, on 1 and 2
    workers: the wall time per sample is what Dask, the journal and the table
    cost on top of a sample's own work.
@@ -55,13 +61,14 @@ def _busy_cpu_s():
     return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
 
 
-def _own_cpu_s():
-    """CPU seconds of this process and its live children (the cluster)."""
+def _own_cpu_s(children_only=False):
+    """CPU seconds of this process and its live children (the cluster), or of
+    the children alone (nannies and workers: what the samples cost there)."""
     import psutil
 
     me = psutil.Process()
     total = 0.0
-    for proc in [me, *me.children(recursive=True)]:
+    for proc in ([] if children_only else [me]) + me.children(recursive=True):
         try:
             t = proc.cpu_times()
             total += t.user + t.system
@@ -76,11 +83,15 @@ def _on_cluster(study, workers, out):
     with Cluster(workers=workers) as cluster:
         warm_task = make_tasks(study)[0]
         cluster.client.run(_warm, warm_task)
-        busy, own = _busy_cpu_s(), _own_cpu_s()
+        busy, own, workers_cpu = _busy_cpu_s(), _own_cpu_s(), _own_cpu_s(children_only=True)
         summary = run_study(study, out, scheduler=cluster.client.scheduler.address, progress=None)
+        workers_cpu = _own_cpu_s(children_only=True) - workers_cpu
         others = (_busy_cpu_s() - busy) - (_own_cpu_s() - own)
     assert summary["ok"] == summary["samples"], summary
     summary["other_load_cores"] = max(0.0, others) / summary["total_wall_time_s"]
+    # The workers' and nannies' CPU (not this process's: its table and
+    # figures are no sample's cost).
+    summary["cpu_s_per_sample"] = workers_cpu / summary["samples"]
     return summary
 
 
@@ -98,6 +109,7 @@ def main():
     run_sample(tasks[0])  # imports and first build outside the timing
     times = {"direct": [], 1: [], 2: []}
     loads = {"direct": [], 1: [], 2: []}
+    cpu = {"direct": [], 1: [], 2: []}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for repeat in range(args.repeat):
@@ -105,16 +117,20 @@ def main():
             start = time.perf_counter()
             rows = [run_sample(task) for task in tasks]
             times["direct"].append(time.perf_counter() - start)
-            others = max(0.0, (_busy_cpu_s() - busy) - (_own_cpu_s() - own)) / times["direct"][-1]
+            own = _own_cpu_s() - own
+            others = max(0.0, (_busy_cpu_s() - busy) - own) / times["direct"][-1]
             loads["direct"].append(others)
+            cpu["direct"].append(own / len(tasks))
             assert all(row["status"] == "ok" for row in rows), [row["error"] for row in rows]
-            print(f"direct, one process:  {times['direct'][-1]:7.2f} s for {len(tasks)} samples "
-                  f"(other programs kept {others:.2f} cores busy)")
+            print(f"direct, one process:  {times['direct'][-1]:7.2f} s for {len(tasks)} samples, "
+                  f"{cpu['direct'][-1]:.3f} CPU s a sample (other programs kept {others:.2f} cores busy)")
             for workers in (1, 2):
                 summary = _on_cluster(study, workers, tmp / f"sim{workers}-{repeat}")
                 times[workers].append(summary["execution_wall_time_s"])
                 loads[workers].append(summary["other_load_cores"])
-                print(f"dask, {workers} worker{'s' if workers > 1 else ' '}:      {times[workers][-1]:7.2f} s "
+                cpu[workers].append(summary["cpu_s_per_sample"])
+                print(f"dask, {workers} worker{'s' if workers > 1 else ' '}:      {times[workers][-1]:7.2f} s, "
+                      f"{cpu[workers][-1]:.3f} CPU s a sample "
                       f"(run_study in all, with table and figures: {summary['total_wall_time_s']:.2f} s; "
                       f"other programs kept {summary['other_load_cores']:.2f} cores busy)")
         fastest = {key: min(range(len(t)), key=t.__getitem__) for key, t in times.items()}
@@ -132,7 +148,13 @@ def main():
     if max(load.values()) > 0.1:
         print(f"WARNING: other programs kept up to {max(load.values()):.2f} cores busy during the fastest runs; "
               "the numbers below are not those of a quiet machine")
-    print(f"speed-up of 2 workers over 1:          {times[1] / times[2]:.2f}x (target >= 1.7x)")
+    print(f"1 worker against direct, wall:         {times[1] / direct:.2f}x the time (target <= 1.10x)")
+    print(f"2 workers against direct, wall:        {direct / times[2]:.2f}x faster (target >= 1.8x)")
+    print(f"speed-up of 2 workers over 1:          {times[1] / times[2]:.2f}x")
+    least = {key: min(values) for key, values in cpu.items()}
+    print(f"CPU a sample (least of {args.repeat}):           direct {least['direct']:.3f} s, "
+          f"1 worker {least[1]:.3f} s ({least[1] / least['direct']:.2f}x), "
+          f"2 workers {least[2]:.3f} s ({least[2] / least['direct']:.2f}x)")
     print(f"overhead a sample, 1 worker vs direct: {(times[1] - direct) / len(tasks) * 1e3:.1f} ms "
           f"on {direct / len(tasks):.2f} s samples")
     print(f"engine cost a no-work sample:          {engine[1] * 1e3:.2f} ms (1 worker), "

@@ -15,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+import dask
 import numpy as np
 import pytest
 
@@ -57,6 +58,14 @@ def test_cluster_listens_on_loopback_only_with_worker_processes():
         assert len(cluster.client.nthreads()) == 2
         worker_pids = set(cluster.client.run(os.getpid).values())
         assert len(worker_pids) == 2 and os.getpid() not in worker_pids
+        # The workers run without the statistical profiler and with slow admin
+        # ticks (LOCAL_CLUSTER_CONFIG: they took ~15 % of a sample's CPU),
+        # and one BLAS thread each (a sample is one thread's work).
+        settings = cluster.client.run(lambda: (
+            dask.config.get("distributed.worker.profile.enabled"), dask.config.get("distributed.admin.tick.interval"),
+            os.environ.get("OMP_NUM_THREADS"), os.environ.get("OPENBLAS_NUM_THREADS")))
+        assert set(settings.values()) == {(False, "1s", "1", "1")}
+        assert dask.config.get("distributed.worker.profile.enabled")  # the caller's config is untouched
         workers = [psutil.Process(pid) for pid in worker_pids]
         me = psutil.Process()
         listening = [

@@ -33,6 +33,21 @@ from coopmanip.diagrams.sweep.worker import failed_row, run_sample
 
 # Shortest time (s) between two progress lines.
 _PROGRESS_PERIOD_S = 2.0
+# Dask settings of the LocalCluster (its scheduler and workers). A sample
+# is one long call holding the GIL (Python systems called from Drake's C++
+# at 2 kHz); the worker's statistical profiler samples that thread's stack
+# every 10 ms and the admin tick wakes the event loop every 20 ms, each
+# taking the GIL from it: measured, +15 % CPU in the sample's thread and
+# +25-30 % in the worker process for 1 s hold samples (benchmarks/
+# sweep_speedup.py), for a profile nobody reads (no dashboard). BLAS
+# threads are already 1 (distributed.nanny.pre-spawn-environ). A scheduler
+# given by address keeps its own settings.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 def _local_workers():
@@ -54,6 +69,7 @@ class Cluster:
 
         # Deferred: distributed takes ~1 s to import, and every coop command
         # imports this package to register `coop sweep`.
+        import dask
         from distributed import Client, LocalCluster
 
         if self._address:
@@ -63,10 +79,12 @@ class Cluster:
             except (OSError, TimeoutError, ValueError) as e:
                 raise StudyError("--scheduler", self._address, f"cannot connect ({e})") from None
             return self
-        self._cluster = LocalCluster(
-            n_workers=self._workers or _local_workers(), threads_per_worker=1, processes=True,
-            host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
-        )
+        # The nannies hand the configuration in force to their worker processes.
+        with dask.config.set(LOCAL_CLUSTER_CONFIG):
+            self._cluster = LocalCluster(
+                n_workers=self._workers or _local_workers(), threads_per_worker=1, processes=True,
+                host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
+            )
         try:
             self.client = Client(self._cluster)
         except BaseException:
