@@ -36,10 +36,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import IFrame, display
 
-from coopmanip.diagrams import stability
 from coopmanip.diagrams.build import MakeCooperativeDiagram
 from coopmanip.diagrams.scenario import load_scenario
 from coopmanip.diagrams.simulate import run, run_built
+from coopmanip.diagrams.stability import table
+from coopmanip.diagrams.stability_analysis import analyze
 from coopmanip.diagrams.station import MakeStation
 from coopmanip.diagrams.viewer import StartMeshcat"""),
     ("md", r"""
@@ -151,8 +152,8 @@ and the closed loop is $\ddot x + (P K_1 + R)\,\dot x + P K_2\, x = 0$ (C 9, wit
 constrained dynamics C 6–7). The off-diagonal gain blocks are chosen to make the arm-arm blocks
 vanish (C 10–11) or arm 1's coupling with the object (C 12).
 
-**Stability at the start pose.** `coopmanip.diagrams.stability.analyze` (the function behind
-`coop stability`) linearizes the loop at rest on the manifold, $x = N z$:
+**Stability at the start pose.** `analyze` (`coopmanip.diagrams.stability_analysis`, what
+`coop stability` prints) linearizes the loop at rest on the manifold, $x = N z$:
 $\ddot z + D_r \dot z + K_r z = 0$, and compares its eigenvalues with those of Drake's
 `Linearize` of the discrete loop (SAP plant with the weld constraints and the controller).
 It also tests the sufficient Lyapunov condition of C 13–23: with $K_d$, $K_p$ the diagonals
@@ -160,8 +161,8 @@ of $D_r$, $K_r$ and $\lambda_2$ the size of the rest, the loop is certified if
 $\lambda_2 < \Lambda_2 = \lambda_d \min(\lambda_p, 1) / (2\lambda_3)$."""),
     ("code", r"""
 choi = load_scenario(name="choi_closed")
-report = stability.analyze(choi, at="pose")
-print(stability.table(report))
+report = analyze(choi, at="pose")
+print(table(report))
 (result,) = report["results"]
 print(f"verdict: {result['verdict']}, max real part {result['max_real_part']:.4f} 1/s")"""),
     ("code", r"""
@@ -174,6 +175,21 @@ ax.axvline(0, color="k", lw=0.5)
 ax.set(xlabel="Re (1/s)", ylabel="Im (rad/s)", title="closed-chain modes at the start pose")
 ax.legend()
 plt.show()"""),
+    ("md", r"""
+### The Lyapunov condition is only sufficient
+
+The eigenvalues decide stability of the linearized loop; the condition of C 13–23 is a
+sufficient one, in these coordinates: it needs the off-diagonal part of the reduced loop
+($\lambda_2$, the larger norm of $K_r - K_p$ and $D_r - K_d$) below
+$\Lambda_2 = \lambda_d \min(\lambda_p, 1) / (2\lambda_3)$, which is at most $\lambda_d / (2\lambda_3)$
+whatever the stiffness. At this pose it is not (the table's `cert` column): the reduced stiffness $K_r$ couples the object's height $z$
+into its angle $\theta$ (SI units, where a metre and a radian weigh alike), so the test
+certifies nothing here although every mode decays. The split is coordinate dependent."""),
+    ("code", r"""
+ly = result["lyapunov"]
+print("K_r (rows and columns x, z, theta):\n", np.round(result["K_r"], 3))
+print(f"lambda_d = {ly['lambda_d']:.4g}, lambda_p = {ly['lambda_p']:.4g}, lambda_3 = {ly['lambda_3']:.4g}")
+print(f"lambda_2 = {ly['lambda_2']:.4g} vs Lambda_2 = {ly['Lambda_2']:.4g}: certified {ly['certified']}")"""),
     ("md", r"""
 ### Carrying the block
 

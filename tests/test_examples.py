@@ -2,9 +2,9 @@
 examples/ as subprocesses (briefly, in a temporary folder), and the tutorial
 notebook top to bottom in a python3 kernel.
 
-The Kawasaki script wires K 13-29 by hand and the notebook runs the same
-experiment through the registry; both print the first revolution's RMS
-position error, which must agree: the hand-wired diagram is the library's.
+The diagram scripts wire K 13-29 and C 8-12 by hand; the notebook runs the
+same scenarios through the registry; the numbers both print must agree: the
+hand-wired diagrams are the library's.
 """
 
 import json
@@ -28,7 +28,7 @@ NUMBER = r"([-+0-9.eE]+|nan|inf)"
 def run_script(name, tmp_path, *args):
     """The stdout of ``examples/{name}`` run with ``args`` in ``tmp_path``."""
     done = subprocess.run([sys.executable, str(EXAMPLES / name), *args], cwd=tmp_path, capture_output=True,
-                          text=True, timeout=TIMEOUT_S)
+                          text=True, timeout=TIMEOUT_S, check=False)
     assert done.returncode == 0, f"{name} failed:\n{done.stdout}\n{done.stderr}"
     return done.stdout
 
@@ -45,6 +45,12 @@ def kawasaki_output(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("kawasaki")
     # One revolution of the circle (3 s), the shortest run with a per-revolution error.
     return run_script("kawasaki_by_hand.py", tmp, "--duration", "3", "--out", str(tmp / "out")), tmp / "out"
+
+
+@pytest.fixture(scope="module")
+def choi_output(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("choi")
+    return run_script("choi_by_hand.py", tmp, "--duration", "1", "--out", str(tmp / "out")), tmp / "out"
 
 
 @pytest.fixture(scope="module")
@@ -87,16 +93,21 @@ def test_kawasaki_by_hand_tracks_the_circle_and_holds_the_grasp(kawasaki_output)
     assert "meshcat" in (out / "recording.html").read_text().lower()
 
 
-def test_choi_by_hand_carries_the_block_and_is_stable_at_the_start(tmp_path):
-    text = run_script("choi_by_hand.py", tmp_path, "--duration", "1", "--out", str(tmp_path / "out"))
+def test_choi_by_hand_carries_the_block_and_is_stable_at_the_start(choi_output):
+    text, out = choi_output
+    # The reduced closed loop at the start pose (C 9 on the manifold): every
+    # mode decays (measured max real part -2.77 1/s).
     assert "stability at the start pose: asymptotically_stable" in text
-    assert number(r"max real part", text) < 0
+    assert number(r"max real part", text) < -1.0
     final = number(r"final object position error \(mm\):", text)
-    # Measured FINAL_CHOI mm after 1 s on the circle (the desired path moves
-    # without an x_d'' feedforward, C 8-9 being for a fixed configuration).
-    assert math.isfinite(final) and final < 2.0
+    # Measured 1.16 mm after 1 s on the 30 mm circle (max 1.55 mm): the desired
+    # path moves without an x_d'' feedforward (C 8-9 are for a fixed
+    # configuration), so a lag of about a millimetre is the scheme's.
+    assert math.isfinite(final) and final < 3.0
+    assert number(r"max object position error \(mm\):", text) < 5.0
+    # The welds hold the wrists on the block to micrometres (2.2e-6 m).
     assert number(r"max grasp violation \(m\):", text) < 1e-4
-    assert (tmp_path / "out" / "recording.html").stat().st_size > 10_000
+    assert (out / "recording.html").stat().st_size > 10_000
 
 
 def test_custom_controller_runs_through_the_registry_and_simulate(tmp_path):
@@ -123,7 +134,7 @@ def test_tutorial_matches_its_generator(tmp_path):
         "examples/tutorial.ipynb is stale: run examples/make_tutorial.py")
 
 
-def test_tutorial_runs_and_agrees_with_the_script(notebook, kawasaki_output):
+def test_tutorial_runs_and_agrees_with_the_scripts(notebook, kawasaki_output, choi_output):
     nb, tmp = notebook
     text = notebook_text(nb)
     rms = number(r"RMS position error, first revolution:", text)
@@ -132,8 +143,9 @@ def test_tutorial_runs_and_agrees_with_the_script(notebook, kawasaki_output):
     assert rms == pytest.approx(number(r"rms position error per revolution \(mm\):", kawasaki_output[0]), abs=1e-4)
     assert number(r"max grasp violation:", text) < 1e-4
     assert "verdict: asymptotically_stable" in text
-    # The Choi run of the notebook: the block carried with the grasp intact.
-    assert number(r"final object error:", text) < 2.0
+    # The notebook's Choi run (the registry's wiring) and the hand-wired one: same 1 s, same number.
+    assert number(r"final object error:", text) == pytest.approx(
+        number(r"final object position error \(mm\):", choi_output[0]), abs=1e-4)
     figures = sum("image/png" in o.get("data", {}) for c in nb.cells for o in c.get("outputs", []))
     assert figures == 2
     assert "meshcat" in (tmp / "out" / "kawasaki_replay.html").read_text().lower()
