@@ -403,7 +403,7 @@ def test_shipped_studies_load():
         assert 2.5e-6 <= scenario.object.inertia <= min(1e-5, 2.17e-4 * scenario.object.mass)
     assert sum(t.values["controller.kawasaki.variant"] == "adaptive" for t in tasks) == 64
     choi = load_study(STUDIES / "choi_gains.yaml")
-    assert choi.kind == "coopmanip.diagrams.stability:analyze" and num_samples(choi) == 100
+    assert choi.kind == "coopmanip.diagrams.stability_analysis:analyze" and num_samples(choi) == 100
     values = [sample_values(choi, i)[1] for i in range(100)]
     stiffness = sorted({v["controller.choi.object_stiffness[0]"] for v in values})
     assert stiffness == pytest.approx(np.linspace(-250, 2000, 10))
