@@ -367,6 +367,10 @@ def ChoiDecouplingController_(T):
             plant.SetPositions(plant_context, q)
             plant.SetVelocities(plant_context, v)
 
+        def plant_context_cache(self):
+            """The CacheEntry holding the model plant's context."""
+            return self._plant_context_cache
+
         def chain_terms(self, context):
             """ChainTerms of the model at the measured state in ``context``."""
             plant_context = self._plant_context_cache.Eval(context)

@@ -1,14 +1,18 @@
 """Choi's decoupling controller (C 8-12): gains, residuals, system contract."""
 
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from test_closed_chain import random_states, terms_at
 
-from coopmanip.diagrams.choi import MakeChainModel, choi_configuration
-from coopmanip.diagrams.scenario import ScenarioError, load_scenario, named_scenarios
+from coopmanip.diagrams.choi import CHOI, MakeChainModel, choi_gains
+from coopmanip.diagrams.choi_schedule import choi_configuration
+from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.diagrams.registry import controller_for
+from coopmanip.diagrams.scenario import load_scenario, named_scenarios
 from coopmanip.diagrams.simulate import run
 from coopmanip.systems import closed_chain as cc
 from coopmanip.systems.choi_controller import (
@@ -126,7 +130,7 @@ def _fix_inputs(system, context, scenario, chain, x, xdot, desired):
 
 
 def test_system_contract(scenario, chain):
-    gains = ChoiGains.from_config(scenario.controller)
+    gains = choi_gains(scenario)
     system = ChoiDecouplingController(chain.plant, chain.layout, gains)
     assert [system.get_input_port(i).get_name() for i in range(system.num_input_ports())] == [
         "arm_a.estimated_state", "arm_b.estimated_state", "object.estimated_state", "desired_state"]
@@ -152,10 +156,36 @@ def test_system_contract(scenario, chain):
     assert np.abs(u_open - u).max() > 1e-3
 
 
+def test_model_context_is_a_cache_entry_per_context(scenario, chain):
+    """The model plant's context lives in ``plant_context_cache``, one per
+    context of the controller (as Drake's InverseDynamics), never a member:
+    after evaluating two contexts, each one's model context still holds its
+    own measured state, and a clone gets its own."""
+    system = ChoiDecouplingController(chain.plant, chain.layout, choi_gains(scenario))
+    entry = system.plant_context_cache()
+    assert entry.description() == "plant_context_cache"
+    states = random_states(scenario, chain.layout, 2, seed=19)
+    desired = np.concatenate([states[0][0], np.zeros(9)])
+    contexts = []
+    for x, xdot in states:
+        context = system.CreateDefaultContext()
+        _fix_inputs(system, context, scenario, chain, x, xdot, desired)
+        system.GetOutputPort("arm_a.actuation").Eval(context)
+        contexts.append(context)
+    for context, (x, xdot) in zip(contexts, states):
+        q, v = cc.choi_state(chain.layout, *[f(entry.Eval(context)) for f in (chain.plant.GetPositions,
+                                                                             chain.plant.GetVelocities)])
+        np.testing.assert_array_equal(q, x)
+        np.testing.assert_array_equal(v, xdot)
+    clone = contexts[0].Clone()
+    assert entry.Eval(clone) is not entry.Eval(contexts[0])
+    assert not any(type(value).__name__.endswith("Context") for value in vars(system).values())
+
+
 def test_autodiff_conversion(scenario, chain):
     """The TemplateSystem converts; AutoDiffXd outputs equal the double ones
     and their gradients equal central differences."""
-    gains = ChoiGains.from_config(scenario.controller)
+    gains = choi_gains(scenario)
     system = ChoiDecouplingController(chain.plant, chain.layout, gains)
     ad = system.ToAutoDiffXd()
     x, xdot = random_states(scenario, chain.layout, 1, seed=18)[0]
@@ -182,25 +212,51 @@ def test_autodiff_conversion(scenario, chain):
 
 def test_scenario_fields_are_validated(scenario):
     for text, field in (
-        ("{controller: {type: choi, decoupling: arm_leg}}", "controller.decoupling"),
-        ("{controller: {type: choi, mode: half}}", "controller.mode"),
-        ("{controller: {type: choi, arm_damping: [1, 2]}}", "controller.arm_damping"),
-        ("{controller: {type: choi, object_stiffness: [1, .nan, 2]}}", "controller.object_stiffness"),
-        ("{controller: {type: choi, schedule: {grasp_time: 0.5, approach_time: 1.0}}}",
-         "controller.schedule.grasp_time"),
+        ("{controller: {type: choi, choi: {decoupling: arm_leg}}}", "controller.choi.decoupling"),
+        ("{controller: {type: choi, choi: {mode: half}}}", "controller.choi.mode"),
+        ("{controller: {type: choi, choi: {arm_damping: [1, 2]}}}", "controller.choi.arm_damping"),
+        ("{controller: {type: choi, choi: {object_stiffness: [1, .nan, 2]}}}",
+         "controller.choi.object_stiffness"),
+        ("{controller: {type: choi, choi: {schedule: {grasp_time: 0.5, approach_time: 1.0}}}}",
+         "controller.choi.schedule.grasp_time"),
     ):
         with pytest.raises(ScenarioError) as info:
             load_scenario(name="choi_closed", text=text)
         assert info.value.field == field
+    three = load_scenario(name="three_arms_hold", text="{controller: {type: choi}}")
     with pytest.raises(ScenarioError) as info:
-        load_scenario(name="three_arms_hold", text="{controller: {type: choi}}")
+        controller_for(three)
     assert info.value.field == "arms"
+
+
+def test_gains_check_themselves():
+    """ChoiGains refuses what no gain block can be made of; negative values
+    pass (the analysis crosses the stability boundary on purpose)."""
+    for kwargs in ({"arm_damping": (1.0, 2.0)}, {"object_stiffness": (1.0, float("nan"), 2.0)},
+                   {"object_damping": "fast"}, {"decoupling": "arm_leg"}):
+        with pytest.raises(ValueError):
+            ChoiGains(**kwargs)
+    gains = ChoiGains(object_stiffness=[-100, 500, 5])
+    assert gains.object_stiffness == (-100.0, 500.0, 5.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        gains.arm_damping = (1.0, 1.0, 1.0)
+
+
+def test_registry_object(scenario):
+    assert CHOI.label(scenario) == "choi/closed/arm_arm"
+    switch = load_scenario(name="choi_mode_switch")
+    assert CHOI.label(switch) == "choi/switch/arm_arm"
+    # A goal out of reach is refused before anything runs.
+    far = load_scenario(name="choi_mode_switch", text="{controller: {choi: {schedule: {goal_pose: [0.5, 0.5, 0]}}}}")
+    with pytest.raises(ScenarioError) as info:
+        CHOI.check_path(far, MakeChainModel(switch).model)
+    assert "out of reach" in str(info.value)
 
 
 def test_named_choi_scenarios_load():
     names = [n for n in named_scenarios() if n.startswith("choi_")]
     assert set(names) >= {"choi_closed", "choi_open", "choi_mode_switch"}
-    modes = {load_scenario(name=n).controller.mode for n in names}
+    modes = {load_scenario(name=n).controller.choi.mode for n in names}
     assert modes == {"closed", "open", "switch"}
 
 
@@ -218,7 +274,7 @@ def test_closed_chain_run_holds_the_grasp_and_tracks(scenario):
 
 def test_open_chain_run_reaches_the_grasp_with_the_block_held(scenario):
     """choi_open shortened: free arms from the offset start to the grasp."""
-    s = load_scenario(name="choi_open", text="{duration: 0.7, controller: {schedule: {approach_time: 0.5}}}")
+    s = load_scenario(name="choi_open", text="{duration: 0.7, controller: {choi: {schedule: {approach_time: 0.5}}}}")
     log, summary, _ = run(s)
     assert summary["open_chain_object_drift_m"] == 0.0
     q0 = log["arm_a.state_estimated"][0, :3]
