@@ -6,12 +6,15 @@ exception fails the test with its traceback; test_cli.py runs a few cases
 as a subprocess.
 """
 
+import dataclasses as dc
 import json
+import re
 
 import pytest
+import yaml
 
 from coopmanip.diagrams import cli
-from coopmanip.diagrams.scenario import SCENARIO_DIR
+from coopmanip.diagrams.scenario import SCENARIO_DIR, load_scenario
 
 OK = None  # a valid run
 
@@ -29,10 +32,11 @@ CASES = [
     ("robust-type-int", "{controller: {kawasaki: {robust: {type: 3}}}}", "type"),
     ("revolutions-float", "{trajectory: {revolutions: 2.5}}", "revolutions"),
     ("guard-enabled-string", "{guard: {enabled: maybe}}", "enabled"),
-    ("torque-limit-strings", "{actuators: {torque_limit: [a, b, c]}}", "torque_limit"),
-    ("root-list", "[1, 2]", "yaml"),
-    ("root-string", "just a string", "yaml"),
-    ("yaml-garbage", ":::", "yaml"),
+    ("torque-limit-strings", "{actuators: {torque_limit: {all: [a, b, c]}}}", "torque_limit"),
+    ("root-list", "[1, 2]", "YAML mapping"),
+    ("root-string", "just a string", "YAML mapping"),
+    ("yaml-garbage", ":::", "'::' = None: is not a field"),
+    ("yaml-unclosed", "{object: {mass: 0.1}", "not valid YAML at line 1"),
     # out of range
     ("mass-zero", "{object: {mass: 0}}", "object.mass"),
     ("mass-inf", "{object: {mass: .inf}}", "object.mass"),
@@ -57,14 +61,16 @@ CASES = [
     ("arm-name-object", "{arms: [{name: object}, {name: b}]}", "arms[0].name"),
     ("sap-required", "{plant: {discrete_contact_approximation: tamsi}}", "plant.discrete_contact_approximation"),
     ("start-out-of-reach", "{object: {initial_pose: [0, 0.4, 0]}}", "arm_a"),
-    ("noise-negative", "{sensors: {wrench_noise_std: [-0.1, 0, 0]}}", "sensors.wrench_noise_std"),
-    ("bias-wrong-length", "{sensors: {wrench_bias: [1, 2, 3, 4]}}", "sensors.wrench_bias"),
+    ("noise-negative", "{sensors: {wrench_noise_std: {all: [-0.1, 0, 0]}}}", "sensors.wrench_noise_std.all"),
+    ("bias-wrong-length", "{sensors: {wrench_bias: {arm_b: [1, 2, 3, 4]}}}", "sensors.wrench_bias.arm_b"),
+    ("bias-unknown-arm", "{sensors: {wrench_bias: {arm_z: [1, 2, 3]}}}", "sensors.wrench_bias.arm_z"),
+    ("bias-old-list", "{sensors: {wrench_bias: [1, 2, 3]}}", "sensors.wrench_bias"),
     ("encoder-negative", "{sensors: {encoder_resolution: -1}}", "sensors.encoder_resolution"),
     ("seed-negative", "{sensors: {random_seed: -1}}", "sensors.random_seed"),
     ("delay-not-a-period-multiple", "{sensors: {object_pose_delay: 0.00033}}", "sensors.object_pose_delay"),
-    ("torque-limit-negative", "{actuators: {torque_limit: [-1, 1, 1]}}", "actuators.torque_limit"),
+    ("torque-limit-negative", "{actuators: {torque_limit: {all: [-1, 1, 1]}}}", "actuators.torque_limit.all"),
     ("friction-scale-zero", "{plant_friction: {velocity_scale: 0}}", "plant_friction.velocity_scale"),
-    ("friction-wrong-length", "{plant_friction: {coulomb: [0.1, 0.1]}}", "plant_friction.coulomb"),
+    ("friction-wrong-length", "{plant_friction: {coulomb: {arm_a: [0.1, 0.1]}}}", "plant_friction.coulomb.arm_a"),
     ("guard-threshold-zero", "{guard: {max_grasp_violation: 0}}", "guard.max_grasp_violation"),
     ("robust-unknown", "{controller: {kawasaki: {robust: {type: leaky}}}}", "controller.kawasaki.robust.type"),
     ("robust-box-inverted", "{controller: {kawasaki: {robust: {object_lower: [1, 0], object_upper: [0, 1]}}}}",
@@ -87,21 +93,27 @@ CASES = [
     ("size-empty", "{object: {size: []}}", "object.size"),
     ("pose-empty", "{object: {initial_pose: []}}", "object.initial_pose"),
     ("gain-empty", "{controller: {kawasaki: {arm_gain: []}}}", "controller.kawasaki.arm_gain"),
-    ("internal-force-empty", "{controller: {internal_force: []}}", OK),
-    ("sensor-lists-empty", "{sensors: {wrench_noise_std: [], wrench_bias: [], object_pose_noise_std: []}}", OK),
+    ("internal-force-empty", "{controller: {internal_force: {}}}", OK),
+    ("internal-force-old-list", "{controller: {internal_force: []}}", "controller.internal_force"),
+    ("sensor-maps-empty", "{sensors: {wrench_noise_std: {}, wrench_bias: {}, object_pose_noise_std: []}}", OK),
     # k = 1, duplicates
     ("one-arm", "{arms: [{name: solo}]}", "arms"),
     ("duplicate-names", "{arms: [{name: a}, {name: a, base: [0.12, 0]}]}", "arms[1].name"),
     # valid runs of the new sections
-    ("every-sensor-effect", ("{sensors: {random_seed: 7, wrench_noise_std: [0.02, 0.02, 0.0002], "
-                             "wrench_bias: [0.05, 0.03, 0.0005, -0.02, 0.04, -0.0005], encoder_resolution: 0.0001, "
+    ("every-sensor-effect", ("{sensors: {random_seed: 7, wrench_noise_std: {all: [0.02, 0.02, 0.0002]}, "
+                             "wrench_bias: {arm_a: [0.05, 0.03, 0.0005], arm_b: [-0.02, 0.04, -0.0005]}, "
+                             "encoder_resolution: 0.0001, "
                              "object_pose_noise_std: [1e-5, 1e-5, 1e-4], object_pose_delay: 0.001}, "
-                             "actuators: {torque_limit: [0.5, 0, 0.5]}, "
-                             "plant_friction: {coulomb: [0.02, 0.02, 0.01]}}"), OK),
+                             "actuators: {torque_limit: {all: [0.5, 0, 0.5]}}, "
+                             "plant_friction: {coulomb: {all: [0.02, 0.02, 0.01]}}}"), OK),
     ("robust-projection", "{controller: {kawasaki: {robust: {type: projection}}}}", OK),
     ("hold-controller", "{controller: {type: hold}}", OK),
     ("choi-closed", "{controller: {type: choi}}", OK),
-    ("choi-open", "{controller: {type: choi, mode: open}}", OK),
+    ("choi-open", "{controller: {type: choi, choi: {mode: open}}}", OK),
+    ("hold-damping-old-key", "{controller: {hold_damping: 1}}", "controller.hold.arm_damping"),
+    ("choi-mode-old-key", "{controller: {mode: open}}", "controller.choi.mode"),
+    ("choi-mode-unknown", "{controller: {choi: {mode: ajar}}}", "controller.choi.mode"),
+    ("mass-misspelt", "{object: {mas: 0.1}}", "object.mas"),
     ("three-arms", ("{arms: [{name: arm_a}, {name: arm_b, model: 'package://coop/arms/arm_b.sdf', "
                     "base: [0.12, 0.0], grasp: {position: [0.022, 0.0], angle: 3.141592653589793}}, "
                     "{name: arm_c, model: 'package://coop/arms/arm_a.sdf', base: [0.06, 0.30], "
@@ -176,11 +188,55 @@ def test_a_missing_scenario_file_is_named(tmp_path, capsys):
     assert [p.name for p in tmp_path.iterdir()] == []
 
 
-def test_every_case_is_either_an_error_or_a_run():
-    """The table covers what the issue lists: wrong types, out of range,
-    missing, extra, empty lists, k = 1, duplicate arm names."""
-    ids = [c[0] for c in CASES]
-    for needed in ("duration-string", "mass-zero", "model-missing", "extra-top", "arms-empty", "one-arm",
-                   "duplicate-names"):
-        assert needed in ids
-    assert sum(c[2] is OK for c in CASES) >= 5
+def _leaves(value, prefix=""):
+    """{dotted path: value} of every leaf of plain data or a scenario
+    (dataclasses, Drake's config structs, dicts, lists)."""
+    if dc.is_dataclass(value):
+        value = {f.name: getattr(value, f.name) for f in dc.fields(value)}
+    elif hasattr(value, "__fields__"):  # one of Drake's config structs
+        value = {f.name: getattr(value, f.name) for f in value.__fields__}
+    if isinstance(value, dict):
+        items = [(f"{prefix}{k}.", v) for k, v in value.items()]
+    elif isinstance(value, list) and any(isinstance(v, (dict, list)) or dc.is_dataclass(v) for v in value):
+        items = [(f"{prefix[:-1]}[{i}].", v) for i, v in enumerate(value)]
+    else:
+        return {prefix[:-1]: value}
+    leaves = {}
+    for path, v in items:
+        leaves.update(_leaves(v, path))
+    return leaves
+
+
+def _as_yaml_1_2(value):
+    """PyYAML (YAML 1.1) reads 1e-5 as a string; Drake's loader, as YAML
+    1.2 does, as a number."""
+    if isinstance(value, list):
+        return [_as_yaml_1_2(v) for v in value]
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
+
+
+@pytest.mark.parametrize("text", [c[1] for c in CASES if c[2] is OK], ids=[c[0] for c in CASES if c[2] is OK])
+def test_a_valid_case_sets_what_it_says_and_nothing_else(base_file, text):
+    """A valid run proves little if the loader dropped the override: every
+    field the text names holds its value after loading, and every other field
+    keeps the base scenario's."""
+    base = _leaves(load_scenario(filename=base_file))
+    loaded = _leaves(load_scenario(filename=base_file, text=text))
+    given = _leaves(yaml.safe_load(text))
+    given.pop("", None)  # "{}": nothing given
+    for path, value in given.items():
+        assert path in loaded, path
+        assert loaded[path] == pytest.approx(_as_yaml_1_2(value)), path
+    changed = {p for p in base.keys() | loaded.keys() if base.get(p) != loaded.get(p)}
+    # A list element the text gives starts from the schema's defaults, not
+    # from the base scenario's element ("three-arms": arms[2].elbow).
+    elements = {m.group(1) for g in given if (m := re.match(r"^(.*?\[\d+\])\.", g))}
+    unexplained = {p for p in changed if p not in given and not any(p.startswith(e + ".") for e in elements)}
+    assert not unexplained
+    if not given:
+        assert not changed
