@@ -21,6 +21,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from coopmanip.diagrams.errors import ScenarioError
 from coopmanip.diagrams.scenario import per_arm
 from coopmanip.diagrams.station import MIN_JACOBIAN_SINGULAR_VALUE
+from coopmanip.systems import chain_kinematics as ck
 from coopmanip.systems import closed_chain as cc
 from coopmanip.systems.desired_trajectory import CircleReference, minimum_jerk
 from coopmanip.systems.planar_arm import KinematicsError
@@ -80,7 +81,7 @@ def choi_configurations(scenario, layout, poses, *, check=True):
         if ok.any():
             # The conditioning of every arm at every pose, in one pass.
             sigma = np.stack([np.linalg.svd(J, compute_uv=False)[..., -1]
-                              for J in cc.arm_jacobians(layout, X[ok])], axis=-1)
+                              for J in ck.arm_jacobians(layout, X[ok])], axis=-1)
             for k, s in zip(np.flatnonzero(ok), sigma):
                 errors[k] = _unconditioned(scenario, layout, poses[k], s)
                 if errors[k] is not None:
@@ -148,8 +149,8 @@ class ChoiSchedule:
         r, rd, _ = self.object_reference(t)
         # The path was checked for reach when the schedule was made.
         x = choi_configuration(self.scenario, self.layout, r, check=False)
-        p = cc.grasp_vectors(self.layout, x)
-        qd = [np.linalg.solve(cc.grasp_constraint_block(cc.arm_jacobian(kin, x[3 * i : 3 * i + 3]), p[i]), rd)
+        p = ck.grasp_vectors(self.layout, x)
+        qd = [np.linalg.solve(ck.grasp_constraint_block(ck.arm_jacobian(kin, x[3 * i : 3 * i + 3]), p[i]), rd)
               for i, kin in enumerate(self.layout.kinematics)]
         return x, np.concatenate(qd + [rd])
 

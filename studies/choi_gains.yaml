@@ -1,7 +1,7 @@
 # Choi's stability analysis over the object gains: for each pair on a grid,
 # diagrams.stability_analysis.analyze at the start pose: the largest real part of the
 # closed-loop eigenvalues on the constraint manifold (max_real_part), and
-# whether the Lyapunov sufficient condition of C 13-23 (corrected, SPEC §5)
+# whether the Lyapunov sufficient condition of C 13-23 (corrected, docs/choi.md)
 # certifies stability (lyapunov.certified, lambda_2 < Lambda_2).
 # An analysis, not a simulation: 10 x 10 = 100 calls, about 0.2 s each.
 # The object stiffness K_o (x and z entries together) crosses zero, where the

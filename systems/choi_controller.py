@@ -1,10 +1,10 @@
-"""Choi's dynamic decoupling by full-state feedback (C 8-12, SPEC §5).
+"""Choi's dynamic decoupling by full-state feedback (C 8-12, docs/choi.md).
 
     u = -K_1(x) x' - K_2(x) x + C_hat                                   (C 8)
 
 with x the error from a desired configuration that satisfies alpha = 0, the
 bottom block row of K_1 and K_2 zero (the object has no actuator), and the
-closed loop (C 9, with the corrected x'' = P (u - C) - R x' of SPEC §5)
+closed loop (C 9, with the corrected x'' = P (u - C) - R x' of docs/choi.md)
 
     x'' + (P K_1 + R) x' + P K_2 x = 0.
 
@@ -22,7 +22,7 @@ Blocks (n x n, n = 3):
   g_i3 = J_i^T (W^+)_i K_o and k_i3 = J_i^T (W^+)_i D_o
   ((W^+)_i the 3 x 3 block row of arm i).
 - ``decoupling: arm_arm`` (C 10), off-diagonal arm blocks from C 11 as
-  corrected by SPEC §5:
+  corrected by docs/choi.md:
   k_12 = -p_11^{-1}(p_12 k_22 + r_12), k_21 = -p_22^{-1}(p_21 k_11 + r_21),
   g_12 = -p_11^{-1} p_12 g_22,       g_21 = -p_22^{-1} p_21 g_11.
 - ``decoupling: arm_object`` (C 12), zeroing (P K_1 + R)_13, (P K_1 + R)_31,
@@ -57,6 +57,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from coopmanip.systems import chain_kinematics as ck
 from coopmanip.systems import closed_chain as cc
 
 DECOUPLINGS = ("arm_arm", "arm_object")
@@ -147,9 +148,9 @@ def gain_matrices(terms, gains):
     r = lambda i, j: _block(R, i - 1, j - 1)
     k_obj = object_column(terms, gains.object_damping)
     g_obj = object_column(terms, gains.object_stiffness)
-    inverse = cc.matrix_inverse
+    inverse = ck.matrix_inverse
     if gains.decoupling == "arm_arm":
-        # C 11 (corrected, SPEC §5).
+        # C 11 (corrected, docs/choi.md).
         p11_inv, p22_inv = inverse(p(1, 1)), inverse(p(2, 2))
         _set_block(K1, 0, 1, -p11_inv @ (p(1, 2) @ kd + r(1, 2)))
         _set_block(K1, 1, 0, -p22_inv @ (p(2, 1) @ kd + r(2, 1)))
@@ -276,7 +277,7 @@ def ChoiDecouplingController_(T):
         arms, open-chain gains) is what a grasp switches. No state: the
         system is feed-through, so a diagram with it and a SAP plant built
         with ``use_sampled_output_ports = False`` is single-rate and can be
-        linearized (SPEC §6).
+        linearized (docs/drake_notes.md).
 
         The controller's own model (a MultibodyPlant of the same arms and
         object, converted to T) is evaluated in a context held by the cache

@@ -34,7 +34,7 @@ Every function takes one configuration or a stack of them (leading axes).
 
 import numpy as np
 
-from coopmanip.systems import closed_chain as cc
+from coopmanip.systems import chain_kinematics as ck
 from coopmanip.systems.choi_controller import closed_loop_matrices
 
 # |Re(lambda)| below max(MARGINAL_FLOOR, MARGINAL_TOLERANCE * max |lambda|)
@@ -63,7 +63,7 @@ def reduced_closed_loop(terms, K1, K2, layout=None):
     A1, A2 = closed_loop_matrices(terms, K1, K2)
     if not terms.closed:
         return A2, A1, np.zeros(A1.shape[:-2]) if A1.ndim > 2 else 0.0
-    N = cc.manifold_basis(layout, terms.x, J=terms.J, p=terms.p_oc)
+    N = ck.manifold_basis(layout, terms.x, J=terms.J, p=terms.p_oc)
     N_pinv = np.linalg.pinv(N)
     KN, DN = A2 @ N, A1 @ N
 

@@ -14,6 +14,7 @@ from coopmanip.diagrams.errors import ScenarioError
 from coopmanip.diagrams.registry import controller_for
 from coopmanip.diagrams.scenario import load_scenario, named_scenarios
 from coopmanip.diagrams.simulate import run
+from coopmanip.systems import chain_kinematics as ck
 from coopmanip.systems import closed_chain as cc
 from coopmanip.systems.choi_controller import (
     ChoiDecouplingController,
@@ -54,7 +55,7 @@ def test_arm_arm_residuals_vanish_at_random_states(scenario, chain):
 
 def test_paper_g_formulas_would_not_decouple(scenario, chain):
     """The printed g_12 = -p_11^{-1} p_12 k_22 (with k, not g) leaves
-    (P K_2)_12 != 0: SPEC §5's correction is needed."""
+    (P K_2)_12 != 0: docs/choi.md's correction is needed."""
     x, xdot = random_states(scenario, chain.layout, 1, seed=12)[0]
     T = terms_at(chain, x, xdot)
     gains = ChoiGains(arm_damping=(0.3, 0.4, 0.5), arm_stiffness=(2.0, 2.5, 3.0))
@@ -100,7 +101,7 @@ def test_arm_arm_decoupling_leaves_only_the_object_gains_on_the_manifold(scenari
         K1, K2 = gain_matrices(T, gains)
         A1, A2 = closed_loop_matrices(T, K1, K2)
         assert np.abs(A2[:, :6]).max() < 1e-12 * np.abs(A2).max()
-        N = cc.manifold_basis(chain.layout, x)
+        N = ck.manifold_basis(chain.layout, x)
         M_eff = N.T @ T.M @ N
         np.testing.assert_allclose(M_eff @ (np.linalg.pinv(N) @ A2 @ N), np.diag([300.0, 700.0, 4.0]),
                                    atol=1e-8 * 700)

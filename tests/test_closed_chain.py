@@ -12,6 +12,7 @@ from coopmanip.diagrams.choi import MakeChainModel, chain_layout_of
 from coopmanip.diagrams.choi_schedule import choi_configuration
 from coopmanip.diagrams.scenario import load_scenario
 from coopmanip.diagrams.station import AddPlantWithArmsAndObject
+from coopmanip.systems import chain_kinematics as ck
 from coopmanip.systems import closed_chain as cc
 
 
@@ -33,7 +34,7 @@ def random_states(scenario, layout, count, seed, *, speed=0.3):
     while len(out) < count:
         pose = r0 + rng.uniform(-1, 1, 3) * np.array([0.025, 0.025, 0.25])
         x = choi_configuration(scenario, layout, pose)
-        N = cc.manifold_basis(layout, x)
+        N = ck.manifold_basis(layout, x)
         out.append((x, N @ (speed * rng.normal(size=3) * np.array([0.1, 0.1, 1.0]))))
     return out
 
@@ -55,27 +56,27 @@ def test_layout_of_the_reference_station(chain):
 def test_constraint_and_its_jacobians_against_finite_differences(scenario, chain):
     layout = chain.layout
     for x, xdot in random_states(scenario, layout, 4, seed=1):
-        assert np.abs(cc.alpha(layout, x)).max() < 1e-12
+        assert np.abs(ck.alpha(layout, x)).max() < 1e-12
         eps = 1e-6
         fd = np.column_stack([
-            (cc.alpha(layout, x + eps * e) - cc.alpha(layout, x - eps * e)) / (2 * eps) for e in np.eye(9)
+            (ck.alpha(layout, x + eps * e) - ck.alpha(layout, x - eps * e)) / (2 * eps) for e in np.eye(9)
         ])
-        Ax = cc.constraint_jacobian(layout, x)
+        Ax = ck.constraint_jacobian(layout, x)
         np.testing.assert_allclose(Ax, fd, atol=1e-8)
         # alpha_x' = d/dt alpha_x along x' (C 5).
-        fd_dot = (cc.constraint_jacobian(layout, x + eps * xdot)
-                  - cc.constraint_jacobian(layout, x - eps * xdot)) / (2 * eps)
-        np.testing.assert_allclose(cc.constraint_jacobian_dot(layout, x, xdot), fd_dot, atol=1e-7)
+        fd_dot = (ck.constraint_jacobian(layout, x + eps * xdot)
+                  - ck.constraint_jacobian(layout, x - eps * xdot)) / (2 * eps)
+        np.testing.assert_allclose(ck.constraint_jacobian_dot(layout, x, xdot), fd_dot, atol=1e-7)
         # alpha_x = blockdiag(L_1^{-1}, L_2^{-1}) G^T: the grasp map is the
         # constraint's (ideal constraint forces).
-        G = cc.grasp_map(layout, x)
+        G = ck.grasp_map(layout, x)
         for i in range(2):
             W = -G[6:, 3 * i : 3 * i + 3]
             np.testing.assert_allclose(W.T @ Ax[3 * i : 3 * i + 3], G[:, 3 * i : 3 * i + 3].T, atol=1e-14)
 
 
 def test_projector_rank_and_null_space(scenario, chain):
-    """alpha_x P = 0, rank P = n, P symmetric, P G = 0 (SPEC §5).
+    """alpha_x P = 0, rank P = n, P symmetric, P G = 0 (docs/choi.md).
 
     Rounding level here is ~1e-10 of max |P|: the formula of C 7 subtracts
     two terms of the size of M^{-1}, whose object-rotation entry is
@@ -89,7 +90,7 @@ def test_projector_rank_and_null_space(scenario, chain):
         sv = np.linalg.svd(T.P, compute_uv=False)
         assert sv[2] > 1e-3 * sv[0] and sv[3] < 1e-8 * sv[0]
         # P = N (N^T M N)^{-1} N^T with N a basis of null(alpha_x).
-        N = cc.manifold_basis(chain.layout, x)
+        N = ck.manifold_basis(chain.layout, x)
         np.testing.assert_allclose(N @ np.linalg.inv(N.T @ T.M @ N) @ N.T, T.P, atol=1e-9 * scale)
 
 
@@ -182,3 +183,26 @@ def test_autodiff_terms(scenario, chain):
     fd = (terms_at(chain, x + eps * e, xdot).P - terms_at(chain, x - eps * e, xdot).P) / (2 * eps)
     grad = ExtractGradient(T_ad.P.flatten())[:, k].reshape(9, 9)
     np.testing.assert_allclose(grad, fd, rtol=0, atol=1e-3 * np.abs(fd).max())
+
+
+def test_stacks_of_states_give_each_state_s_terms(scenario, chain):
+    """chain_terms_from on a stack (the stability analysis' grid) equals it
+    state by state, closed and open, and so do the kinematic functions."""
+    states = random_states(scenario, chain.layout, 5, seed=7, speed=1.0)
+    X = np.stack([x for x, _ in states])
+    Xdot = np.stack([xdot for _, xdot in states])
+    context = chain.plant.CreateDefaultContext()
+    for closed in (True, False):
+        m = 9 if closed else 6
+        M = cc.mass_matrices(chain.plant, context, chain.layout, X[:, :m], closed=closed)
+        stack = cc.chain_terms_from(chain.layout, X[:, :m], Xdot[:, :m], M, closed=closed)
+        for k, (x, xdot) in enumerate(states):
+            one = terms_at(chain, x, xdot, closed=closed)
+            np.testing.assert_array_equal(stack.M[k], one.M)
+            for name in ("P", "R") + (("G", "alpha_x", "alpha_x_dot", "W_pinv") if closed else ()):
+                np.testing.assert_allclose(getattr(stack, name)[k], getattr(one, name), rtol=1e-13,
+                                           atol=1e-13 * np.abs(getattr(one, name)).max())
+    N = ck.manifold_basis(chain.layout, X)
+    for k, (x, _) in enumerate(states):
+        np.testing.assert_allclose(N[k], ck.manifold_basis(chain.layout, x), rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(ck.alpha(chain.layout, X)[k], ck.alpha(chain.layout, x), atol=1e-15)

@@ -22,6 +22,7 @@ from coopmanip.diagrams.stability import write_report
 from coopmanip.diagrams.stability_analysis import Analyzer, analyze, grid_poses
 from coopmanip.diagrams.stability_simulation import simulate_perturbed
 from coopmanip.diagrams.station import AddPlantWithArmsAndObject
+from coopmanip.systems import chain_kinematics as ck
 from coopmanip.systems import closed_chain as cc
 from coopmanip.systems.choi_controller import control
 from coopmanip.systems.choi_stability import lyapunov_condition, verdict_of
@@ -37,7 +38,7 @@ def circle_pose(scenario, phi):
 
 
 def test_lyapunov_condition_by_hand():
-    """SPEC §5: Lambda_2 = lambda_d min(lambda_p, 1) / (2 lambda_3)."""
+    """docs/choi.md: Lambda_2 = lambda_d min(lambda_p, 1) / (2 lambda_3)."""
     K = np.array([[4.0, 0.1], [0.0, 9.0]])
     D = np.array([[3.0, 0.0], [0.05, 5.0]])
     ly = lyapunov_condition(K, D)
@@ -68,7 +69,7 @@ def test_analytic_linearization_is_that_of_the_rigid_loop():
 
     def object_acceleration(z, zdot):
         x = choi_configuration(s, layout, r0 + z, check=False)
-        cc.set_choi_state(plant, context, layout, x, cc.manifold_basis(layout, x) @ zdot)
+        cc.set_choi_state(plant, context, layout, x, ck.manifold_basis(layout, x) @ zdot)
         T = cc.chain_terms(plant, context, layout)
         return T.accelerations(control(T, a.gains, x_d, np.zeros(9)))[6:]
 
