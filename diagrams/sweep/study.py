@@ -155,8 +155,8 @@ def validate_study(study):
             require(value is None or not math.isnan(value), f"success[{i}].{bound}", value, "must be a number")
 
 
-# What each distribution reads; anything else given is an error.
 def _uses(distribution, counted_grid):
+    """The Parameter fields a distribution reads; giving any other is an error."""
     return {
         "uniform": {"low", "high", "log"},
         "normal": {"mean", "std"},
