@@ -25,6 +25,7 @@ from coopmanip.diagrams.errors import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
     RunCrashed,
+    RunInterrupted,
     RunStopped,
     ScenarioError,
 )
@@ -50,9 +51,9 @@ def _cmd_simulate(args):
     meshcat = None
     if args.meshcat:
         meshcat = StartMeshcat(announce=True)
-    print(f"simulating '{scenario.name}' ({scenario.controller.type}) for {scenario.duration:g} s "
-          f"into {out}/{_replacing(out)}", flush=True)
-    summary = simulate(scenario, out_dir=out, meshcat=meshcat)
+    announcement = (f"simulating '{scenario.name}' ({scenario.controller.type}) for {scenario.duration:g} s "
+                    f"into {out}/{_replacing(out)}")
+    summary = simulate(scenario, out_dir=out, meshcat=meshcat, on_built=lambda _: print(announcement, flush=True))
     violation = summary.get("max_grasp_violation_m")  # None with the grasp open (Choi's "open")
     grasp = "grasp open" if violation is None else f"max grasp violation {violation * 1e6:.1f} um"
     print(f"wrote {out}/  (real-time factor {summary['real_time_factor']:.2f}, {grasp})")
@@ -97,6 +98,10 @@ def main(argv=None):
     except ScenarioError as e:
         print(f"coop: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except RunInterrupted as e:
+        where = f"; the log up to then is in {e.out_dir}/, marked incomplete" if e.out_dir is not None else ""
+        print(f"coop: interrupted at t = {e.time:.4f} s{where}", file=sys.stderr)
+        return e.exit_code
     except RunStopped as e:
         print(f"coop: error: {e}", file=sys.stderr)
         if isinstance(e, RunCrashed) and e.__cause__ is not None:

@@ -186,11 +186,16 @@ def partial_summary(scenario, built, log, wall_time, *, time, signal, reason):
     return finite_or_null(summary)
 
 
-def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr):
+def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr, on_built=None):
     """Runs ``scenario``; with ``out_dir``, writes its results there.
 
     A replay is recorded when ``scenario.visualization.record`` is set; a
     loopback-only Meshcat is made for it when none is given.
+
+    Args:
+        on_built: called with the CooperativeDiagram once it is built and its
+            path checked, before the run (the command line announces the run
+            there, so that bad input prints nothing but its error).
 
     Returns:
         The summary dict (also written as ``summary.json``).
@@ -203,6 +208,8 @@ def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr):
     if record and meshcat is None:
         meshcat = StartMeshcat()
     built = MakeCooperativeDiagram(scenario, meshcat=meshcat)
+    if on_built is not None:
+        on_built(built)
     try:
         log, summary, built = run_built(scenario, built, meshcat=meshcat, record=record, progress=progress)
     except RunStopped as stopped:
