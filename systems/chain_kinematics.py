@@ -48,6 +48,15 @@ def _last_axis(parts):
     return out if out.ndim == 1 else np.moveaxis(out, 0, -1)
 
 
+def matmul(A, B):
+    """A @ B. For AutoDiffXd matrices (numpy ``object`` arrays) Drake's
+    ``matmul``, which multiplies in C++: numpy's loop over Python objects is
+    about 4 times slower on a 9 x 9 product (the linearization's cost)."""
+    if (A.dtype == object or B.dtype == object) and A.ndim == 2 and B.ndim <= 2:
+        return drake_math.matmul(A, B) if B.ndim == 2 else drake_math.matmul(A, B[:, None])[:, 0]
+    return A @ B
+
+
 def matrix_inverse(A):
     """A^{-1} of a float matrix (or a stack of them) or of an AutoDiffXd
     matrix (Drake's ``inv``, which carries the gradient)."""

@@ -61,6 +61,8 @@ from coopmanip.systems import chain_kinematics as ck
 from coopmanip.systems import closed_chain as cc
 
 DECOUPLINGS = ("arm_arm", "arm_object")
+# A @ B for float, AutoDiffXd (in C++) and stacks of matrices.
+mm = ck.matmul
 
 
 @dc.dataclass(frozen=True)
@@ -121,7 +123,7 @@ def object_column(terms, task_gain):
     """[J_i^T (W^+)_i diag(task_gain)] for both arms: a task-space gain on
     the object pose error made into object-column joint blocks."""
     D = np.diag(np.asarray(task_gain, dtype=float))
-    return [np.swapaxes(J, -1, -2) @ Wp @ D for J, Wp in zip(terms.J, _grasp_pinv_rows(terms))]
+    return [mm(mm(ck.matrix_transpose(J), Wp), D) for J, Wp in zip(terms.J, _grasp_pinv_rows(terms))]
 
 
 def gain_matrices(terms, gains):
@@ -152,10 +154,10 @@ def gain_matrices(terms, gains):
     if gains.decoupling == "arm_arm":
         # C 11 (corrected, docs/choi.md).
         p11_inv, p22_inv = inverse(p(1, 1)), inverse(p(2, 2))
-        _set_block(K1, 0, 1, -p11_inv @ (p(1, 2) @ kd + r(1, 2)))
-        _set_block(K1, 1, 0, -p22_inv @ (p(2, 1) @ kd + r(2, 1)))
-        _set_block(K2, 0, 1, -p11_inv @ p(1, 2) @ kp)
-        _set_block(K2, 1, 0, -p22_inv @ p(2, 1) @ kp)
+        _set_block(K1, 0, 1, -mm(p11_inv, mm(p(1, 2), kd) + r(1, 2)))
+        _set_block(K1, 1, 0, -mm(p22_inv, mm(p(2, 1), kd) + r(2, 1)))
+        _set_block(K2, 0, 1, -mm(mm(p11_inv, p(1, 2)), kp))
+        _set_block(K2, 1, 0, -mm(mm(p22_inv, p(2, 1)), kp))
         for i in range(2):
             _set_block(K1, i, 2, k_obj[i])
             _set_block(K2, i, 2, g_obj[i])
@@ -164,12 +166,12 @@ def gain_matrices(terms, gains):
         p11_inv = inverse(p(1, 1))
         _set_block(K1, 1, 2, k_obj[1])
         _set_block(K2, 1, 2, g_obj[1])
-        _set_block(K1, 0, 2, -p11_inv @ (p(1, 2) @ k_obj[1] + r(1, 3)))
-        _set_block(K2, 0, 2, -p11_inv @ p(1, 2) @ g_obj[1])
+        _set_block(K1, 0, 2, -mm(p11_inv, mm(p(1, 2), k_obj[1]) + r(1, 3)))
+        _set_block(K2, 0, 2, -mm(mm(p11_inv, p(1, 2)), g_obj[1]))
         # ... and the 31 blocks through k_21, g_21.
         p32_inv = inverse(p(3, 2))
-        _set_block(K1, 1, 0, -p32_inv @ (p(3, 1) @ kd + r(3, 1)))
-        _set_block(K2, 1, 0, -p32_inv @ p(3, 1) @ kp)
+        _set_block(K1, 1, 0, -mm(p32_inv, mm(p(3, 1), kd) + r(3, 1)))
+        _set_block(K2, 1, 0, -mm(mm(p32_inv, p(3, 1)), kp))
     return K1, K2
 
 
@@ -185,13 +187,13 @@ def feedforward(terms):
     rows = _grasp_pinv_rows(terms)
     out = np.zeros_like(C)
     for i in range(2):
-        out[i * n : (i + 1) * n] = C[i * n : (i + 1) * n] + terms.J[i].T @ (rows[i] @ C0)
+        out[i * n : (i + 1) * n] = C[i * n : (i + 1) * n] + mm(terms.J[i].T, mm(rows[i], C0))
     return out
 
 
 def closed_loop_matrices(terms, K1, K2):
     """(P K_1 + R, P K_2) of C 9."""
-    return terms.P @ K1 + terms.R, terms.P @ K2
+    return mm(terms.P, K1) + terms.R, mm(terms.P, K2)
 
 
 def decoupling_residuals(terms, K1, K2):
@@ -241,7 +243,7 @@ def control(terms, gains, x_desired, xdot_desired):
         angles[6:8] = False
     e = np.where(angles, wrap_angle_error(e), e) if e.dtype != object else _wrap_some(e, angles)
     edot = terms.xdot - xdot_desired
-    u = -K1 @ edot - K2 @ e + feedforward(terms)
+    u = -mm(K1, edot) - mm(K2, e) + feedforward(terms)
     return u[:6]
 
 

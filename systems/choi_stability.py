@@ -64,7 +64,9 @@ def reduced_closed_loop(terms, K1, K2, layout=None):
     if not terms.closed:
         return A2, A1, np.zeros(A1.shape[:-2]) if A1.ndim > 2 else 0.0
     N = ck.manifold_basis(layout, terms.x, J=terms.J, p=terms.p_oc)
-    N_pinv = np.linalg.pinv(N)
+    # N^+ = (N^T N)^{-1} N^T: N has full column rank (its last block is I).
+    N_T = np.swapaxes(N, -1, -2)
+    N_pinv = np.linalg.solve(N_T @ N, N_T)
     KN, DN = A2 @ N, A1 @ N
 
     def relative_leak(AN):
@@ -100,7 +102,10 @@ def lyapunov_condition(K, D):
     lam_3 = np.maximum(2.0, kd.max(axis=-1))
 
     def off_diagonal_norm(A, diagonal):
-        return np.linalg.norm(A - diagonal[..., None] * np.eye(A.shape[-1]), ord=2, axis=(-2, -1))
+        # ||Q||_2 = sqrt(largest eigenvalue of Q^T Q) (eigvalsh: faster than
+        # the SVD on stacks, equal to rounding).
+        Q = A.real - diagonal[..., None] * np.eye(A.shape[-1])
+        return np.sqrt(np.maximum(np.linalg.eigvalsh(np.swapaxes(Q, -1, -2) @ Q)[..., -1], 0.0))
 
     lam_2 = np.maximum(off_diagonal_norm(K, kp), off_diagonal_norm(D, kd))
     Lambda_2 = lam_d * np.minimum(lam_p, 1.0) / (2.0 * lam_3)

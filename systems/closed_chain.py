@@ -234,12 +234,15 @@ def chain_terms_from(layout, x, xdot, M, C=None, *, closed=True):
     # C 7, corrected (docs/choi.md), with the shared factors computed once:
     # P = M^{-1} [I - G S alpha_x M^{-1}], R = M^{-1} G S alpha_x',
     # S = (alpha_x M^{-1} G)^{-1}.
-    MinvG = Minv @ G
-    S = ck.matrix_inverse(Ax @ MinvG)
-    P = Minv - MinvG @ S @ (Ax @ Minv)
-    R = MinvG @ S @ Axd
+    mm = ck.matmul
+    MinvG = mm(Minv, G)
+    S = ck.matrix_inverse(mm(Ax, MinvG))
+    MinvGS = mm(MinvG, S)
+    P = Minv - mm(MinvGS, mm(Ax, Minv))
+    R = mm(MinvGS, Axd)
     W = -G[..., 2 * layout.n :, :]
-    W_pinv = ck.matrix_transpose(W) @ ck.matrix_inverse(W @ ck.matrix_transpose(W))
+    W_T = ck.matrix_transpose(W)
+    W_pinv = mm(W_T, ck.matrix_inverse(mm(W, W_T)))
     return ChainTerms(True, x, xdot, M, C, J, Jdot, p, G, Ax, Axd, P, R, W_pinv)
 
 

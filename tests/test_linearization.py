@@ -113,10 +113,13 @@ def test_reused_diagram_gives_what_linearize_gives(analyzers):
 
 
 def test_fixed_point_against_simulated_settling(analyzers):
-    """The fixed point of the discrete update (a Newton step or two) against
-    the earlier 0.2 s of simulation: the slow modes agree to 1e-4 1/s, and
-    the fixed point is one (residual below SETTLE_TOLERANCE) about a
-    micrometre from alpha = 0 (the welds' deflection under the weights)."""
+    """The fixed point of the discrete update (a Newton step or two) is the
+    limit of the earlier settling by simulation: after 0.2 s (as before) the
+    slow modes agree to 1e-4 1/s, after 3 s to 2e-6 (measured: 2.5e-5 and
+    6e-7; the slow modes of the loop itself, -2 to -9 1/s, take seconds to
+    die out). The fixed point is one (residual below SETTLE_TOLERANCE),
+    about a micrometre from alpha = 0 (the welds' deflection under the
+    weights)."""
     a = analyzers("{}")
     lin = a.linearization
     r = a.analytic(circle_pose(a.scenario, 0.25 * math.pi), True)
@@ -127,18 +130,20 @@ def test_fixed_point_against_simulated_settling(analyzers):
     assert 1e-7 < settle["moved"] < 1e-4
     state = lin.context.get_discrete_state_vector().CopyToVector()
     assert np.abs(L.discrete_update(lin) - state).max() < 1e-8
-    L.set_configuration(lin, x, closed=True)
-    L.settle_by_simulation(lin)
-    simulated = {"A": L.update_jacobian(lin)[0], "settle": None, "linearize_s": 0.0}
-    slow = [L.drake_eigenvalues(lin, lin_result, r["eigenvalues_analytic"], closed=True)["slow"]
-            for lin_result in (fixed, simulated)]
-    np.testing.assert_allclose(slow[0], slow[1], rtol=0, atol=1e-4)
+
+    def slow_modes_after(duration):
+        L.set_configuration(lin, x, closed=True)
+        if duration > 0:
+            L.settle_by_simulation(lin, duration)
+        result = {"A": L.update_jacobian(lin)[0], "settle": None, "linearize_s": 0.0}
+        return L.drake_eigenvalues(lin, result, r["eigenvalues_analytic"], closed=True)["slow"]
+
+    slow = L.drake_eigenvalues(lin, fixed, r["eigenvalues_analytic"], closed=True)["slow"]
+    np.testing.assert_allclose(slow_modes_after(0.2), slow, rtol=0, atol=1e-4)
+    np.testing.assert_allclose(slow_modes_after(3.0), slow, rtol=0, atol=2e-6)
     # Linearized without settling, the loop differs by far more (the welds'
     # load-dependent stiffness): the settling is what makes the agreement.
-    L.set_configuration(lin, x, closed=True)
-    unsettled = {"A": L.update_jacobian(lin)[0], "settle": None, "linearize_s": 0.0}
-    raw = L.drake_eigenvalues(lin, unsettled, r["eigenvalues_analytic"], closed=True)["slow"]
-    assert np.abs(raw - slow[0]).max() > 1e-3
+    assert np.abs(slow_modes_after(0.0) - slow).max() > 1e-3
 
 
 def test_trajectory_of_the_mode_switch_on_both_chains():
