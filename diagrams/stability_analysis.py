@@ -87,12 +87,6 @@ class Analyzer:
             self._linearization = MakeLinearizationDiagram(self.scenario, chain_model=self.chain)
         return self._linearization
 
-    def terms_at(self, pose, closed):
-        """ChainTerms at rest at the object pose (ScenarioError if unreachable)."""
-        x = choi_configuration(self.scenario, self.layout, pose)
-        cc.set_choi_state(self.chain.plant, self.context, self.layout, x, np.zeros(9))
-        return cc.chain_terms(self.chain.plant, self.context, self.layout, closed=closed)
-
     def analytic_batch(self, poses, closed):
         """(a), (b), (d), (e) at every pose; a list of dicts (numpy values),
         ``reachable`` False (with ``why``) where the arms cannot take it."""

@@ -150,10 +150,9 @@ def gain_matrices(terms, gains):
     r = lambda i, j: _block(R, i - 1, j - 1)
     k_obj = object_column(terms, gains.object_damping)
     g_obj = object_column(terms, gains.object_stiffness)
-    inverse = ck.matrix_inverse
     if gains.decoupling == "arm_arm":
         # C 11 (corrected, docs/choi.md).
-        p11_inv, p22_inv = inverse(p(1, 1)), inverse(p(2, 2))
+        p11_inv, p22_inv = ck.matrix_inverse(p(1, 1)), ck.matrix_inverse(p(2, 2))
         _set_block(K1, 0, 1, -mm(p11_inv, mm(p(1, 2), kd) + r(1, 2)))
         _set_block(K1, 1, 0, -mm(p22_inv, mm(p(2, 1), kd) + r(2, 1)))
         _set_block(K2, 0, 1, -mm(mm(p11_inv, p(1, 2)), kp))
@@ -163,13 +162,13 @@ def gain_matrices(terms, gains):
             _set_block(K2, i, 2, g_obj[i])
     else:
         # C 12: zero the 13 blocks through arm 1's object column ...
-        p11_inv = inverse(p(1, 1))
+        p11_inv = ck.matrix_inverse(p(1, 1))
         _set_block(K1, 1, 2, k_obj[1])
         _set_block(K2, 1, 2, g_obj[1])
         _set_block(K1, 0, 2, -mm(p11_inv, mm(p(1, 2), k_obj[1]) + r(1, 3)))
         _set_block(K2, 0, 2, -mm(mm(p11_inv, p(1, 2)), g_obj[1]))
         # ... and the 31 blocks through k_21, g_21.
-        p32_inv = inverse(p(3, 2))
+        p32_inv = ck.matrix_inverse(p(3, 2))
         _set_block(K1, 1, 0, -mm(p32_inv, mm(p(3, 1), kd) + r(3, 1)))
         _set_block(K2, 1, 0, -mm(mm(p32_inv, p(3, 1)), kp))
     return K1, K2
