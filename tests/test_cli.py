@@ -22,7 +22,9 @@ def test_simulate_writes_replay_log_and_summary(tmp_path):
     result = coop("simulate", "--scenario-text", "{controller: {type: hold}}", "--duration", "0.3",
                   "--out", str(out))
     assert result.returncode == 0, result.stderr
-    assert sorted(p.name for p in out.iterdir()) >= ["log.npz", "recording.html", "summary.json"]
+    # Exactly these (the hold controller has no figures): a list compared
+    # with >= would pass with any first name after "log.npz".
+    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "recording.html", "summary.json"]
     summary = json.loads((out / "summary.json").read_text())
     for key in ["scenario", "controller", "duration_s", "wall_time_s", "real_time_factor",
                 "max_grasp_violation_m"]:
@@ -48,6 +50,10 @@ def test_simulate_writes_replay_log_and_summary(tmp_path):
     [
         ["--scenario-text", "{objet: 1}"],
         ["--scenario-text", "{object: {mass: -1}}"],
+        ["--scenario-text", "{object: {mas: 0.1}}"],
+        ["--scenario-text", "{controller: {hold_damping: 1}}"],
+        ["--scenario-text", "{sensors: {wrench_bias: [0.1, 0, 0]}}"],
+        ["--scenario-text", "{object:"],
         ["--scenario-text", "{object: {initial_pose: [0, 0.4, 0]}}"],
         ["--scenario-text", "{arms: [{name: solo}]}"],
         ["--scenario", "missing"],
