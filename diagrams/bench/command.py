@@ -55,6 +55,7 @@ from coopmanip.diagrams.bench.cases import (
 )
 from coopmanip.diagrams.bench.profile import function_profile, profile_case
 from coopmanip.diagrams.bench.report import evaluate_targets, format_report, machine
+from coopmanip.diagrams.bench.study_throughput import study_throughput
 from coopmanip.diagrams.stability_analysis import stability_throughput
 
 DEFAULT_OUT = Path("out") / "bench.json"
@@ -73,6 +74,9 @@ class BenchOptions:
     scaling_repeats: int = 3
     # Simulated seconds of each profiled run.
     profile_duration: float = 0.5
+    # Samples, and simulated seconds of each, of the study throughput.
+    study_samples: int = 4
+    study_duration: float = 3.0
 
 
 def main_cases():
@@ -161,6 +165,9 @@ def run_bench(options, progress=sys.stderr):
     _say(progress, "stability analysis throughput")
     choi_scenario = next(c.scenario for c in cases if c.key == "choi")
     result["stability"] = {"available": True, **stability_throughput(choi_scenario)}
+    _say(progress, f"study throughput: {options.study_samples} samples of {options.study_duration:g} s, "
+         "direct, on 1 and on 2 workers")
+    result["studies"] = study_throughput(samples=options.study_samples, duration=options.study_duration)
     result["targets"] = evaluate_targets(result)
     result["machine"]["load_average_end"] = os.getloadavg()
     return result
@@ -197,7 +204,7 @@ def _cmd_bench(args):
                            scaling_duration=args.scaling_duration, scaling_repeats=args.repeats)
     if args.quick:
         options = BenchOptions(duration=args.duration or 2.0, repeats=1, scaling_duration=1.0,
-                               scaling_repeats=1, profile_duration=0.25)
+                               scaling_repeats=1, profile_duration=0.25, study_samples=2, study_duration=0.5)
     result = run_bench(options)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")

@@ -14,6 +14,8 @@ TARGETS = (
     ("analytic_configurations_per_s", "analytic stability check, configurations/s", ">=", 1000.0),
     ("linearize_ms_per_configuration", "Linearize stability check, ms/configuration", "<=", 100.0),
     ("kawasaki_real_time_factor", "kawasaki_experiment (15 s) real-time factor", ">=", 3.0),
+    ("workers_1_over_direct", "study on 1 worker / direct loop, wall", "<=", 1.1),
+    ("direct_over_workers_2", "direct loop / study on 2 workers, wall", ">=", 1.8),
 )
 
 
@@ -25,6 +27,8 @@ def evaluate_targets(result):
         "analytic_configurations_per_s": stability.get("analytic_configurations_per_s"),
         "linearize_ms_per_configuration": stability.get("linearize_ms_per_configuration"),
         "kawasaki_real_time_factor": runs["kawasaki"].get("real_time_factor"),
+        "workers_1_over_direct": result.get("studies", {}).get("workers_1_over_direct"),
+        "direct_over_workers_2": result.get("studies", {}).get("direct_over_workers_2"),
     }
     targets = []
     for key, what, relation, bound in TARGETS:
@@ -129,6 +133,16 @@ def format_report(result):
                      f"{s['linearize_call_ms']:.0f} ms)")
     else:
         lines.append(f"not available: {s['reason']}")
+    studies = result.get("studies")
+    if studies:
+        lines += ["", (f"## Study throughput ({studies['samples']} samples of kawasaki_experiment, "
+                       f"{studies['simulated_s_per_sample']:g} s each; load average "
+                       f"{studies['load_average_start'][0]:.1f} at the start)"), ""]
+        lines += _table(["run", "wall s/sample", "samples/hour"], [
+            [label, f"{studies[key]['wall_s_per_sample']:.2f}", f"{studies[key]['samples_per_hour']:.0f}"]
+            for key, label in (("direct", "direct, one process"), ("workers_1", "coop sweep, 1 worker"),
+                               ("workers_2", "coop sweep, 2 workers"))
+        ], align="lrr")
     lines += ["", "## Targets", ""]
     lines += _table(["target", "bound", "measured", "met"], [
         [t["what"], t["target"], "n/a" if t["value"] is None else f"{t['value']:.4g}",
