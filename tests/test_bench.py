@@ -4,17 +4,14 @@ asserted: speed targets live in the benchmark itself)."""
 import json
 import subprocess
 import sys
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_bench_reports_every_case(tmp_path):
     out = tmp_path / "bench.json"
     result = subprocess.run(
         [sys.executable, "-m", "coopmanip.diagrams.cli", "bench", "--duration", "0.02", "--repeats", "1",
-         "--scaling-duration", "0.01", "--out", str(out)],
-        cwd=ROOT, capture_output=True, text=True, timeout=600,
+         "--scaling-duration", "0.01", "--study-samples", "2", "--study-duration", "0.05", "--out", str(out)],
+        cwd=tmp_path, capture_output=True, text=True, timeout=600, check=False,
     )
     assert result.returncode == 0, result.stderr[-2000:]
     report = json.loads(out.read_text())
@@ -22,3 +19,7 @@ def test_bench_reports_every_case(tmp_path):
     for case in ["plant", "kawasaki", "choi", "idc"]:
         assert f'"{case}"' in text, case
     assert "plant alone" in result.stdout
+    studies = report["studies"]
+    for key in ("direct", "workers_1", "workers_2"):
+        assert studies[key]["samples_per_hour"] > 0 and studies[key].get("failed", 0) == 0, (key, studies[key])
+    assert {t["key"] for t in report["targets"]} >= {"workers_1_over_direct", "direct_over_workers_2"}

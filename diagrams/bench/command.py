@@ -193,6 +193,10 @@ def register(subparsers):
                         help="timed runs per case, the median is reported (default 3)")
     parser.add_argument("--scaling-duration", metavar="S", type=positive_float, default=2.0,
                         help="simulated seconds of each scaling run (default 2)")
+    parser.add_argument("--study-samples", metavar="N", type=positive_int, default=4,
+                        help="samples of the study throughput (default 4)")
+    parser.add_argument("--study-duration", metavar="S", type=positive_float, default=3.0,
+                        help="simulated seconds of each study sample (default 3)")
     parser.add_argument("--quick", action="store_true",
                         help="a fast look: 2 s main runs, 1 s scaling runs, one run each")
     parser.set_defaults(run=_cmd_bench)
@@ -201,7 +205,8 @@ def register(subparsers):
 
 def _cmd_bench(args):
     options = BenchOptions(duration=args.duration, repeats=args.repeats,
-                           scaling_duration=args.scaling_duration, scaling_repeats=args.repeats)
+                           scaling_duration=args.scaling_duration, scaling_repeats=args.repeats,
+                           study_samples=args.study_samples, study_duration=args.study_duration)
     if args.quick:
         options = BenchOptions(duration=args.duration or 2.0, repeats=1, scaling_duration=1.0,
                                scaling_repeats=1, profile_duration=0.25, study_samples=2, study_duration=0.5)
