@@ -1,6 +1,6 @@
 """Kawasaki, Ramli & Ito's decentralized adaptive scheme, wired by hand.
 
-The paper's experiment (K §6, SPEC §3): two planar arms carry a 50 g block
+The paper's experiment (K §6, docs/scenarios.md): two planar arms carry a 50 g block
 around a 30 mm circle, every parameter of arms and object unknown at the
 start. The diagram is built from the library's parts with DiagramBuilder:
 

@@ -1,4 +1,4 @@
-# The paper's experiment (K §6) as fixed in SPEC §3: two planar arms carry the
+# The paper's experiment (K §6) as fixed in docs/scenarios.md: two planar arms carry the
 # 50 g block around a 30 mm circle, 3 s per revolution, 5 revolutions, with
 # the decentralized adaptive controller (K §3): arm and object parameters
 # unknown, all initial estimates zero.
