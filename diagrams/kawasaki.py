@@ -3,7 +3,10 @@
 desired trajectory -> object reference model (F_o^d, sigma_o^) -> force
 distributor (F_i^d) -> one adaptive arm controller per arm, each reading
 only its own arm's state and wrist wrench (plus the object state and the
-desired motion, which K A2 makes available to every arm).
+desired motion, which K A2 makes available to every arm). Each arm checks its
+own wrist sensor (``faults.detection``, systems/sensor_monitor.py) and knows
+its own torque limits (``actuators.torque_limit``), for the fallback and the
+anti-windup rule of systems/adaptive_arm_controller.py.
 
 ``KAWASAKI`` is the controller's registry object.
 """
@@ -14,7 +17,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from coopmanip.diagrams.controller_base import Controller
 from coopmanip.diagrams.errors import ScenarioError
 from coopmanip.diagrams.kawasaki_report import kawasaki_metrics, true_object_parameters, write_kawasaki_figure
-from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS, stacked_per_arm
+from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS, per_arm, stacked_per_arm
 from coopmanip.diagrams.station import MIN_JACOBIAN_SINGULAR_VALUE, OBJECT_NAME, arm_regressor
 from coopmanip.diagrams.trajectory import make_reference, sample_times
 from coopmanip.systems.adaptive_arm_controller import AdaptiveArmController, AdaptiveArmGains
@@ -25,6 +28,7 @@ from coopmanip.systems.object_reference_model import ObjectReferenceModel
 from coopmanip.systems.planar_arm import KinematicsError
 from coopmanip.systems.robust_adaptation import NONE as NO_ROBUST_ADAPTATION
 from coopmanip.systems.robust_adaptation import RobustAdaptation
+from coopmanip.systems.sensor_monitor import WristSensorMonitor
 
 # Spacing (s) of the samples of the desired path checked before a run.
 PATH_CHECK_STEP_S = 0.01
@@ -86,6 +90,21 @@ def check_desired_path(scenario, model, *, step=PATH_CHECK_STEP_S):
                 )
 
 
+def wrist_monitor(scenario, size):
+    """The WristSensorMonitor of ``faults.detection`` for a wrench of
+    ``size`` entries, or None when detection is off or the variant uses no
+    force sensor."""
+    d = scenario.faults.detection
+    if not d.enabled or not KAWASAKI_VARIANTS[scenario.controller.kawasaki.variant].use_force:
+        return None
+    try:
+        return WristSensorMonitor.from_times(
+            size=size, max_wrench=d.max_wrench, max_jump=d.max_jump, frozen_time=d.frozen_time,
+            frozen_tolerance=d.frozen_tolerance, hold_off=d.hold_off, period=scenario.controller.control_period)
+    except ValueError as e:
+        raise ScenarioError("faults.detection", [d.max_wrench, d.max_jump], str(e)) from None
+
+
 def AddKawasakiControllers(builder, scenario, station, model):
     """Adds the K §3-§5 controllers; returns {name: system} of what it added."""
     c = scenario.controller
@@ -135,6 +154,7 @@ def AddKawasakiControllers(builder, scenario, station, model):
         Omega=np.asarray(gains.force_gain, dtype=float), Psi=np.asarray(gains.force_integral_gain, dtype=float),
         Gamma=gains.arm_adaptation_gain, filter_time_constant=gains.force_filter_time_constant,
     )
+    limits = per_arm(scenario.actuators.torque_limit, names)
     for arm in scenario.arms:
         regressor = arm_regressor(arm)
         sigma_i = regressor.true_parameters()
@@ -149,6 +169,9 @@ def AddKawasakiControllers(builder, scenario, station, model):
                 robust=robust_adaptation(robust, Gamma=gains.arm_adaptation_gain, sigma_0=sigma_i_0,
                                          sigma_gain=robust.arm_sigma_gain, lower=sigma_i_0 - robust.arm_bound,
                                          upper=sigma_i_0 + robust.arm_bound),
+                monitor=wrist_monitor(scenario, station.GetOutputPort(f"{arm.name}.wrench_measured").size()),
+                fallback=scenario.faults.detection.fallback,
+                torque_limit=limits[arm.name],
             ),
         )
         connect = builder.Connect

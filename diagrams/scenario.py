@@ -311,14 +311,115 @@ class PlantFrictionConfig:
 
 @dc.dataclass
 class GuardConfig:
-    # Stop the run, keeping its log marked incomplete, when any state is NaN
-    # or infinite or a grasp drifts past `max_grasp_violation`.
+    # Stop the run, keeping its log marked incomplete (exit code 1), when any
+    # state is NaN or infinite, a grasp drifts past `max_grasp_violation`,
+    # the object strays from its desired path, a commanded torque is not
+    # finite or far past what the actuator can give, or the object estimate
+    # leaves physical bounds (diagrams/guard.py). A limit of 0 is off.
     enabled: bool = True
     # Largest distance (m) between a wrist sensor frame and its grasp point
     # on the block (the weld holds it to micrometres).
     max_grasp_violation: float = 0.005
     # Simulated time (s) between two checks.
     check_period: float = 0.01
+    # Largest distance (m) of the object from its desired position, for a
+    # controller that has a desired object path (its "trajectory" system):
+    # ten times the worst of the shipped runs (about 1.3 mm).
+    max_position_error: float = 0.015
+    # Largest angle (rad) of the object from its desired angle (the shipped
+    # runs stay below 1 mrad).
+    max_angle_error: float = 0.2
+    # A commanded joint torque beyond this many times its actuator limit
+    # (actuators.torque_limit) stops the run; the actuator clips at 1 times.
+    max_torque_over_limit: float = 10.0
+    # Largest commanded joint torque (N m) of a joint without a limit: a
+    # hundred times what the shipped runs command (under 1 N m).
+    max_torque: float = 100.0
+    # The object mass estimate (kg) must stay within
+    # [-min_mass_estimate_ratio, max_mass_estimate_ratio] times the true
+    # mass (the adaptive estimate starts at 0 and may dip below it).
+    min_mass_estimate_ratio: float = 1.0
+    max_mass_estimate_ratio: float = 100.0
+    # Tracking is checked from this time (s) on: the first samples of a run
+    # are the grasp settling, not a departure from the path.
+    tracking_check_start: float = 0.0
+
+
+# The fault kinds of each signal (diagrams/faults.py).
+FAULT_KINDS = {
+    # A wrist force/torque sensor: reads zero, holds its last value, single
+    # samples off by `size`, or a bias growing at `size` per second.
+    "wrench": ("dropout", "stuck", "spike", "drift"),
+    # The object-state measurement: no new sample (holds), or each sample
+    # late by a random whole number of control periods up to `size` seconds.
+    "object_pose": ("dropout", "jitter"),
+    # A joint encoder: the joint reads `size` rad off for one sample.
+    "encoder": ("glitch",),
+    # A joint actuator: its torque times `size`, or zero ("dead": YAML reads
+    # a bare off as false).
+    "actuator": ("weak", "dead"),
+}
+
+
+@dc.dataclass
+class FaultRecord:
+    # What fails: "wrench", "object_pose", "encoder" or "actuator".
+    signal: str = "wrench"
+    # How it fails: one of FAULT_KINDS[signal].
+    kind: str = "dropout"
+    # The arm whose sensor, encoder or actuator fails (empty for
+    # object_pose).
+    arm: str = ""
+    # Encoder and actuator faults: the joint (1 = the first), 0 for every
+    # joint.
+    joint: int = 0
+    # When the fault starts (s) and how long it lasts (s); an encoder
+    # glitch lasts one control period whatever `duration` says.
+    start: float = 1.0
+    duration: float = 0.5
+    # The fault's size: wrench spike (N, N m) and drift (N/s, N m/s): one
+    # number per entry of the signal, or one number for every entry; encoder
+    # glitch: the jump (rad); actuator weak: the torque factor in [0, 1];
+    # object_pose jitter: the largest delay (s); dropout, stuck, dead: unused.
+    size: list[float] = dc.field(default_factory=list)
+    # Spikes: how many, at seeded random control ticks inside the window,
+    # each with a random sign.
+    count: int = 1
+
+
+@dc.dataclass
+class FaultDetectionConfig:
+    # Each Kawasaki arm checks its own wrist sensor (systems/sensor_monitor.py)
+    # and, while the sensor is faulty, falls back to the force-sensorless
+    # reference of K 23 with its adaptation and force integral paused.
+    enabled: bool = True
+    # False: detect and report only, keep the force terms (for comparison).
+    fallback: bool = True
+    # Range: |F_k| above this (N, N, N m) is a fault; one number per wrench
+    # entry or one for all. The reference runs stay below 0.5 N.
+    max_wrench: list[float] = dc.field(default_factory=lambda: [5.0, 5.0, 0.5])
+    # Rate: a change between two samples above this (N, N, N m) is a fault
+    # (the reference run's largest is 0.24 N, at the grasp's first load; the
+    # reliability_noise sensor's is about 0.15 N).
+    max_jump: list[float] = dc.field(default_factory=lambda: [0.5, 0.5, 0.05])
+    # Frozen: no entry changing by more than `frozen_tolerance` for
+    # `frozen_time` (s) is a fault (a stuck or dead sensor; a live one moves
+    # every sample).
+    frozen_time: float = 0.01
+    frozen_tolerance: float = 1e-9
+    # The sensor is healthy again once every check has passed for this long (s).
+    hold_off: float = 0.1
+
+
+@dc.dataclass
+class FaultsConfig:
+    # Faults injected into the hardware layer (diagrams/faults.py): every
+    # controller sees them; the log keeps the true signals beside the
+    # measured ones. Random parts (spike times and signs, jitter delays) are
+    # seeded from sensors.random_seed.
+    inject: list[FaultRecord] = dc.field(default_factory=list)
+    # Detection and fallback of the Kawasaki controllers.
+    detection: FaultDetectionConfig = dc.field(default_factory=FaultDetectionConfig)
 
 
 @dc.dataclass
@@ -357,6 +458,8 @@ class Scenario:
     plant_friction: PlantFrictionConfig = dc.field(default_factory=PlantFrictionConfig)
     # The divergence guard.
     guard: GuardConfig = dc.field(default_factory=GuardConfig)
+    # Injected hardware faults and their detection.
+    faults: FaultsConfig = dc.field(default_factory=FaultsConfig)
     # Replay and live view.
     visualization: VisualizationConfig = dc.field(default_factory=VisualizationConfig)
     # Period (s) of the signal log; zero means every control period.
@@ -441,7 +544,7 @@ def load_scenario(*, name=None, filename=None, text=None):
 
 def validate(scenario):
     """Raises ScenarioError naming the first field whose value cannot run."""
-    _validate(scenario, variants=KAWASAKI_VARIANTS, modes=CHOI_MODES)
+    _validate(scenario, variants=KAWASAKI_VARIANTS, modes=CHOI_MODES, fault_kinds=FAULT_KINDS)
 
 
 def load_scenario_text(text, *, source, defaults):

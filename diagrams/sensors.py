@@ -11,6 +11,9 @@ and *every* controller, so all of them see the same corrupted signals:
 - object state: white Gaussian noise on the pose (x, z, theta), then a delay
   of a whole number of control periods (pose and velocity);
 - actuators: every joint torque saturated at its limit;
+- injected faults (``faults.inject``, diagrams/faults.py): a FaultInjector
+  after the wrist sensor, the encoder or the object-state chain, or between
+  the saturation and the plant for an actuator;
 - unmodelled plant effects: joint Coulomb friction into the plant's
   ``applied_generalized_force`` (``systems/coulomb_friction.py``).
 
@@ -35,11 +38,13 @@ from pydrake.systems.primitives import (
     DiscreteTimeDelay,
     Gain,
     MatrixGain,
+    PassThrough,
     RandomSource,
     Saturation,
 )
 
 from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.diagrams.faults import AddFaults, faults_on
 from coopmanip.diagrams.scenario import per_arm
 from coopmanip.diagrams.station import OBJECT_NAME
 from coopmanip.systems.coulomb_friction import CoulombJointFriction
@@ -142,27 +147,46 @@ def AddSensorLayer(builder, scenario, station, model):
         if bias[arm] is not None and np.any(bias[arm] != 0):
             terms.append(builder.AddNamedSystem(f"{arm}.wrench_bias", ConstantVectorSource(bias[arm]))
                          .get_output_port())
+        wrench = station.GetOutputPort(port_name)
         if len(terms) > 1:
-            interface.outputs[port_name] = _sum(builder, f"{arm}.wrench_sensor", terms, 3)
+            wrench = interface.outputs[port_name] = _sum(builder, f"{arm}.wrench_sensor", terms,
+                                                         station.GetOutputPort(port_name).size())
+        _add_faults(builder, scenario, interface, wrench, port_name)
         # Encoder: q quantized.
         port_name = f"{arm}.state_estimated"
+        state = station.GetOutputPort(port_name)
         if e.encoder_resolution > 0:
             encoder = builder.AddNamedSystem(
                 f"{arm}.encoder", QuantizedEncoder(num_joints=joints[arm], resolution=e.encoder_resolution))
             builder.Connect(station.GetOutputPort(port_name), encoder.get_input_port())
-            interface.outputs[port_name] = encoder.get_output_port()
-        # Actuators: saturation.
+            state = interface.outputs[port_name] = encoder.get_output_port()
+        _add_faults(builder, scenario, interface, state, port_name, num_joints=joints[arm])
+        # Actuators: saturation, then the motor (its faults).
+        port_name = f"{arm}.actuation"
+        limit = None
         if limits[arm] is not None:
             if len(limits[arm]) != joints[arm]:
                 raise ScenarioError(f"actuators.torque_limit.{arm}", limits[arm].tolist(),
                                     f"arm '{arm}' has {joints[arm]} joints")
             limit = np.where(limits[arm] > 0, limits[arm], np.inf)
             if np.all(np.isinf(limit)):
-                continue
+                limit = None
+        motor = None
+        if faults_on(scenario, port_name):
+            motor = builder.AddNamedSystem(f"{arm}.actuation.command", PassThrough(joints[arm]))
+            applied, injector = AddFaults(builder, scenario, motor.get_output_port(), port_name,
+                                          num_joints=joints[arm])
+            builder.Connect(applied, station.GetInputPort(port_name))
+            interface.signals[f"fault.{port_name}.active"] = injector.GetOutputPort("active")
+            interface.inputs[port_name] = motor.get_input_port()
+            interface.signals[f"{arm}{APPLIED_SUFFIX}"] = applied
+        if limit is not None:
             saturation = builder.AddNamedSystem(f"{arm}.torque_limit", Saturation(-limit, limit))
-            builder.Connect(saturation.get_output_port(), station.GetInputPort(f"{arm}.actuation"))
-            interface.inputs[f"{arm}.actuation"] = saturation.get_input_port()
-            interface.signals[f"{arm}{APPLIED_SUFFIX}"] = saturation.get_output_port()
+            builder.Connect(saturation.get_output_port(),
+                            motor.get_input_port() if motor is not None else station.GetInputPort(port_name))
+            interface.inputs[port_name] = saturation.get_input_port()
+            if motor is None:
+                interface.signals[f"{arm}{APPLIED_SUFFIX}"] = saturation.get_output_port()
             interface.torque_limits[arm] = limits[arm].tolist()
 
     # Object state: pose noise, then delay. The delay's buffer starts at zero,
@@ -193,10 +217,20 @@ def AddSensorLayer(builder, scenario, station, model):
             signal = _sum(builder, f"{OBJECT_NAME}.pose_delayed",
                           [delay.get_output_port(), offset.get_output_port()], 6)
         interface.outputs[port_name] = signal
+    _add_faults(builder, scenario, interface, interface.GetOutputPort(port_name), port_name)
 
     for name, port in interface.outputs.items():
         interface.signals[f"{MEASURED_PREFIX}{name}"] = port
     return interface
+
+
+def _add_faults(builder, scenario, interface, port, port_name, *, num_joints=0):
+    """The faults of ``port_name`` after ``port`` (diagrams/faults.py): what
+    the controllers read from then on, and the log key of when they act."""
+    faulty, injector = AddFaults(builder, scenario, port, port_name, num_joints=num_joints)
+    if injector is not None:
+        interface.outputs[port_name] = faulty
+        interface.signals[f"fault.{port_name}.active"] = injector.GetOutputPort("active")
 
 
 def AddPlantFriction(builder, scenario, station, model):

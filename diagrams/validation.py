@@ -182,14 +182,67 @@ def _validate_reliability(s):
     g = s.guard
     _finite_positive("guard.max_grasp_violation", g.max_grasp_violation)
     _finite_positive("guard.check_period", g.check_period)
+    for name in ("max_position_error", "max_angle_error", "max_torque_over_limit", "max_torque",
+                 "min_mass_estimate_ratio", "max_mass_estimate_ratio", "tracking_check_start"):
+        _finite_nonnegative(f"guard.{name}", getattr(g, name))
+    _require(g.max_torque_over_limit == 0 or g.max_torque_over_limit >= 1, "guard.max_torque_over_limit",
+             g.max_torque_over_limit, "must be 0 (off) or >= 1 (the actuator itself clips at 1)")
 
 
-def validate(scenario, *, variants, modes):
+def _validate_faults(s, fault_kinds):
+    """The ``faults`` section: what each injected fault names exists and its
+    window and size make sense. The size's length against the signal's is
+    checked when the fault is wired (diagrams/faults.py), where the port
+    size is known."""
+    names = s.arm_names()
+    h = s.controller.control_period
+    for i, f in enumerate(s.faults.inject):
+        field = f"faults.inject[{i}]"
+        _require(f.signal in fault_kinds, f"{field}.signal", f.signal, f"must be one of {tuple(fault_kinds)}")
+        _require(f.kind in fault_kinds[f.signal], f"{field}.kind", f.kind,
+                 f"a {f.signal} fault is one of {fault_kinds[f.signal]}")
+        if f.signal == "object_pose":
+            _require(f.arm == "", f"{field}.arm", f.arm, "an object_pose fault names no arm")
+        else:
+            _require(f.arm in names, f"{field}.arm", f.arm, f"must name an arm ({', '.join(names)})")
+        _require(isinstance(f.joint, int) and f.joint >= 0, f"{field}.joint", f.joint,
+                 "must be a whole number >= 0 (1 = the first joint, 0 = every joint)")
+        _finite_nonnegative(f"{field}.start", f.start)
+        _finite_nonnegative(f"{field}.duration", f.duration)
+        _require(all(isinstance(v, (int, float)) and math.isfinite(v) for v in f.size), f"{field}.size", f.size,
+                 "entries must be finite numbers")
+        _require(isinstance(f.count, int) and f.count >= 1, f"{field}.count", f.count, "must be a whole number >= 1")
+        needs_size = {"spike", "drift", "glitch", "weak", "jitter"}
+        if f.kind in needs_size:
+            _require(len(f.size) >= 1, f"{field}.size", f.size, f"a {f.kind} fault needs its size")
+        if f.kind == "weak":
+            _require(len(f.size) == 1 and 0 <= f.size[0] <= 1, f"{field}.size", f.size,
+                     "a weak actuator's size is one torque factor in [0, 1]")
+        if f.kind == "jitter":
+            _require(len(f.size) == 1 and 0 <= f.size[0] <= 1.0, f"{field}.size", f.size,
+                     "a jitter's size is one largest delay in [0, 1] s")
+        if f.kind == "spike":
+            _require(f.count <= max(1, round(f.duration / h)), f"{field}.count", f.count,
+                     f"more spikes than control ticks in the {f.duration:g} s window")
+    d = s.faults.detection
+    for name in ("max_wrench", "max_jump"):
+        value = getattr(d, name)
+        _require(isinstance(value, list) and len(value) >= 1 and all(
+            isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in value),
+            f"faults.detection.{name}", value, "must be a list of finite numbers > 0 (one, or one per wrench entry)")
+    _finite_positive("faults.detection.frozen_time", d.frozen_time)
+    _finite_nonnegative("faults.detection.frozen_tolerance", d.frozen_tolerance)
+    _finite_nonnegative("faults.detection.hold_off", d.hold_off)
+
+
+def validate(scenario, *, variants, modes, fault_kinds=None):
     """Raises ScenarioError naming the first field whose value cannot run.
 
     Args:
         variants: the allowed ``controller.kawasaki.variant`` names.
         modes: the allowed ``controller.choi.mode`` names.
+        fault_kinds: {signal: kinds} of ``faults.inject`` (None: no faults
+            allowed).
     """
     s = scenario
     _finite_positive("duration", s.duration)
@@ -208,6 +261,7 @@ def validate(scenario, *, variants, modes):
     _validate_trajectory(s.trajectory)
     _validate_controller(s, variants, modes)
     _validate_reliability(s)
+    _validate_faults(s, fault_kinds or {})
     _finite_positive("visualization.publish_period", s.visualization.publish_period)
     _require(s.visualization.publish_period >= 1e-3, "visualization.publish_period",
              s.visualization.publish_period, "must be >= 1e-3 s (1000 frames a second)")

@@ -15,6 +15,36 @@ z' = (dF_i - z) / tau_f, dF_i' ~ (dF_i - z) / tau_f.
 
 The controller reads only its own arm's state and wrist wrench, the object
 state, the desired object motion and its own F_i^d: no other arm's signal.
+
+Faults (optional, off unless given):
+
+- Wrist sensor fallback: with a ``monitor`` (systems/sensor_monitor.py) the
+  arm checks its own wrist reading every tick; while the sensor is faulty
+  (and for the monitor's hold-off after) it drops Omega_i dF_i + Psi_i eta_i
+  from K 23, the force-sensorless reference, and pauses sigma_i^ and eta_i.
+  Paused, not reset: eta_i holds the force correction that was balancing the
+  arm's model error, and it resumes from there when the sensor is back.
+  sigma_i^ is paused because the sensorless s_i is a different error
+  (it carries the internal force the force loop removed), which K 28 would
+  learn as a parameter error.
+- Saturation without windup: with ``torque_limit`` (the arm's own actuator
+  limits), a tick on which any joint of tau_i is beyond its limit neither
+  adapts sigma_i^ (K 28) nor integrates eta_i (K 24) (conditional
+  integration). Why: with tau_a = sat(tau) = tau - delta the arm receives
+  u - J^-T delta, and V' of K 35 gains -s_i^T J^-T delta, the clipped part;
+  the error s_i it leaves is what the actuator cannot act on, and K 28 /
+  K 24 would integrate it into sigma_i^ and eta_i, which raise tau further
+  (the windup that ran to 1e21 N m). Paused, Delta sigma_i and eta_i are
+  constant, so their terms of V (Delta sigma^T Gamma^-1 Delta sigma,
+  eta^T Psi eta) cannot grow while saturated. What the pause gives up:
+  the cancellation of s_i^T Y_i Delta sigma_i in V' (K 36), so on a
+  saturated tick V' = -s^T K s - dF^T Omega dF + s_i^T Y_i Delta sigma_i
+  - s_i^T J^-T delta has no sign; the Lyapunov argument holds on each
+  unsaturated stretch, with V restarted from where the saturated stretch
+  left it. If the task needs more torque than the limit for good (holding
+  the block needs 0.39 N m of arm_b's second joint), no rule brings V down:
+  the run then tracks badly with bounded estimates, and the divergence guard
+  (diagrams/guard.py) ends it on tracking.
 """
 
 import dataclasses as dc
@@ -120,6 +150,10 @@ class ArmControlTerms(NamedTuple):
     dF_rate: np.ndarray  # filtered dF_i'
     tau: np.ndarray  # tau_i (K 29)
     adaptation_rate: np.ndarray  # -Gamma_i Y_i^T s_i (K 28)
+    # Fault handling (all None/True without a monitor or torque limits).
+    monitor: object = None  # systems.sensor_monitor.MonitorResult
+    force_terms: bool = True  # Omega dF + Psi eta in K 23 this tick
+    saturated: bool = False  # a joint of tau beyond its limit
 
 
 class AdaptiveLaw(NamedTuple):
@@ -230,6 +264,14 @@ class AdaptiveArmController(LeafSystem):
         use_force: keep the force terms of K 23 (False: force-sensorless).
         robust: a systems.robust_adaptation.RobustAdaptation modifying K 28,
             or None for the paper's law.
+        monitor: a systems.sensor_monitor.WristSensorMonitor of this arm's
+            wrist sensor, or None. Adds the state group ``monitor`` and the
+            output ``sensor_healthy`` (1 healthy, 0 faulty) and
+            ``sensor_checks`` (the bits of the failed checks).
+        fallback: with a monitor, drop the force terms and pause sigma_i^
+            and eta_i while the sensor is faulty (False: report only).
+        torque_limit: the arm's joint torque limits (N m; 0 or inf: none),
+            or None. Adds the output ``saturated`` (1 on a tick that clips).
 
     Raises:
         ValueError: the arm is not non-redundant in the plane (3 joints, K
@@ -237,7 +279,7 @@ class AdaptiveArmController(LeafSystem):
     """
 
     def __init__(self, *, kinematics, regressor, grasp_point, gains, period, initial_estimate,
-                 adapt=True, use_force=True, robust=None):
+                 adapt=True, use_force=True, robust=None, monitor=None, fallback=True, torque_limit=None):
         super().__init__()
         if kinematics.num_joints != 3:
             raise ValueError(f"the planar task space needs a 3-joint arm (square J, K A1), "
@@ -264,6 +306,19 @@ class AdaptiveArmController(LeafSystem):
         self._sigma = self.DeclareDiscreteState(np.asarray(initial_estimate, dtype=float))
         self._eta = self.DeclareDiscreteState(3)
         self._filter = self.DeclareDiscreteState(3)
+        self._monitor = monitor
+        self._fallback = bool(fallback)
+        if monitor is not None:
+            if monitor.size != 3:
+                raise ValueError(f"the monitor checks {monitor.size} wrench entries; the wrench has 3")
+            self._monitor_state = self.DeclareDiscreteState(monitor.initial_state())
+        self._limit = None
+        if torque_limit is not None:
+            limit = np.asarray(torque_limit, dtype=float)
+            if limit.shape != (n,) or np.any(limit < 0):
+                raise ValueError(f"torque_limit must be {n} numbers >= 0, not {torque_limit!r}")
+            limit = np.where(limit > 0, limit, np.inf)
+            self._limit = tuple(limit.tolist()) if np.any(np.isfinite(limit)) else None
         self._terms = self.DeclareCacheEntry(
             "arm control terms",
             ValueProducer(allocate=Value[object]().Clone, calc=self._calc_terms),
@@ -275,6 +330,20 @@ class AdaptiveArmController(LeafSystem):
                                      prerequisites_of_calc={self._terms.ticket()})
         self.DeclareStateOutputPort("parameter_estimate", self._sigma)
         self.DeclareStateOutputPort("force_integral", self._eta)
+        if monitor is not None:
+            self.DeclareVectorOutputPort(
+                "sensor_healthy", BasicVector(1),
+                lambda context, output: output.SetAtIndex(0, float(self._terms.Eval(context).monitor.healthy)),
+                prerequisites_of_calc={self._terms.ticket()})
+            self.DeclareVectorOutputPort(
+                "sensor_checks", BasicVector(1),
+                lambda context, output: output.SetAtIndex(0, float(self._terms.Eval(context).monitor.failed)),
+                prerequisites_of_calc={self._terms.ticket()})
+        if self._limit is not None:
+            self.DeclareVectorOutputPort(
+                "saturated", BasicVector(1),
+                lambda context, output: output.SetAtIndex(0, float(self._terms.Eval(context).saturated)),
+                prerequisites_of_calc={self._terms.ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
 
     def regressor(self):
@@ -293,12 +362,18 @@ class AdaptiveArmController(LeafSystem):
         x_o = self._object_state.Eval(context)
         x_d = self._desired_state.Eval(context)
         F_d = self._wrench_desired.Eval(context)
-        dF = F_d - self._wrench.Eval(context)
+        F = self._wrench.Eval(context)
+        dF = F_d - F
         state = context.get_discrete_state()
         z = state.get_value(self._filter)
         dF_rate = (dF - z) / g.filter_time_constant
         force_term = force_term_rate = None
-        if self._use_force:
+        monitor = None
+        force_terms = self._use_force
+        if self._monitor is not None:
+            monitor = self._monitor.evaluate(state.get_value(self._monitor_state), F)
+            force_terms = force_terms and (monitor.healthy or not self._fallback)
+        if force_terms:
             eta = state.get_value(self._eta)
             force_term = g.Omega * dF + g.Psi * eta
             force_term_rate = g.Omega * dF_rate + g.Psi * dF
@@ -308,8 +383,13 @@ class AdaptiveArmController(LeafSystem):
         )
         law = adaptive_law(self._kin, self._regressor, q, v, ref, F_d,
                            state.get_value(self._sigma), K=g.K, Gamma=g.Gamma)
+        saturated = False
+        if self._limit is not None:
+            tau = law.tau.tolist()
+            saturated = any(not abs(tau[j]) <= self._limit[j] for j in range(self._n))
         value.set_value(ArmControlTerms(s=law.s, dF=dF, dF_rate=dF_rate, tau=law.tau,
-                                        adaptation_rate=law.adaptation_rate))
+                                        adaptation_rate=law.adaptation_rate, monitor=monitor,
+                                        force_terms=force_terms, saturated=saturated))
 
     def _output(self, field):
         def calc(context, output):
@@ -322,13 +402,18 @@ class AdaptiveArmController(LeafSystem):
         # Whole groups through DiscreteValues.get_value / set_value: the
         # fewest calls into Drake (benchmarks/README.md).
         state = context.get_discrete_state()
-        if self._adapt:
+        # A faulty sensor (with the fallback) or a clipped command pauses
+        # K 28 and K 24 (the module docstring says why).
+        paused = terms.saturated or (terms.monitor is not None and self._fallback and not terms.monitor.healthy)
+        if terms.monitor is not None:
+            discrete_state.set_value(self._monitor_state, terms.monitor.next_state)
+        if self._adapt and not paused:
             sigma = state.get_value(self._sigma)
             if self._robust is None:
                 sigma_next = sigma + h * terms.adaptation_rate
             else:
                 sigma_next = self._robust.step(sigma, h * terms.adaptation_rate, h)
             discrete_state.set_value(self._sigma, sigma_next)
-        if self._use_force:
+        if self._use_force and not paused:
             discrete_state.set_value(self._eta, state.get_value(self._eta) + h * terms.dF)
         discrete_state.set_value(self._filter, state.get_value(self._filter) + h * terms.dF_rate)

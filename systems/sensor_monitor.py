@@ -1,0 +1,125 @@
+"""One arm's check of its own wrist force/torque sensor (decentralized fault
+detection for the Kawasaki scheme).
+
+Each control tick k the arm looks at its own reading F_k alone (no other
+arm's signal, no model) and calls the sensor faulty when
+
+- range:  |F_k,j| > max_wrench_j for an entry j (a spike, a saturating or
+  broken bridge);
+- jump:   |F_k,j - F_k-1,j| > max_jump_j (a spike, a dropout's step to zero:
+  a wrench on a welded grasp changes by far less in one period);
+- frozen: no entry has moved by more than ``frozen_tolerance`` for
+  ``frozen_ticks`` ticks (a stuck sensor, a dead one reading zero: a live
+  strain-gauge signal moves every sample, by its noise if by nothing else).
+
+It is healthy again once every check has passed for ``hold_off_ticks``
+ticks in a row. A slow bias drift passes all three (it is smooth, moving,
+and, inside the closed force loop, F_k tracks F_i^d whatever the bias):
+seeing it needs a second measurement of the same force.
+
+The monitor is a pure function on a state vector, so the controller that
+embeds it declares that state and runs it on its tick (``evaluate`` in the
+output computation, its next state written by the update).
+"""
+
+import dataclasses as dc
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+# Bits of ``MonitorResult.failed``.
+RANGE, JUMP, FROZEN = 1, 2, 4
+CHECK_NAMES = {RANGE: "range", JUMP: "jump", FROZEN: "frozen"}
+
+
+def check_names(bits):
+    """The names of the checks set in ``bits``."""
+    return [name for bit, name in CHECK_NAMES.items() if int(bits) & bit]
+
+
+class MonitorResult(NamedTuple):
+    healthy: bool
+    failed: int  # bits of the checks that failed at this tick
+    next_state: np.ndarray
+
+
+@dc.dataclass(frozen=True)
+class WristSensorMonitor:
+    """The checks of one wrist sensor of ``size`` entries.
+
+    Attributes:
+        max_wrench, max_jump: per entry (``size`` of them).
+        frozen_ticks: ticks without change that make a frozen sensor.
+        frozen_tolerance: the change below which an entry has not moved.
+        hold_off_ticks: ticks of passed checks before healthy again.
+    """
+
+    max_wrench: tuple
+    max_jump: tuple
+    frozen_ticks: int
+    frozen_tolerance: float
+    hold_off_ticks: int
+
+    def __post_init__(self):
+        if len(self.max_wrench) != len(self.max_jump):
+            raise ValueError("max_wrench and max_jump need one entry per wrench entry each")
+        if not all(v > 0 for v in (*self.max_wrench, *self.max_jump)):
+            raise ValueError("the range and jump limits must be > 0")
+        if self.frozen_ticks < 1 or self.hold_off_ticks < 0:
+            raise ValueError("frozen_ticks must be >= 1 and hold_off_ticks >= 0")
+        object.__setattr__(self, "max_wrench", tuple(float(v) for v in self.max_wrench))
+        object.__setattr__(self, "max_jump", tuple(float(v) for v in self.max_jump))
+
+    @classmethod
+    def from_times(cls, *, size, max_wrench, max_jump, frozen_time, frozen_tolerance, hold_off, period):
+        """A monitor from limits in seconds (one number of a limit list
+        stands for every entry)."""
+        def entries(values):
+            values = [float(v) for v in values]
+            if len(values) == 1:
+                return tuple(values * size)
+            if len(values) != size:
+                raise ValueError(f"a limit needs 1 or {size} entries, not {len(values)}")
+            return tuple(values)
+
+        return cls(max_wrench=entries(max_wrench), max_jump=entries(max_jump),
+                   frozen_ticks=max(1, int(round(frozen_time / period))), frozen_tolerance=float(frozen_tolerance),
+                   hold_off_ticks=int(round(hold_off / period)))
+
+    @property
+    def size(self):
+        return len(self.max_wrench)
+
+    def initial_state(self):
+        """[previous reading (size), frozen count, passed count, has a
+        previous reading]: healthy, no reading yet."""
+        return np.concatenate([np.zeros(self.size), [0.0, float(self.hold_off_ticks), 0.0]])
+
+    def evaluate(self, state, reading):
+        """The checks of ``reading`` given the monitor's ``state``."""
+        n = self.size
+        state = state.tolist() if isinstance(state, np.ndarray) else list(state)
+        F = reading.tolist() if isinstance(reading, np.ndarray) else list(reading)
+        previous, frozen, passed, started = state[:n], state[n], state[n + 1], state[n + 2] > 0.5
+        failed = 0
+        moved = not started
+        for j in range(n):
+            if not math.isfinite(F[j]) or abs(F[j]) > self.max_wrench[j]:
+                failed |= RANGE
+            if started:
+                change = abs(F[j] - previous[j])
+                if not change <= self.max_jump[j]:
+                    failed |= JUMP
+                if not change <= self.frozen_tolerance:
+                    moved = True
+        frozen = 0.0 if moved else frozen + 1.0
+        if frozen >= self.frozen_ticks:
+            failed |= FROZEN
+        passed = 0.0 if failed else min(passed + 1.0, float(self.hold_off_ticks))
+        healthy = not failed and passed >= self.hold_off_ticks
+        # A reading that is not a number is kept out of the state (the
+        # divergence guard stops a run on a NaN state).
+        kept = [F[j] if math.isfinite(F[j]) else previous[j] for j in range(n)]
+        next_state = np.array([*kept, frozen, passed, 1.0])
+        return MonitorResult(healthy=healthy, failed=failed, next_state=next_state)
