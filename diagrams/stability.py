@@ -49,7 +49,7 @@ def table(report):
             lines.append(f"{chain}: {s['reachable']}/{s['poses']} poses reachable; verdicts {s.get('verdicts')}; "
                          f"certified {s.get('certified')}; max real part in "
                          f"{_fmt_range(s.get('max_real_part_range'))}")
-        lines.append(f"({report['elapsed_s']:.2f} s)")
+        lines.append(f"(analysis took {report['elapsed_s']:.2f} s)")
         return "\n".join(lines)
     head = (f"{'chain':6} {'x':>7} {'z':>7} {'theta':>6}  {'max Re (C)':>10} {'max Re (D)':>10} "
             f"{'rel.err':>8} {'resid':>8} {'lam_2':>8} {'Lam_2':>8} {'cert':>5}  verdict")
@@ -68,7 +68,16 @@ def table(report):
             f"{(d['max_relative_error'] if d else float('nan')):8.1e} {res:8.1e} "
             f"{ly['lambda_2']:8.3g} {ly['Lambda_2']:8.3g} {str(ly['certified'])[0]:>5}  {r['verdict']}"
         )
-    lines.append(f"({report['elapsed_s']:.2f} s)")
+    lines.append(f"(analysis took {report['elapsed_s']:.2f} s)")
+    lines += [
+        "columns: the object pose (m, m, rad); max Re (C): the largest real part of the reduced",
+        "closed-loop eigenvalues, analytic (1/s); max Re (D): the same from Drake's Linearize of the",
+        "simulated discrete diagram; rel.err: their largest relative difference; resid: the largest",
+        "norm of a block the decoupling imposes to vanish (C 10-12), relative to ||P K_1 + R|| +",
+        "||P K_2|| (stability.json lists every block, imposed or not, with that scale);",
+        "lam_2, Lam_2: the coupling bound and the margin of the Lyapunov condition",
+        "(C 13-23); cert: T if lam_2 < Lam_2 (certified); verdict: from the eigenvalues.",
+    ]
     return "\n".join(lines)
 
 
@@ -117,22 +126,37 @@ def figure_writer(report):
                         d = np.asarray(r["eigenvalues_drake"]["slow"])
                         axes[0].plot(d.real, d.imag, "x", color="C3",
                                      label=f"{chain}: Drake log(z)/h" if k == 0 else None)
-                mr = [r["max_real_part"] for r in rs if r["chain"] == chain]
-                axes[1].plot(mr, marker + "-", label=f"{chain}: max Re, analytic")
-                ce = [r["lyapunov"]["certified"] for r in rs if r["chain"] == chain]
-                for i, c in enumerate(ce):
-                    if c:
-                        axes[1].plot(i, mr[i], "*", color="g", ms=10)
             axes[0].axvline(0, color="k", lw=0.5)
             axes[0].set_xlabel("Re (1/s)")
             axes[0].set_ylabel("Im (rad/s)")
-            axes[0].set_title("slow modes")
+            axes[0].set_title("reduced closed-loop eigenvalues (slow modes)")
             axes[0].legend(fontsize=8)
-            axes[1].axhline(0, color="k", lw=0.5)
-            axes[1].set_xlabel("configuration")
-            axes[1].set_ylabel("max Re(lambda) (1/s)")
-            axes[1].set_title("max real part (green stars: certified)")
-            axes[1].legend(fontsize=8)
+            if len(rs) > len(chains):
+                for chain, marker in zip(chains, ("o", "s")):
+                    mr = [r["max_real_part"] for r in rs if r["chain"] == chain]
+                    axes[1].plot(mr, marker + "-", label=f"{chain}: max Re, analytic")
+                    ce = [r["lyapunov"]["certified"] for r in rs if r["chain"] == chain]
+                    for i, c in enumerate(ce):
+                        if c:
+                            axes[1].plot(i, mr[i], "*", color="g", ms=10)
+                axes[1].axhline(0, color="k", lw=0.5)
+                axes[1].set_xlabel("configuration along the path (index)")
+                axes[1].set_ylabel("max Re(lambda) (1/s)")
+                axes[1].set_title("max real part (green stars: certified by C 13-23)")
+                axes[1].legend(fontsize=8)
+            else:
+                # One pose per chain: the Lyapunov condition of C 23 as bars,
+                # the coupling bound lambda_2 against the margin Lambda_2.
+                labels, values, colors = [], [], []
+                for r in rs:
+                    ly = r["lyapunov"]
+                    labels += [f"{r['chain']}: lambda_2", f"{r['chain']}: Lambda_2"]
+                    values += [ly["lambda_2"], ly["Lambda_2"]]
+                    colors += ["C3", "C2"]
+                axes[1].bar(labels, values, color=colors)
+                axes[1].set_yscale("log")
+                axes[1].set_ylabel("value (SI, as C 13-23 defines them)")
+                axes[1].set_title("Lyapunov condition: certified iff lambda_2 < Lambda_2")
         fig.suptitle(f"{report['scenario']}: Choi ({report['controller']['decoupling']}), {report['at']}")
         fig.tight_layout()
         fig.savefig(path, dpi=110)
