@@ -9,6 +9,13 @@ import sys
 import numpy as np
 
 from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.diagrams.kawasaki_report import (
+    FIGURE_DPI,
+    draw_revolution_rms,
+    log_limits,
+    mark_revolutions,
+    revolutions,
+)
 from coopmanip.diagrams.results import write_results
 from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS
 from coopmanip.diagrams.simulate import run
@@ -43,37 +50,82 @@ def comparison_rows(summaries):
 
 
 def format_table(rows):
+    """The rows as a plain-text table: one column per variant, one line per
+    quantity (its unit in its name), every column as wide as its widest
+    entry."""
     columns = list(rows[0])
     width = max(len(c) for c in columns)
-    lines = [f"{'':{width}}  " + "  ".join(f"{r['variant']:>12}" for r in rows)]
-    for column in columns[1:]:
-        lines.append(f"{column:{width}}  " + "  ".join(f"{r[column]:12.5g}" for r in rows))
+    cells = [[f"{r[c]:.4g}" for c in columns[1:]] for r in rows]
+    widths = [max(12, len(r["variant"]), *(len(v) for v in cell)) for r, cell in zip(rows, cells)]
+    lines = [f"{'':{width}}  " + "  ".join(f"{r['variant']:>{w}}" for r, w in zip(rows, widths))]
+    for i, column in enumerate(columns[1:]):
+        lines.append(f"{column:{width}}  " + "  ".join(f"{cell[i]:>{w}}" for cell, w in zip(cells, widths)))
     return "\n".join(lines)
 
 
-def write_comparison_figure(path, logs):
-    import matplotlib
+def write_comparison_figure(path, logs, scenario=None):
+    """Writes ``comparison_figure`` to ``path`` (PNG at 110 dpi); returns the
+    Figure."""
+    fig = comparison_figure(logs, scenario)
+    fig.savefig(path, dpi=FIGURE_DPI)
+    return fig
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True, constrained_layout=True)
-    for variant, log in logs.items():
+def comparison_figure(logs, scenario=None):
+    """The variants' runs side by side, one colour per variant, as a
+    matplotlib Figure: (a) object position error, (b) external force error,
+    (c) internal force (all norms, log axes), (d) object mass estimate.
+
+    With ``scenario`` (the one the variants ran on), the RMS over each
+    complete revolution is drawn as a thick step in the variant's colour
+    (the table's "first rev" and "last rev" are its first and last steps)
+    and the true mass as a dashed line.
+    """
+    # matplotlib through its object API, imported here: loading it is only
+    # needed when a figure is written, and no pyplot state is touched.
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    fig = Figure(figsize=(12, 8.5), layout="constrained")
+    axes = fig.subplots(2, 2, sharex=True)
+    (ax_e, ax_f), (ax_i, ax_m) = axes
+    series = {ax_e: [], ax_f: [], ax_i: []}
+    handles = []
+    for k, (variant, log) in enumerate(logs.items()):
+        colour = f"C{k}"
         t = log["time"]
-        error = np.linalg.norm(log["object.position_desired"][:, :2] - log["object.state_estimated"][:, :2], axis=1)
+        error = 1e3 * np.linalg.norm(log["object.position_desired"][:, :2] - log["object.state_estimated"][:, :2],
+                                     axis=1)
         force_error = np.linalg.norm(log["object.wrench_external"] - log["object.reference_model.wrench_desired"],
                                      axis=1)
-        axes[0].plot(t, error * 1e3, lw=0.8, label=variant)
-        axes[1].plot(t, force_error, lw=0.8, label=variant)
-        axes[2].plot(t, np.linalg.norm(log["object.wrench_internal"], axis=1), lw=0.8, label=variant)
-    axes[0].set(ylabel="|p_o^d - p_o| [mm]", title="object position error")
-    axes[1].set(ylabel="|W F - F_o^d| [N]", title="external force error")
-    axes[2].set(ylabel="|(I - W+W) F| [N]", xlabel="t [s]", title="internal force")
-    for ax in axes:
-        ax.set_yscale("log")
-        ax.legend(loc="upper right")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+        internal = np.linalg.norm(log["object.wrench_internal"], axis=1)
+        for ax, values in ((ax_e, error), (ax_f, force_error), (ax_i, internal)):
+            ax.plot(t, values, color=colour, lw=0.7, alpha=0.7)
+            series[ax].append(values)
+            if scenario is not None:
+                period, count = revolutions(scenario, t)
+                draw_revolution_rms(ax, t, values, period, count, color=colour)
+        ax_m.plot(t, 1e3 * log["object.reference_model.parameter_estimate"][:, 0], color=colour, lw=1.5)
+        handles.append(Line2D([], [], color=colour, lw=1.5, label=variant))
+    for ax, values in series.items():
+        log_limits(ax, *values)
+    if scenario is not None:
+        ax_m.axhline(scenario.object.mass * 1e3, color="k", ls="--", lw=0.8)
+        handles += [Line2D([], [], color="0.3", lw=5.0, alpha=0.4, label="RMS per revolution"),
+                    Line2D([], [], color="k", ls="--", lw=0.8, label="true mass")]
+        for ax in axes.flat:
+            mark_revolutions(ax, period, count)
+    ax_e.set(ylabel="[mm] (log)", title=r"(a) object position error $\|r^d - r_o\|$ [mm]")
+    ax_f.set(ylabel="[N] (log)", title=r"(b) external force error $\|W F - F_o^d\|$ [N]")
+    ax_i.set(ylabel="[N] (log)", title=r"(c) internal force $\|(I - W^+W) F\|$ [N]")
+    ax_m.set(ylabel="[g]", title=r"(d) object mass estimate $\hat m$ [g]")
+    for ax in axes[1]:
+        ax.set_xlabel("t [s]")
+    # One legend for all panels, below them, where it covers no curve.
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False)
+    if scenario is not None:
+        fig.suptitle(f"{scenario.name}: Kawasaki variants side by side (grey lines: end of each revolution)")
+    return fig
 
 
 def compare(scenario, *, variants=DEFAULT_VARIANTS, out_dir=None, progress=sys.stderr):

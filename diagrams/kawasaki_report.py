@@ -106,39 +106,148 @@ def kawasaki_metrics(log, scenario, built):
 
 
 def write_kawasaki_figure(path, log, scenario):
-    """A figure like the paper's Fig. 4/5: path, x error, x external force,
-    mass estimate, internal force."""
-    import matplotlib
+    """Writes ``kawasaki_figure`` to ``path`` (PNG at 110 dpi); returns the
+    Figure."""
+    fig = kawasaki_figure(log, scenario)
+    fig.savefig(path, dpi=FIGURE_DPI)
+    return fig
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+
+# Resolution of the written figures; panels are sized to be read at it.
+FIGURE_DPI = 110
+# Colours of the x and z elements in every panel that shows both.
+AXIS_COLOURS = {"x": "tab:blue", "z": "tab:orange"}
+
+
+def revolutions(scenario, t):
+    """(period, number of complete revolutions the log covers), as
+    ``kawasaki_metrics`` counts them for its per-revolution entries."""
+    traj = scenario.trajectory
+    cycles = max(1, traj.revolutions) if traj.type == "circle" else max(1, int(t[-1] // traj.period))
+    return traj.period, len(per_cycle(t, t, traj.period, cycles))
+
+
+def draw_revolution_rms(ax, t, values, period, count, **style):
+    """The RMS of ``values`` over each complete revolution as a wide,
+    translucent horizontal band across it, beneath the curves (the numbers
+    of the README's per-revolution tables)."""
+    style = {"lw": 5.0, "alpha": 0.4, "zorder": 1.5, "solid_capstyle": "butt", **style}
+    for j, value in enumerate(per_cycle(t, values, period, count)):
+        ax.plot([j * period, (j + 1) * period], [value, value], label=style.pop("label", None), **style)
+
+
+def mark_revolutions(ax, period, count):
+    for j in range(1, count + 1):
+        ax.axvline(j * period, color="0.85", lw=0.8, zorder=0)
+
+
+def log_limits(ax, *series):
+    """A log y axis from half the 5th percentile of the smallest series to
+    twice the largest value: a sign change of one element (|e_x| crossing
+    zero) would otherwise stretch the axis over decades of nothing, while
+    the level a decaying error settles to stays in view."""
+    positive = [np.abs(s)[np.abs(s) > 0] for s in series]
+    positive = [p for p in positive if len(p)]
+    ax.set_yscale("log")
+    if positive:
+        ax.set_ylim(min(np.percentile(p, 5) for p in positive) / 2, max(p.max() for p in positive) * 2)
+
+
+def title_and_legend(ax, title):
+    """The panel's title with its legend in one row between it and the
+    plot, where the legend covers no curve whatever the run did."""
+    handles, labels = ax.get_legend_handles_labels()
+    ax.legend(handles, labels, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=len(labels),
+              fontsize="small", frameon=False, borderaxespad=0.1, handlelength=1.5, columnspacing=1.2)
+    ax.set_title(title, pad=20)
+
+
+def kawasaki_figure(log, scenario):
+    """The run as a matplotlib Figure (not drawn on screen), one panel per
+    quantity the README reports:
+
+    (a) object path in the x-z plane, desired on top of the actual one;
+    (b) position error r^d - r_o, |x| and |z| elements [mm], log axis;
+    (c) external force error W F - F_o^d, |x| and |z| elements [N], log;
+    (d) internal force ||(I - W+ W) F|| (K 18) [N], log;
+    (e) object mass estimate of K 15 against the true mass [g];
+    (f) x element of the external force, measured W F and desired F_o^d
+        (the paper's Fig. 4/5 (c)) [N].
+
+    Panels (b)-(d) draw the RMS of the norm over each complete revolution as
+    a wide grey band beneath the curves: the summary's ``*_rms_per_cycle``
+    entries, the README's per-revolution table.
+    """
+    # matplotlib is imported here, and through its object API rather than
+    # pyplot, so that runs without figures (the sweeps) never load it and no
+    # global figure state or backend is touched.
+    from matplotlib.figure import Figure
 
     t = log["time"]
     r_o = log["object.state_estimated"][:, :3]
     r_d = log["object.position_desired"]
+    e = (r_d[:, :2] - r_o[:, :2]) * 1e3
     F_o = log["object.wrench_external"]
     F_o_desired = log["object.reference_model.wrench_desired"]
-    F_int = log["object.wrench_internal"]
+    dF = F_o - F_o_desired
+    F_int = np.linalg.norm(log["object.wrench_internal"], axis=1)
     sigma_o = log["object.reference_model.parameter_estimate"]
-    fig, axes = plt.subplots(5, 1, figsize=(7, 13), constrained_layout=True)
-    ax = axes[0]
-    ax.plot(r_d[:, 0] * 1e3, r_d[:, 1] * 1e3, "k--", lw=1, label="desired")
-    ax.plot(r_o[:, 0] * 1e3, r_o[:, 1] * 1e3, lw=1, label="object")
-    ax.set(xlabel="x [mm]", ylabel="z [mm]", title="(a) object trajectory", aspect="equal")
-    ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5))
-    axes[1].plot(t, (r_d[:, 0] - r_o[:, 0]) * 1e3, lw=0.8)
-    axes[1].set(xlabel="t [s]", ylabel="e_x [mm]", title="(b) x element of object position error")
-    axes[2].plot(t, F_o[:, 0], lw=0.8, label="measured W F")
-    axes[2].plot(t, F_o_desired[:, 0], "k--", lw=0.8, label="desired F_o^d")
-    axes[2].set(xlabel="t [s]", ylabel="f_x [N]", title="(c) x element of external force")
-    axes[2].legend(loc="upper right")
-    axes[3].plot(t, sigma_o[:, 0] * 1e3, lw=1, label="estimate")
-    axes[3].axhline(scenario.object.mass * 1e3, color="k", ls="--", lw=0.8, label="true")
-    axes[3].set(xlabel="t [s]", ylabel="m [g]", title="(d) estimated mass of object")
-    axes[3].legend(loc="lower right")
-    axes[4].plot(t, np.linalg.norm(F_int, axis=1), lw=0.8)
-    axes[4].set(xlabel="t [s]", ylabel="|(I - W+W) F| [N]", title="(e) internal force")
-    controller = f"kawasaki/{scenario.controller.kawasaki.variant}"
-    fig.suptitle(f"{scenario.name}: {controller}")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    period, count = revolutions(scenario, t)
+    rms_style = {"color": "k", "label": "norm, RMS per revolution"}
+
+    fig = Figure(figsize=(12, 11), layout="constrained")
+    axes = fig.subplots(3, 2)
+    ax = axes[0, 0]
+    ax.plot(r_o[:, 0] * 1e3, r_o[:, 1] * 1e3, color="tab:green", lw=2.5, alpha=0.6, label="object $r_o$")
+    ax.plot(r_d[:, 0] * 1e3, r_d[:, 1] * 1e3, "k--", lw=0.8, label="desired $r^d$")
+    ax.plot(r_o[0, 0] * 1e3, r_o[0, 1] * 1e3, "ko", ms=4, label="start")
+    ax.set(xlabel="x [mm]", ylabel="z [mm]", aspect="equal")
+    ax.margins(0.08)
+    title_and_legend(ax, "(a) object path in the x-z plane [mm]")
+
+    ax = axes[0, 1]
+    for k, name in enumerate("xz"):
+        ax.plot(t, np.abs(e[:, k]), color=AXIS_COLOURS[name], lw=0.7, label=f"$|e_{name}|$")
+    draw_revolution_rms(ax, t, np.linalg.norm(e, axis=1), period, count, **rms_style)
+    log_limits(ax, e[:, 0], e[:, 1])
+    ax.set_ylabel("$|e_x|$, $|e_z|$ [mm] (log)")
+    title_and_legend(ax, "(b) object position error $e = r^d - r_o$, x and z [mm]")
+
+    ax = axes[1, 0]
+    for k, name in ((0, "x"), (1, "z")):
+        ax.plot(t, np.abs(dF[:, k]), color=AXIS_COLOURS[name], lw=0.7, label=f"$|\\Delta f_{name}|$")
+    draw_revolution_rms(ax, t, np.linalg.norm(dF, axis=1), period, count, **rms_style)
+    log_limits(ax, dF[:, 0], dF[:, 1])
+    ax.set_ylabel(r"$|\Delta f_x|$, $|\Delta f_z|$ [N] (log)")
+    title_and_legend(ax, r"(c) external force error $\Delta F = W F - F_o^d$, x and z [N]")
+
+    ax = axes[1, 1]
+    ax.plot(t, F_int, color="tab:purple", lw=0.7, label=r"$\|(I - W^+W) F\|$")
+    draw_revolution_rms(ax, t, F_int, period, count, **{**rms_style, "label": "RMS per revolution"})
+    log_limits(ax, F_int)
+    ax.set_ylabel("internal force [N] (log)")
+    peak = int(np.argmax(F_int))
+    title_and_legend(ax, f"(d) internal force of K 18 [N]: peak {F_int[peak]:.3g} N at t = {t[peak]:.3f} s")
+
+    ax = axes[2, 0]
+    ax.plot(t, sigma_o[:, 0] * 1e3, color="tab:green", lw=1.5, label=r"estimate $\hat m$")
+    ax.axhline(scenario.object.mass * 1e3, color="k", ls="--", lw=0.8, label="true m")
+    ax.set_ylabel("mass [g]")
+    title_and_legend(ax, f"(e) object mass estimate [g]: {sigma_o[-1, 0] * 1e3:.2f} at the end, "
+                     f"true {scenario.object.mass * 1e3:g}")
+
+    ax = axes[2, 1]
+    ax.plot(t, F_o[:, 0], color=AXIS_COLOURS["x"], lw=2.0, alpha=0.6, label="measured $(W F)_x$")
+    ax.plot(t, F_o_desired[:, 0], "k--", lw=0.8, label="desired $F^d_{o,x}$")
+    ax.set_ylabel("$f_x$ [N]")
+    title_and_legend(ax, "(f) x element of the external force (paper's Fig. 4/5 c) [N]")
+
+    margin = 0.01 * (t[-1] - t[0])
+    for ax in axes.flat[1:]:
+        ax.set_xlabel("t [s]")
+        # A margin keeps the start-up transient off the left spine.
+        ax.set_xlim(t[0] - margin, t[-1] + margin)
+        mark_revolutions(ax, period, count)
+    fig.suptitle(f"{scenario.name}: kawasaki/{scenario.controller.kawasaki.variant}"
+                 f"   (grey lines: end of each revolution)")
+    return fig
