@@ -4,7 +4,8 @@ The URDF is not copied into the repository: ``ur5_urdf_path()`` finds
 ``robots/ur_description/urdf/ur5_robot.urdf`` among the files of the installed
 distribution (``importlib.metadata``), under its
 ``cmeel.prefix/share/example-robot-data`` folder, and ``ur5_urdf_text()``
-makes a Drake-loadable copy in memory (docs/drake_notes.md, models/ur5/README.md):
+makes a Drake-loadable copy in memory (docs/scenarios.md, spatial reference
+scenario; models/ur5/README.md):
 
 - the ``<collision>`` elements are dropped: Drake 1.51.1's scene graph
   refuses the UR5's collision meshes (Drake issue #19408), and the
