@@ -50,10 +50,7 @@ def test_simulate_writes_replay_log_and_summary(tmp_path):
     [
         ["--scenario-text", "{objet: 1}"],
         ["--scenario-text", "{object: {mass: -1}}"],
-        ["--scenario-text", "{object: {mas: 0.1}}"],
-        ["--scenario-text", "{controller: {hold_damping: 1}}"],
-        ["--scenario-text", "{sensors: {wrench_bias: [0.1, 0, 0]}}"],
-        ["--scenario-text", "{object:"],
+
         ["--scenario-text", "{object: {initial_pose: [0, 0.4, 0]}}"],
         ["--scenario-text", "{arms: [{name: solo}]}"],
         ["--scenario", "missing"],

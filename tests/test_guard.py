@@ -1,8 +1,11 @@
 """Guards: a path refused before the run, a diverging run stopped with its
-log kept and marked incomplete, and SIGINT leaving no half-written file."""
+log kept and marked incomplete, SIGINT leaving no half-written file, and a
+run killed (SIGKILL) or failing while it writes its results leaving no
+folder that looks complete (diagrams/results.py writes atomically)."""
 
 import json
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -13,9 +16,16 @@ import numpy as np
 import pytest
 
 import coopmanip.systems.adaptive_arm_controller as aac
-from coopmanip.diagrams.guard import INCOMPLETE_MARKER, DivergenceError, DivergenceGuard
-from coopmanip.diagrams.scenario import ScenarioError, load_scenario
-from coopmanip.diagrams.simulate import preflight, run
+from coopmanip.diagrams.build import MakeCooperativeDiagram
+from coopmanip.diagrams.errors import DivergenceError, ScenarioError
+from coopmanip.diagrams.guard import DivergenceGuard
+from coopmanip.diagrams.registry import controller_for
+from coopmanip.diagrams import simulate as simulate_module
+from coopmanip.diagrams.hold import Hold
+from coopmanip.diagrams.results import INCOMPLETE_MARKER, finite_or_null, write_results
+from coopmanip.diagrams.scenario import load_scenario
+from coopmanip.diagrams.simulate import run
+from coopmanip.diagrams.station import MakeStation
 
 ROOT = Path(__file__).resolve().parents[1]
 # Arm gains 100 times the paper's: h lambda_max(M^-1 K) ~ 77, far past the
@@ -26,6 +36,13 @@ DIVERGING = "{controller: {kawasaki: {arm_gain: [5.0e4, 5.0e4, 5.0e2]}}, visuali
 def coop(*args, **kwargs):
     return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli", *args], cwd=ROOT, capture_output=True,
                           text=True, timeout=300, check=False, **kwargs)
+
+
+def check_path(scenario):
+    """The controller's check of the desired path against the station's model
+    (what the build does before adding anything)."""
+    _, model = MakeStation(scenario)
+    controller_for(scenario).check_path(scenario, model)
 
 
 def error_lines(stderr):
@@ -60,7 +77,7 @@ def assert_files_whole(folder):
 def test_a_path_out_of_reach_or_near_a_singularity_is_refused(radius, arm, time_s, why):
     scenario = load_scenario(text=f"{{trajectory: {{radius: {radius}}}}}")
     with pytest.raises(ScenarioError, match=why) as caught:
-        preflight(scenario)
+        check_path(scenario)
     message = str(caught.value)
     assert arm in message
     t = float(re.search(r"t = ([0-9.]+) s", message).group(1))
@@ -70,9 +87,12 @@ def test_a_path_out_of_reach_or_near_a_singularity_is_refused(radius, arm, time_
 
 
 def test_the_paper_path_passes_and_the_check_is_only_for_the_run():
-    preflight(load_scenario())
+    check_path(load_scenario())
     # Before t = 1.09 s the 60 mm circle is still inside the good workspace.
-    preflight(load_scenario(text="{trajectory: {radius: 0.06}, duration: 1.0}"))
+    check_path(load_scenario(text="{trajectory: {radius: 0.06}, duration: 1.0}"))
+    # The build runs the same check.
+    with pytest.raises(ScenarioError, match="arm_b.*t = 1.090 s"):
+        MakeCooperativeDiagram(load_scenario(text="{trajectory: {radius: 0.06}}"))
 
 
 def test_cli_refuses_a_singular_path_before_simulating(tmp_path):
@@ -218,7 +238,9 @@ def test_sigint_leaves_no_half_written_file(tmp_path, in_loop):
     returncode, stderr = _interrupt(out, in_loop)
     assert returncode == 130, stderr
     assert "Traceback" not in stderr
-    assert "coop: interrupted" in stderr
+    # Before the run's loop a plain KeyboardInterrupt; in it, the run stops
+    # as RunInterrupted and says when.
+    assert re.search(r"^coop: (error: run stopped at t = [0-9.]+ s: )?interrupted", stderr, re.M), stderr
     # Nothing but the output folder (no temporary sibling left behind).
     assert [p.name for p in tmp_path.iterdir()] in ([], ["run"])
     if out.exists():
@@ -234,3 +256,146 @@ def test_sigint_leaves_no_half_written_file(tmp_path, in_loop):
     if in_loop:
         # In the run's loop, the partial log is kept.
         assert out.exists()
+
+
+# --- killed or failing while writing ------------------------------------------------
+
+HOLD_TEXT = "{controller: {type: hold}, trajectory: {type: hold}, visualization: {record: false}}"
+
+# `coop simulate` with a figure writer that writes half a file, says so and
+# waits to be killed; "in-place" plants the bug the check is for: results
+# written straight into the output folder, the summary first.
+_SLOW_WRITER = '''
+import json, shutil, sys, time
+from pathlib import Path
+import numpy as np
+from coopmanip.diagrams import cli, simulate
+from coopmanip.diagrams.hold import Hold
+from coopmanip.diagrams.results import finite_or_null
+
+def figures(self, scenario, built, log):
+    def slow(path):
+        path.write_bytes(bytes(4096))
+        print("WRITING", flush=True)
+        time.sleep(600)
+    return {"slow.png": slow}
+
+def in_place(out_dir, log, summary, *, html=None, figures=None, files=None, summary_name="summary.json"):
+    out_dir = Path(out_dir)
+    shutil.rmtree(out_dir, ignore_errors=True)
+    out_dir.mkdir(parents=True)
+    (out_dir / summary_name).write_text(json.dumps(finite_or_null(summary)))
+    np.savez(out_dir / "log.npz", **log)
+    for name, writer in (figures or {}).items():
+        writer(out_dir / name)
+    return out_dir
+
+Hold.figures = figures
+if sys.argv[1] == "in-place":
+    simulate.write_results = in_place
+sys.exit(cli.main(sys.argv[2:]))
+'''
+
+
+def snapshot(folder):
+    """{file name: bytes} of a result folder, or None if there is none."""
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())} if folder.exists() else None
+
+
+def previous_result(out):
+    """An earlier, complete result in ``out``; returns its snapshot."""
+    write_results(out, {"time": np.arange(3.0)}, {"scenario": "earlier", "complete": True})
+    return snapshot(out)
+
+
+def assert_no_complete_looking_result(parent, out, previous):
+    """After a write that did not finish: ``out`` is the earlier result byte
+    for byte (or absent if there was none), and nothing beside it holds a
+    summary (a killed writer may leave its hidden temporary folder)."""
+    assert snapshot(out) == previous
+    for path in parent.iterdir():
+        if path != out:
+            assert path.name.startswith(f".{out.name}."), path.name
+            assert not (path / "summary.json").exists(), path
+
+
+def _kill_while_writing(tmp_path, mode):
+    out = tmp_path / "run"
+    process = subprocess.Popen(
+        [sys.executable, "-c", _SLOW_WRITER, mode, "simulate", "--scenario-text", HOLD_TEXT, "--duration", "0.05",
+         "--out", str(out)], cwd=tmp_path.parent, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        line = ""
+        while "WRITING" not in line and time.monotonic() < deadline:
+            line = process.stdout.readline()
+            if not line and process.poll() is not None:
+                break
+        assert "WRITING" in line, process.stderr.read()
+        process.kill()  # SIGKILL: no handler, no clean-up runs
+        process.wait(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert process.returncode == -signal.SIGKILL
+    return out
+
+
+@pytest.mark.parametrize("earlier", [False, True], ids=["no-earlier-result", "earlier-result"])
+def test_a_run_killed_while_writing_leaves_no_complete_looking_folder(tmp_path, earlier):
+    folder = tmp_path / "results"
+    folder.mkdir()
+    previous = previous_result(folder / "run") if earlier else None
+    out = _kill_while_writing(folder, "atomic")
+    assert_no_complete_looking_result(folder, out, previous)
+
+
+def test_the_kill_check_catches_results_written_in_place(tmp_path):
+    """The negative case: the same kill with the results written straight
+    into the output folder leaves a summary beside half the files."""
+    folder = tmp_path / "results"
+    folder.mkdir()
+    previous = previous_result(folder / "run")
+    out = _kill_while_writing(folder, "in-place")
+    assert (out / "summary.json").exists() and (out / "slow.png").stat().st_size == 4096
+    with pytest.raises(AssertionError):
+        assert_no_complete_looking_result(folder, out, previous)
+
+
+@pytest.mark.parametrize("in_place", [False, True], ids=["atomic", "planted-in-place"])
+def test_a_failing_figure_writer_leaves_the_earlier_result_untouched(tmp_path, monkeypatch, in_place):
+    out = tmp_path / "run"
+    previous = previous_result(out)
+
+    def figures(self, scenario, built, log):
+        def broken(path):
+            path.write_bytes(bytes(100))
+            raise RuntimeError("the figure cannot be drawn")
+        return {"broken.png": broken}
+
+    monkeypatch.setattr(Hold, "figures", figures)
+    if in_place:
+        monkeypatch.setattr(simulate_module, "write_results", _in_place_write_results)
+    with pytest.raises(RuntimeError, match="the figure cannot be drawn"):
+        simulate_module.simulate(load_scenario(text=[HOLD_TEXT, "{duration: 0.05}"]), out_dir=out, progress=None)
+    if in_place:
+        with pytest.raises(AssertionError):
+            assert_no_complete_looking_result(tmp_path, out, previous)
+        return
+    assert_no_complete_looking_result(tmp_path, out, previous)
+    # In-process the writer cleans up after itself: not even a temporary
+    # folder is left.
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
+
+
+def _in_place_write_results(out_dir, log, summary, *, html=None, figures=None, files=None,
+                            summary_name="summary.json"):
+    """The planted bug of the negative cases: a non-atomic writer."""
+    shutil.rmtree(out_dir, ignore_errors=True)
+    out_dir.mkdir(parents=True)
+    (out_dir / summary_name).write_text(json.dumps(finite_or_null(summary)))
+    np.savez(out_dir / "log.npz", **log)
+    for name, writer in (figures or {}).items():
+        writer(out_dir / name)
+    return out_dir
