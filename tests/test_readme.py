@@ -2,7 +2,9 @@
 backticks, every Markdown link into the checkout, every ``coop``
 subcommand, every option written after one (and, in a synopsis line, every
 option the subcommand has), every named scenario and Kawasaki variant, every
-``python -m`` module and every ``make`` target.
+``python -m`` module and every ``make`` target; and every scenario text it
+shows (a backticked YAML map, alone or after ``--scenario-text``) is one the
+scenario loader accepts.
 
 Outputs are told apart from sources: paths under ``out/`` are what runs
 write, and a bare file name (``summary.json``) that is no file of the
@@ -20,7 +22,8 @@ import pytest
 
 from coopmanip.diagrams.arguments import add_scenario_options
 from coopmanip.diagrams.cli import make_parser
-from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS, named_scenarios
+from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS, load_scenario, named_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
 # What a file name ends with for a backticked word to be taken as a path
@@ -212,6 +215,20 @@ def check_command(words, parser, checkout, *, synopsis=False):
     return problems
 
 
+def check_scenario_text(span):
+    """A problem with the scenario text in ``span`` (a YAML map, or an
+    option line holding ``--scenario-text "..."``), or None."""
+    quoted = re.search(r"--scenario-text\s+([\"'])(.*?)\1", span)
+    text = quoted.group(2) if quoted else span
+    if not (text.startswith("{") and text.endswith("}") and ":" in text) or "<" in text:
+        return None
+    try:
+        load_scenario(text=text)
+    except ScenarioError as e:
+        return f"`{text}`: not a valid scenario text: {e}"
+    return None
+
+
 def heading_anchors(text):
     """GitHub's anchors of the Markdown headings in ``text``."""
     anchors = set()
@@ -239,6 +256,7 @@ def readme_problems(text, *, root=ROOT, parser=None, checkout=None):
         if len(words) == 1:
             problems.append(check_path(span, checkout))
         problems += check_command(words, parser, checkout)
+        problems.append(check_scenario_text(span))
     for target in re.findall(r"\]\(([^)\s]+)\)", text):
         if re.match(r"^[a-z]+:", target):
             continue  # http:, mailto:
@@ -274,7 +292,8 @@ coop compare --variants sensorless adaptive
 coop sweep --study studies/hold_mass_damping.yaml
 ```
 
-`coop simulate --scenario choi_closed | choi_open`, `python -m benchmarks.stability_grid --drake`, `make demo`.
+`coop simulate --scenario choi_closed | choi_open`, `python -m benchmarks.stability_grid --drake`, `make demo`,
+`--scenario-text "{object: {mass: 0.1}}"`, `{sensors: {wrench_bias: {arm_a: [0.05, 0, 0]}}}`.
 """
 
 
@@ -299,6 +318,10 @@ def test_the_checker_passes_what_exists(checkout):
     ("Pass `--no-such-flag`.", "`--no-such-flag`: no coop subcommand takes it"),
     ("Run `python -m benchmarks.nothing`.", "`python -m benchmarks.nothing`: no such module"),
     ("Run `make nothing`.", "`make nothing`: no such target"),
+    ("Set `{controller: {kawasaki: {robust: {type: none}}}, sensors: {wrench_bais: {all: [0, 0, 0]}}}`.",
+     "`{controller: {kawasaki: {robust: {type: none}}}, sensors: {wrench_bais"),
+    ("Try `--scenario-text \"{controller: {hold: {arm_damping: [1, 1, 1]}}}\"`.",
+     "`{controller: {hold: {arm_damping: [1, 1, 1]}}}`: not a valid scenario text"),
 ])
 def test_the_checker_finds_what_does_not_exist(checkout, text, problem):
     problems = readme_problems(text, checkout=checkout)
