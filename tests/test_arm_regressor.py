@@ -13,7 +13,7 @@ from coopmanip.systems.arm_regressor import joint_torques, task_space_references
 from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
 
 NUM_STATES = 25
-TOLERANCE = dict(rtol=1e-9, atol=1e-9)
+TOLERANCE = {"rtol": 1e-9, "atol": 1e-9}
 # Task-space tests stay away from the singularities, where J^{-1} amplifies
 # rounding past any fixed tolerance.
 MIN_JACOBIAN_SINGULAR_VALUE = 0.02
@@ -291,7 +291,7 @@ def test_joint_reference_acceleration_is_the_time_derivative(arm):
     for q, v, _, a in regular_states(12, kin, arm.n, count=10):
         rd_r, rdd_r = rng.uniform(-0.5, 0.5, 3), rng.uniform(-5, 5, 3)
 
-        def qd_r_at(t):
+        def qd_r_at(t, q=q, v=v, a=a, rd_r=rd_r, rdd_r=rdd_r):
             return np.linalg.solve(kin.jacobian(q + v * t + a * t * t / 2), rd_r + rdd_r * t)
 
         _, qdd_r, _ = task_space_references(kin, q, v, rd_r, rdd_r)

@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def coop(*args):
     return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli", *args], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=300, check=False)
 
 
 def test_simulate_writes_replay_log_and_summary(tmp_path):

@@ -104,7 +104,7 @@ def test_coop_compare_writes_the_table_the_figure_and_the_summaries(tmp_path, ca
     (["--scenario-text", "{trajectory: {type: hold}}"], "duration"),
 ])
 def test_coop_compare_refuses_what_it_cannot_compare(tmp_path, capsys, args, field):
-    code, stdout, stderr = coop_compare(capsys, "--scenario-text", NO_REPLAY, *args, "--out", str(tmp_path / "c"))
+    code, _stdout, stderr = coop_compare(capsys, "--scenario-text", NO_REPLAY, *args, "--out", str(tmp_path / "c"))
     assert code == 2, stderr
     (line,) = stderr.strip().splitlines()
     assert line.startswith("coop: error:") and f"'{field}'" in line, line

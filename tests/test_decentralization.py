@@ -72,8 +72,8 @@ def foreign_reads(diagram, arm_names):
         ("three_arms_hold", "{controller: {type: kawasaki}}"),
         # Every sensor effect: the controllers read through adders, gains,
         # encoders, a delay and saturations (diagrams/sensors.py).
-        ("reliability_noise", "{actuators: {torque_limit: {all: [1, 1, 1]}}, "
-                              "plant_friction: {coulomb: {all: [0.01, 0.01, 0.01]}}}"),
+        ("reliability_noise", ("{actuators: {torque_limit: {all: [1, 1, 1]}}, "
+                               "plant_friction: {coulomb: {all: [0.01, 0.01, 0.01]}}}")),
     ],
 )
 def test_no_arm_controller_reads_another_arm(scenario_name, text):

@@ -13,10 +13,10 @@ import sys
 import numpy as np
 import pytest
 
-import coopmanip.systems.hold_controller as hold_controller
 from coopmanip.diagrams import cli
 from coopmanip.diagrams.errors import EXIT_BAD_INPUT, EXIT_PROGRAMMING_ERROR
 from coopmanip.diagrams.results import INCOMPLETE_MARKER
+from coopmanip.systems import hold_controller
 
 HOLD = "{controller: {type: hold}, trajectory: {type: hold}, visualization: {record: false}}"
 
@@ -45,7 +45,7 @@ def test_a_type_error_inside_a_run_exits_3_with_its_traceback_and_an_incomplete_
 
     monkeypatch.setattr(hold_controller.HoldController, "_calc_actuation", broken)
     out = tmp_path / "run"
-    code, stdout, stderr = coop_simulate(capsys, "--scenario-text", HOLD, "--duration", "0.3", "--out", str(out))
+    code, _stdout, stderr = coop_simulate(capsys, "--scenario-text", HOLD, "--duration", "0.3", "--out", str(out))
     assert code == EXIT_PROGRAMMING_ERROR == 3, stderr
     errors = [line for line in stderr.splitlines() if line.startswith("coop: error")]
     assert len(errors) == 1 and "programming error: TypeError" in errors[0], stderr
@@ -91,7 +91,7 @@ def test_a_type_error_inside_a_run_exits_3_with_its_traceback_and_an_incomplete_
 )
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, args, expected):
     out = tmp_path / "run"
-    code, stdout, stderr = coop_simulate(capsys, *args, "--duration", "0.05", "--out", str(out))
+    code, _stdout, stderr = coop_simulate(capsys, *args, "--duration", "0.05", "--out", str(out))
     assert code == EXIT_BAD_INPUT == 2, stderr
     lines = stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("coop: error: "), stderr

@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 import coopmanip.systems.adaptive_arm_controller as aac
+from coopmanip.diagrams import simulate as simulate_module
 from coopmanip.diagrams.build import MakeCooperativeDiagram
 from coopmanip.diagrams.errors import DivergenceError, ScenarioError
 from coopmanip.diagrams.guard import DivergenceGuard
-from coopmanip.diagrams.registry import controller_for
-from coopmanip.diagrams import simulate as simulate_module
 from coopmanip.diagrams.hold import Hold
+from coopmanip.diagrams.registry import controller_for
 from coopmanip.diagrams.results import INCOMPLETE_MARKER, finite_or_null, write_results
 from coopmanip.diagrams.scenario import load_scenario
 from coopmanip.diagrams.simulate import run
@@ -240,7 +240,7 @@ def test_sigint_leaves_no_half_written_file(tmp_path, in_loop):
     assert "Traceback" not in stderr
     # Before the run's loop a plain KeyboardInterrupt; in it, the run stops
     # as RunInterrupted and says when.
-    assert re.search(r"^coop: (error: run stopped at t = [0-9.]+ s: )?interrupted", stderr, re.M), stderr
+    assert re.search(r"^coop: (error: run stopped at t = [0-9.]+ s: )?interrupted", stderr, re.MULTILINE), stderr
     # Nothing but the output folder (no temporary sibling left behind).
     assert [p.name for p in tmp_path.iterdir()] in ([], ["run"])
     if out.exists():

@@ -12,6 +12,8 @@ a system wired with other gains than the scenario's is then a loop V does
 not describe, and the check fails.
 """
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -100,7 +102,7 @@ def revolutions_after_startup(scenario, until):
     """[(1 s, 3 s), (3 s, 6 s), ...] up to ``until``."""
     T = scenario.trajectory.period
     edges = [AFTER_STARTUP_S] + list(np.arange(T, until + 1e-9, T))
-    return list(zip(edges[:-1], edges[1:]))
+    return list(itertools.pairwise(edges))
 
 
 def theorem_1_failures(log, scenario, built, *, windows, balance_tolerance):
@@ -132,11 +134,11 @@ THEOREM_1_UNTIL = {"adaptive": 15.0, "adaptive_object": 9.0}
 
 @pytest.mark.slow
 def test_adaptive_tracking_improves_revolution_by_revolution(kawasaki_runs):
-    scenario, log, summary, _ = kawasaki_runs.get("adaptive")
+    _scenario, _log, summary, _ = kawasaki_runs.get("adaptive")
     errors = summary["object_position_error_rms_per_cycle_m"]
     assert len(errors) == 5
     assert errors[-1] < errors[0]
-    assert all(b < a for a, b in zip(errors, errors[1:])), errors
+    assert all(b < a for a, b in itertools.pairwise(errors)), errors
     assert errors[-1] < 1e-3
     internal = summary["internal_force_rms_per_cycle_N"]
     assert internal[-1] < internal[0]
@@ -146,7 +148,7 @@ def test_adaptive_tracking_improves_revolution_by_revolution(kawasaki_runs):
 @pytest.mark.slow
 @pytest.mark.parametrize("variant", ["adaptive", "adaptive_object"])
 def test_theorem_1_holds_on_the_run(kawasaki_runs, variant):
-    scenario, log, summary, built = kawasaki_runs.get(variant)
+    scenario, log, _summary, built = kawasaki_runs.get(variant)
     V = scenario_lyapunov(log, scenario, built)
     # The run's monitor (summary, log["lyapunov.V"]) is the same V.
     np.testing.assert_allclose(log["lyapunov.V"], V, rtol=1e-12, atol=1e-15)
@@ -166,7 +168,7 @@ def test_lyapunov_function_of_the_known_variant_does_not_grow_after_its_start(ka
     sampled, compliant loop, where V swings with the circle at first order
     (2.2e-10 per period over half of each revolution). Judged, as before,
     against the sampling bound of the whole run."""
-    scenario, log, summary, built = kawasaki_runs.get("known", duration=6.0)
+    scenario, log, _summary, built = kawasaki_runs.get("known", duration=6.0)
     V = scenario_lyapunov(log, scenario, built)
     growth = np.max(np.diff(V[STARTUP_PERIODS:]))
     explained = 0.5 * np.max(np.abs(np.diff(V[STARTUP_PERIODS:], 2)))
@@ -215,7 +217,7 @@ def test_the_theorem_1_check_catches_a_wrong_adaptation_law(plant, fails, monkey
     wired wrong must fail, or the check above proves nothing."""
     plant(monkeypatch)
     scenario = load_scenario(text="{controller: {kawasaki: {variant: adaptive}}, duration: 3.0}")
-    log, summary, built = run(scenario)
+    log, _summary, built = run(scenario)
     failures = theorem_1_failures(log, scenario, built, windows=revolutions_after_startup(scenario, 3.0),
                                   balance_tolerance=BALANCE_TOLERANCE)
     assert any(fails in f for f in failures), failures
@@ -252,7 +254,7 @@ def test_every_system_holds_the_scenarios_gains(plant, wrong, monkeypatch):
 @pytest.mark.slow
 @pytest.mark.parametrize("mass_text", ["", "{object: {mass: 0.1}}"], ids=["50g", "100g"])
 def test_adaptive_object_estimates_the_mass(kawasaki_runs, mass_text):
-    scenario, log, summary, _ = kawasaki_runs.get("adaptive_object", mass_text)
+    scenario, _log, summary, _ = kawasaki_runs.get("adaptive_object", mass_text)
     m = scenario.object.mass
     # Within 0.3 % (README): measured 49.90 g for 50 g and 99.84 g for 100 g,
     # 0.20 % and 0.16 % low: the tail of the exponential approach from zero
@@ -269,7 +271,7 @@ def test_the_mass_estimate_converges_exponentially_at_the_rate_Gamma_o_sets(kawa
     revolution from the second to the fourth (measured 2.26, 2.16, 2.18 s),
     below the estimate K_o / (Gamma_o g^2) = 3.1 s of the README (which
     leaves out the arms' force loop), and the final error is that tail."""
-    scenario, log, summary, _ = kawasaki_runs.get(variant)
+    scenario, log, _summary, _ = kawasaki_runs.get(variant)
     t = log["time"]
     m = scenario.object.mass
     error = m - log["object.reference_model.parameter_estimate"][:, 0]
@@ -293,7 +295,7 @@ def test_the_mass_estimate_converges_exponentially_at_the_rate_Gamma_o_sets(kawa
 
 @pytest.mark.slow
 def test_known_parameters_track_from_the_first_revolution(kawasaki_runs):
-    scenario, log, summary, _ = kawasaki_runs.get("known", duration=6.0)
+    _scenario, _log, summary, _ = kawasaki_runs.get("known", duration=6.0)
     errors = summary["object_position_error_rms_per_cycle_m"]
     assert len(errors) == 2
     assert max(errors) < 0.5e-3

@@ -22,7 +22,7 @@ PAPER_LENGTHS = {"arm_a": (0.1039, 0.09, 0.071), "arm_b": (0.08, 0.1344, 0.0463)
 def test_model_parses_and_steps(relative):
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=5e-4)
-    (instance,) = make_parser(plant).AddModels(str(MODELS_DIR / relative))
+    (_instance,) = make_parser(plant).AddModels(str(MODELS_DIR / relative))
     plant.Finalize()
     assert plant.num_bodies() > 1
     diagram = builder.Build()

@@ -52,7 +52,7 @@ def test_hold_keeps_still_and_forces_carry_the_weight(mass_text):
 
 def test_hold_squeeze_shows_in_the_wrist_readings():
     f = 2.0
-    scenario, log, summary = _hold(f"{{controller: {{internal_force: {{arm_a: [{f}, 0, 0], arm_b: [{-f}, 0, 0]}}}}}}")
+    _scenario, log, summary = _hold(f"{{controller: {{internal_force: {{arm_a: [{f}, 0, 0], arm_b: [{-f}, 0, 0]}}}}}}")
     F_a = log["arm_a.wrench_measured"][-1]
     F_b = log["arm_b.wrench_measured"][-1]
     # Along the grasp axis (x): arm A pushes +f, arm B -f; their difference is 2f.
