@@ -124,7 +124,8 @@ def comparison_figure(logs, scenario=None):
     # One legend for all panels, below them, where it covers no curve.
     fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False)
     if scenario is not None:
-        fig.suptitle(f"{scenario.name}: Kawasaki variants side by side (grey lines: end of each revolution)")
+        fig.suptitle(f"{scenario.name}: Kawasaki variants side by side"
+                     + ("   (grey lines: end of each revolution)" if count else ""))
     return fig
 
 

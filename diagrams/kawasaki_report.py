@@ -201,7 +201,9 @@ def kawasaki_figure(log, scenario):
     ax.plot(r_o[:, 0] * 1e3, r_o[:, 1] * 1e3, color="tab:green", lw=2.5, alpha=0.6, label="object $r_o$")
     ax.plot(r_d[:, 0] * 1e3, r_d[:, 1] * 1e3, "k--", lw=0.8, label="desired $r^d$")
     ax.plot(r_o[0, 0] * 1e3, r_o[0, 1] * 1e3, "ko", ms=4, label="start")
-    ax.set(xlabel="x [mm]", ylabel="z [mm]", aspect="equal")
+    # Equal scales by widening the data limits, not by shrinking the panel:
+    # a path with little extent in x (a hold) stays a readable panel.
+    ax.set(xlabel="x [mm]", ylabel="z [mm]", aspect="equal", adjustable="datalim")
     ax.margins(0.08)
     title_and_legend(ax, "(a) object path in the x-z plane [mm]")
 
@@ -249,5 +251,5 @@ def kawasaki_figure(log, scenario):
         ax.set_xlim(t[0] - margin, t[-1] + margin)
         mark_revolutions(ax, period, count)
     fig.suptitle(f"{scenario.name}: kawasaki/{scenario.controller.kawasaki.variant}"
-                 f"   (grey lines: end of each revolution)")
+                 + ("   (grey lines: end of each revolution)" if count else ""))
     return fig
