@@ -166,6 +166,6 @@ def compare(scenario, *, variants=DEFAULT_VARIANTS, out_dir=None, progress=sys.s
             out_dir, {}, {"scenario": scenario.name, "rows": rows, "summaries": summaries},
             summary_name="compare.json",
             files={"compare.csv": table.getvalue()},
-            figures={"compare.png": lambda path: write_comparison_figure(path, logs)},
+            figures={"compare.png": lambda path: write_comparison_figure(path, logs, scenario)},
         )
     return rows
