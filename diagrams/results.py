@@ -19,8 +19,19 @@ import numpy as np
 INCOMPLETE_MARKER = "INCOMPLETE"
 
 
-def collect_log(built, root_context):
-    """{"time": t, name: samples x size} from every logger of ``built``."""
+def collect_log(built, root_context, *, spool=None, in_memory=False):
+    """{"time": t, name: samples x size} from every logger of ``built``.
+
+    Args:
+        spool: the run's ``LogSpool`` (diagrams/log_store.py) when the run
+            streamed its log to disk: the whole log then comes from it (the
+            loggers hold only what was not yet drained), and the spool is
+            removed.
+        in_memory: with ``spool``, copy the arrays into memory instead of
+            mapping the (removed) spool files.
+    """
+    if spool is not None:
+        return spool.collect(root_context, in_memory=in_memory)
     log = {}
     for name, logger in built.loggers.items():
         data = logger.FindLog(root_context)

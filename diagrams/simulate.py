@@ -17,6 +17,7 @@ incomplete.
 import sys
 import time
 import traceback
+from pathlib import Path
 
 from pydrake.systems.analysis import Simulator
 
@@ -24,6 +25,7 @@ from coopmanip.diagrams.analysis import run_summary
 from coopmanip.diagrams.build import MakeCooperativeDiagram
 from coopmanip.diagrams.errors import DivergenceError, RunCrashed, RunInterrupted, RunStopped, ScenarioError
 from coopmanip.diagrams.guard import DivergenceGuard
+from coopmanip.diagrams.log_store import LogSpool
 from coopmanip.diagrams.replay import animate_wrench_arrows, draw_paths
 from coopmanip.diagrams.results import collect_log, finite_or_null, write_incomplete_results, write_results
 from coopmanip.diagrams.viewer import StartMeshcat
@@ -37,16 +39,17 @@ _PROGRAMMING_ERRORS = (TypeError, AttributeError, IndexError, KeyError, NameErro
                        ImportError, NotImplementedError)
 
 
-def run(scenario, *, meshcat=None, record=False, progress=None):
+def run(scenario, *, meshcat=None, record=False, progress=None, spool_dir=None):
     """Builds and simulates ``scenario``; returns (log, summary, built).
 
     Args:
         meshcat: a Meshcat to draw in, or None.
         record: record a meshcat replay (needs ``meshcat``).
         progress: a text stream for progress lines, or None.
+        spool_dir: where the log streams to during the run (``run_built``).
     """
     built = MakeCooperativeDiagram(scenario, meshcat=meshcat)
-    return run_built(scenario, built, meshcat=meshcat, record=record, progress=progress)
+    return run_built(scenario, built, meshcat=meshcat, record=record, progress=progress, spool_dir=spool_dir)
 
 
 def make_simulator(scenario, built):
@@ -65,9 +68,29 @@ def make_simulator(scenario, built):
     return simulator, guard
 
 
-def run_built(scenario, built, *, meshcat=None, record=False, progress=None):
-    """``run`` on a diagram already built from ``scenario``."""
+def run_built(scenario, built, *, meshcat=None, record=False, progress=None, spool_dir=None):
+    """``run`` on a diagram already built from ``scenario``.
+
+    The loggers stream to disk as the run goes (``LogSpool``,
+    diagrams/log_store.py: drained after every chunk), so memory stays flat
+    however long the run; the log returned is bit for bit what the loggers
+    would have held.
+
+    Args:
+        spool_dir: the folder (on disk, not a tmpfs) to stream the log into;
+            the log returned is then memory-mapped from there (``simulate``
+            writes ``log.npz`` from the maps). None: a temporary folder, and
+            the log is copied into memory (callers that keep many logs,
+            compare, sweep, tests). The spool is removed before this returns
+            or raises, whatever happens; the maps stay valid.
+    """
     simulator, guard = make_simulator(scenario, built)
+    with LogSpool(built.loggers, folder=spool_dir) as spool:
+        return _run(scenario, built, simulator, guard, spool, meshcat=meshcat, record=record, progress=progress,
+                    in_memory=spool_dir is None)
+
+
+def _run(scenario, built, simulator, guard, spool, *, meshcat, record, progress, in_memory):
     root = simulator.get_mutable_context()
     events = sorted(built.events, key=lambda event: event[0])
     wall_start = time.perf_counter()
@@ -84,6 +107,7 @@ def run_built(scenario, built, *, meshcat=None, record=False, progress=None):
                 simulator.AdvanceTo(event_time)
                 change(root)
             simulator.AdvanceTo(t)
+            spool.drain(root)
             now = time.perf_counter()
             if progress is not None and now - last_report > 2.0:
                 rtf = t / (now - wall_start)
@@ -97,9 +121,9 @@ def run_built(scenario, built, *, meshcat=None, record=False, progress=None):
         raise
     except (Exception, KeyboardInterrupt) as e:  # any failure keeps the log so far
         raise stopped_run(e, scenario=scenario, built=built, simulator=simulator, guard=guard,
-                          wall_time=time.perf_counter() - wall_start) from e
+                          wall_time=time.perf_counter() - wall_start, spool=spool, in_memory=in_memory) from e
     wall = time.perf_counter() - wall_start
-    log = collect_log(built, simulator.get_context())
+    log = collect_log(built, simulator.get_context(), spool=spool, in_memory=in_memory)
     summary = run_summary(scenario, built, log, wall)
     summary["complete"] = True
     summary.update(built.controller.metrics(scenario, built, log))
@@ -119,10 +143,11 @@ def _programming_error(error):
     return error if isinstance(error, _PROGRAMMING_ERRORS) else None
 
 
-def stopped_run(error, *, scenario, built, simulator, guard, wall_time):
+def stopped_run(error, *, scenario, built, simulator, guard, wall_time, spool=None, in_memory=False):
     """The RunStopped to raise for ``error`` (the guard's stop, any failure
     inside the simulation, a programming error, or a KeyboardInterrupt),
-    with the log so far and a partial summary."""
+    with the log so far (from ``spool`` when the run streamed it) and a
+    partial summary."""
     root = simulator.get_context()
     t = root.get_time()
     bug = _programming_error(error)
@@ -146,7 +171,7 @@ def stopped_run(error, *, scenario, built, simulator, guard, wall_time):
             else:
                 signal, reason = "simulator", first_line
     try:
-        log = collect_log(built, root)
+        log = collect_log(built, root, spool=spool, in_memory=in_memory)
     except Exception:  # noqa: BLE001 - the run is already lost; keep what can be kept
         log = {}
     if signal is None:
@@ -210,8 +235,16 @@ def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr, on_bu
     built = MakeCooperativeDiagram(scenario, meshcat=meshcat)
     if on_built is not None:
         on_built(built)
+    # The log streams beside the results (the folder write_results renames
+    # into place is there too), not to the temporary folder: /tmp may be a
+    # tmpfs, that is memory.
+    spool_dir = None
+    if out_dir is not None:
+        spool_dir = Path(out_dir).resolve().parent
+        spool_dir.mkdir(parents=True, exist_ok=True)
     try:
-        log, summary, built = run_built(scenario, built, meshcat=meshcat, record=record, progress=progress)
+        log, summary, built = run_built(scenario, built, meshcat=meshcat, record=record, progress=progress,
+                                        spool_dir=spool_dir)
     except RunStopped as stopped:
         if out_dir is not None:
             write_incomplete_results(out_dir, stopped)
