@@ -3,7 +3,9 @@
 ``simulate(scenario, out_dir=...)`` builds the diagram once (the station, the
 path check, the controller), simulates it, and writes into ``out_dir``:
 ``log.npz``, ``summary.json``, ``recording.html`` (and the controller's
-figures), atomically (``diagrams/results.py``).
+figures), atomically (``diagrams/results.py``). The log streams to disk
+during the run (``diagrams/log_store.py``: a spool beside ``out_dir``, or a
+temporary folder without one), so memory does not grow with the duration.
 
 A run that stops early raises a ``RunStopped`` carrying its log so far
 (``diagrams/errors.py``): ``DivergenceError`` for the divergence guard or a
