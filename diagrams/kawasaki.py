@@ -16,6 +16,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from coopmanip.diagrams.controller_base import Controller
 from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.diagrams.fault_report import fault_report
 from coopmanip.diagrams.kawasaki_report import kawasaki_metrics, true_object_parameters, write_kawasaki_figure
 from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS, per_arm, stacked_per_arm
 from coopmanip.diagrams.station import MIN_JACOBIAN_SINGULAR_VALUE, OBJECT_NAME, arm_regressor
@@ -199,7 +200,10 @@ class Kawasaki(Controller):
         return AddKawasakiControllers(builder, scenario, station, model)
 
     def metrics(self, scenario, built, log):
-        return kawasaki_metrics(log, scenario, built)
+        metrics = kawasaki_metrics(log, scenario, built)
+        if scenario.faults.inject or wrist_monitor(scenario, 3) is not None:
+            metrics["faults"] = fault_report(log, scenario, built)
+        return metrics
 
     def figures(self, scenario, built, log):
         return {"kawasaki.png": lambda path: write_kawasaki_figure(path, log, scenario)}

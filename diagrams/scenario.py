@@ -393,11 +393,18 @@ class FaultDetectionConfig:
     # and, while the sensor is faulty, falls back to the force-sensorless
     # reference of K 23 with its adaptation and force integral paused.
     enabled: bool = True
-    # False: detect and report only, keep the force terms (for comparison).
-    fallback: bool = True
-    # Range: |F_k| above this (N, N, N m) is a fault; one number per wrench
-    # entry or one for all. The reference runs stay below 0.5 N.
-    max_wrench: list[float] = dc.field(default_factory=lambda: [5.0, 5.0, 0.5])
+    # What an arm does while its sensor is faulty
+    # (systems/adaptive_arm_controller.py): "hold_integral" (drop Omega dF,
+    # keep Psi eta at its paused value), "sensorless" (drop Omega dF + Psi
+    # eta: K 23 force-sensorless), "none" (detect and report only).
+    fallback: str = "hold_integral"
+    # Range: |F_k| above this (N, N, N m), the sensor's full scale, is a
+    # fault (a saturated or broken bridge); one number per wrench entry or
+    # one for all. The reference runs stay below 0.5 N; a real overload
+    # (a motor failing, 20 N) is no sensor fault, and a range at a few
+    # newtons would lock the arm in its fallback, which cannot bring the
+    # force down without the sensor.
+    max_wrench: list[float] = dc.field(default_factory=lambda: [20.0, 20.0, 2.0])
     # Rate: a change between two samples above this (N, N, N m) is a fault
     # (the reference run's largest is 0.24 N, at the grasp's first load; the
     # reliability_noise sensor's is about 0.15 N).

@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.systems.adaptive_arm_controller import FALLBACKS
 from coopmanip.systems.choi_controller import DECOUPLINGS
 from coopmanip.systems.robust_adaptation import TYPES as ROBUST_ADAPTATION_TYPES
 
@@ -225,6 +226,7 @@ def _validate_faults(s, fault_kinds):
             _require(f.count <= max(1, round(f.duration / h)), f"{field}.count", f.count,
                      f"more spikes than control ticks in the {f.duration:g} s window")
     d = s.faults.detection
+    _require(d.fallback in FALLBACKS, "faults.detection.fallback", d.fallback, f"must be one of {FALLBACKS}")
     for name in ("max_wrench", "max_jump"):
         value = getattr(d, name)
         _require(isinstance(value, list) and len(value) >= 1 and all(

@@ -20,13 +20,19 @@ Faults (optional, off unless given):
 
 - Wrist sensor fallback: with a ``monitor`` (systems/sensor_monitor.py) the
   arm checks its own wrist reading every tick; while the sensor is faulty
-  (and for the monitor's hold-off after) it drops Omega_i dF_i + Psi_i eta_i
-  from K 23, the force-sensorless reference, and pauses sigma_i^ and eta_i.
-  Paused, not reset: eta_i holds the force correction that was balancing the
-  arm's model error, and it resumes from there when the sensor is back.
-  sigma_i^ is paused because the sensorless s_i is a different error
-  (it carries the internal force the force loop removed), which K 28 would
-  learn as a parameter error.
+  (and for the monitor's hold-off after) it pauses sigma_i^ and eta_i and
+  takes no term of the reading into K 23: "sensorless" drops
+  Omega_i dF_i + Psi_i eta_i (the force-sensorless reference);
+  "hold_integral" (the default) drops Omega_i dF_i and keeps Psi_i eta_i at
+  its paused value. Why the default keeps it: eta_i is the force correction
+  that balances the arm's model error (sigma_i^ starts at zero, so on the
+  reference run Psi eta_z ~ -0.11 m/s carries the arm's weight); dropping it
+  steps r'_ir by that much and u_i by K_i times it, 55 N at the paper's
+  gains (tests/test_faults.py measures the kick), and the step back when
+  the sensor returns trips the monitor again. Paused, not reset: eta_i
+  resumes from there when the sensor is back. sigma_i^ is paused because the
+  fallback's s_i is a different error (it carries the internal force the
+  force loop removed), which K 28 would learn as a parameter error.
 - Saturation without windup: with ``torque_limit`` (the arm's own actuator
   limits), a tick on which any joint of tau_i is beyond its limit neither
   adapts sigma_i^ (K 28) nor integrates eta_i (K 24) (conditional
@@ -54,6 +60,13 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+
+# What an arm does while its wrist sensor is faulty (the module docstring).
+HOLD_INTEGRAL = "hold_integral"
+SENSORLESS = "sensorless"
+NO_FALLBACK = "none"
+FALLBACKS = (HOLD_INTEGRAL, SENSORLESS, NO_FALLBACK)
 
 
 class ArmReference(NamedTuple):
@@ -268,8 +281,8 @@ class AdaptiveArmController(LeafSystem):
             wrist sensor, or None. Adds the state group ``monitor`` and the
             output ``sensor_healthy`` (1 healthy, 0 faulty) and
             ``sensor_checks`` (the bits of the failed checks).
-        fallback: with a monitor, drop the force terms and pause sigma_i^
-            and eta_i while the sensor is faulty (False: report only).
+        fallback: with a monitor, what the arm does while its sensor is
+            faulty: "hold_integral", "sensorless" or "none" (FALLBACKS).
         torque_limit: the arm's joint torque limits (N m; 0 or inf: none),
             or None. Adds the output ``saturated`` (1 on a tick that clips).
 
@@ -279,7 +292,8 @@ class AdaptiveArmController(LeafSystem):
     """
 
     def __init__(self, *, kinematics, regressor, grasp_point, gains, period, initial_estimate,
-                 adapt=True, use_force=True, robust=None, monitor=None, fallback=True, torque_limit=None):
+                 adapt=True, use_force=True, robust=None, monitor=None, fallback="hold_integral",
+                 torque_limit=None):
         super().__init__()
         if kinematics.num_joints != 3:
             raise ValueError(f"the planar task space needs a 3-joint arm (square J, K A1), "
@@ -307,7 +321,9 @@ class AdaptiveArmController(LeafSystem):
         self._eta = self.DeclareDiscreteState(3)
         self._filter = self.DeclareDiscreteState(3)
         self._monitor = monitor
-        self._fallback = bool(fallback)
+        if fallback not in FALLBACKS:
+            raise ValueError(f"fallback {fallback!r} is not one of {FALLBACKS}")
+        self._fallback = fallback
         if monitor is not None:
             if monitor.size != 3:
                 raise ValueError(f"the monitor checks {monitor.size} wrench entries; the wrench has 3")
@@ -331,14 +347,18 @@ class AdaptiveArmController(LeafSystem):
         self.DeclareStateOutputPort("parameter_estimate", self._sigma)
         self.DeclareStateOutputPort("force_integral", self._eta)
         if monitor is not None:
-            self.DeclareVectorOutputPort(
-                "sensor_healthy", BasicVector(1),
-                lambda context, output: output.SetAtIndex(0, float(self._terms.Eval(context).monitor.healthy)),
-                prerequisites_of_calc={self._terms.ticket()})
-            self.DeclareVectorOutputPort(
-                "sensor_checks", BasicVector(1),
-                lambda context, output: output.SetAtIndex(0, float(self._terms.Eval(context).monitor.failed)),
-                prerequisites_of_calc={self._terms.ticket()})
+            # The verdicts of the last tick, from the state: what the arm
+            # acted on (systems/sensor_monitor.py).
+            def verdict(entry):
+                def calc(context, output):
+                    output.SetAtIndex(0, float(self._monitor.last_verdict(
+                        context.get_discrete_state().get_value(self._monitor_state))[entry]))
+                return calc
+
+            self.DeclareVectorOutputPort("sensor_healthy", BasicVector(1), verdict(0),
+                                         prerequisites_of_calc={self.xd_ticket()})
+            self.DeclareVectorOutputPort("sensor_checks", BasicVector(1), verdict(1),
+                                         prerequisites_of_calc={self.xd_ticket()})
         if self._limit is not None:
             self.DeclareVectorOutputPort(
                 "saturated", BasicVector(1),
@@ -372,11 +392,16 @@ class AdaptiveArmController(LeafSystem):
         force_terms = self._use_force
         if self._monitor is not None:
             monitor = self._monitor.evaluate(state.get_value(self._monitor_state), F)
-            force_terms = force_terms and (monitor.healthy or not self._fallback)
+            force_terms = force_terms and (monitor.healthy or self._fallback == NO_FALLBACK)
         if force_terms:
             eta = state.get_value(self._eta)
             force_term = g.Omega * dF + g.Psi * eta
             force_term_rate = g.Omega * dF_rate + g.Psi * dF
+        elif self._use_force and self._fallback == HOLD_INTEGRAL:
+            # The force correction held at its value (eta_i paused), with
+            # no term of the faulty reading: no step in r'_ir at the switch.
+            force_term = g.Psi * state.get_value(self._eta)
+            force_term_rate = np.zeros(3)
         ref = arm_reference(
             x_o[:3], x_o[3:], x_d[:3], x_d[3:], self._desired_acceleration.Eval(context), self._p_object,
             rho=g.rho, force_term=force_term, force_term_rate=force_term_rate,
@@ -404,7 +429,8 @@ class AdaptiveArmController(LeafSystem):
         state = context.get_discrete_state()
         # A faulty sensor (with the fallback) or a clipped command pauses
         # K 28 and K 24 (the module docstring says why).
-        paused = terms.saturated or (terms.monitor is not None and self._fallback and not terms.monitor.healthy)
+        paused = terms.saturated or (terms.monitor is not None and self._fallback != NO_FALLBACK
+                                     and not terms.monitor.healthy)
         if terms.monitor is not None:
             discrete_state.set_value(self._monitor_state, terms.monitor.next_state)
         if self._adapt and not paused:

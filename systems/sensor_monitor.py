@@ -93,8 +93,15 @@ class WristSensorMonitor:
 
     def initial_state(self):
         """[previous reading (size), frozen count, passed count, has a
-        previous reading]: healthy, no reading yet."""
-        return np.concatenate([np.zeros(self.size), [0.0, float(self.hold_off_ticks), 0.0]])
+        previous reading, healthy, failed]: healthy, no reading yet. The
+        last two are the verdict of the last tick (what a log shows: the
+        verdict the controller acted on, not a re-evaluation of a reading
+        the state has already taken in)."""
+        return np.concatenate([np.zeros(self.size), [0.0, float(self.hold_off_ticks), 0.0, 1.0, 0.0]])
+
+    def last_verdict(self, state):
+        """(healthy, failed) of the tick that produced ``state``."""
+        return bool(state[self.size + 3] > 0.5), int(state[self.size + 4])
 
     def evaluate(self, state, reading):
         """The checks of ``reading`` given the monitor's ``state``."""
@@ -121,5 +128,5 @@ class WristSensorMonitor:
         # A reading that is not a number is kept out of the state (the
         # divergence guard stops a run on a NaN state).
         kept = [F[j] if math.isfinite(F[j]) else previous[j] for j in range(n)]
-        next_state = np.array([*kept, frozen, passed, 1.0])
+        next_state = np.array([*kept, frozen, passed, 1.0, float(healthy), float(failed)])
         return MonitorResult(healthy=healthy, failed=failed, next_state=next_state)
