@@ -15,16 +15,22 @@ times the steps after the loop on their own: ``run_summary`` and the
 controller's metrics (``kawasaki_metrics``).
 
 What to compare: the CPU time per simulated second early in the run against
-late in it (the machine is shared, so CPU time rather than wall time), and
-against a short run of the same settings (``--duration 15``) run at the same
-time as the long one. Prints one JSON document (also written to ``--json``).
+late in it (the machine is shared, so CPU time rather than wall time). Since
+the load changes over 20 minutes, the first and the last ``--pair-window``
+seconds (15) are also paired second by second with a fresh 15 s run advanced
+in the same process right after each (``Pairing``): the ratio long / short
+at the end is the comparison, the one at the start (both runs fresh) its
+control. The short runs add their diagram to the resident memory measured.
+Prints one JSON document (also written to ``--json``).
 """
 
 import argparse
+import copy
 import json
 import os
 import re
 import resource
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -33,8 +39,9 @@ import numpy as np
 
 from coopmanip.diagrams.analysis import run_summary
 from coopmanip.diagrams.build import MakeCooperativeDiagram
+from coopmanip.diagrams.log_store import LogSpool
 from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import simulate
+from coopmanip.diagrams.simulate import make_simulator, simulate
 
 _PROGRESS = re.compile(r"t =\s*([0-9.]+)\s*/")
 
@@ -123,6 +130,80 @@ def time_post_run(scenario, out_dir):
             "rss_added_mb": status_mb("VmRSS") - rss0}
 
 
+class Pairing:
+    """The run's CPU time per simulated second at its start and at its end,
+    each second paired with a second of a fresh short run of the same
+    scenario advanced right after it in the same process (the run loop's
+    chunks, its log streamed the same way): the ratio of the two sees the
+    same machine load, which a comparison between separate runs does not.
+
+    ``events(duration)`` are run hooks (``built.events``) at every whole
+    second of the two windows; the long run's second is the CPU time since
+    the previous hook returned."""
+
+    def __init__(self, scenario, window_s, spool_dir):
+        self._scenario = copy.deepcopy(scenario)
+        self._scenario.duration = window_s
+        self._window = int(window_s)
+        self._spool_dir = spool_dir
+        self.pairs = {"start": [], "end": []}
+        self._short = None
+        self._mark = None
+
+    def events(self, duration):
+        end = int(duration)
+        hooks = [(0.0, self._begin("start"))] + [(float(k), self._pair("start")) for k in range(1, self._window + 1)]
+        first = end - self._window
+        hooks += [(float(first), self._begin("end"))]
+        hooks += [(float(k), self._pair("end")) for k in range(first + 1, end + 1)]
+        return hooks
+
+    def _begin(self, window):
+        def begin(root):
+            if self._short is not None:
+                self._short[2].close()
+            built = MakeCooperativeDiagram(self._scenario)
+            simulator, _ = make_simulator(self._scenario, built)
+            simulator.Initialize()
+            self._short = (built, simulator, LogSpool(built.loggers, folder=self._spool_dir))
+            self._mark = time.process_time()
+        return begin
+
+    def _pair(self, window):
+        def pair(root):
+            long_cpu = time.process_time() - self._mark
+            _, simulator, spool = self._short
+            t = simulator.get_context().get_time()
+            start = time.process_time()
+            for k in range(1, 5):  # the run loop's 0.25 s chunks
+                simulator.AdvanceTo(t + 0.25 * k)
+                spool.drain(simulator.get_mutable_context())
+            short_cpu = time.process_time() - start
+            self.pairs[window].append({"t_long": root.get_time(), "t_short": t + 1.0,
+                                       "long_cpu": long_cpu, "short_cpu": short_cpu,
+                                       "load": os.getloadavg()[0]})
+            self._mark = time.process_time()
+        return pair
+
+    def report(self):
+        """Per window: median CPU per simulated second of each run, the
+        median and the total ratio long / short."""
+        out = {}
+        for window, rows in self.pairs.items():
+            if not rows:
+                continue
+            rows = rows[1:]  # the first second holds the short run's start-up
+            ratios = [r["long_cpu"] / r["short_cpu"] for r in rows]
+            out[window] = {
+                "seconds": len(rows),
+                "long_cpu_per_sim_s_median": statistics.median(r["long_cpu"] for r in rows),
+                "short_cpu_per_sim_s_median": statistics.median(r["short_cpu"] for r in rows),
+                "ratio_median": statistics.median(ratios),
+                "ratio_of_totals": sum(r["long_cpu"] for r in rows) / sum(r["short_cpu"] for r in rows),
+            }
+        return out
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=600.0)
@@ -131,6 +212,8 @@ def main(argv=None):
     parser.add_argument("--out", type=Path, default=None, help="results folder (default out/long_run_<duration>)")
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--no-post", action="store_true", help="skip timing the metrics on their own")
+    parser.add_argument("--pair-window", type=float, default=15.0,
+                        help="seconds at the start and at the end paired with a fresh short run (0: none)")
     parser.add_argument("--echo", action="store_true", help="show the progress lines")
     args = parser.parse_args(argv)
 
@@ -143,9 +226,14 @@ def main(argv=None):
     out_dir = (args.out or Path("out") / f"long_run_{args.duration:g}").resolve()
 
     recorder = Recorder(echo=sys.stderr if args.echo else None)
+    pairing = None
+    if args.pair_window > 0:
+        pairing = Pairing(scenario, args.pair_window, out_dir.parent)
     rss_start = status_mb("VmRSS")
     wall0, cpu0 = time.perf_counter(), time.process_time()
-    summary = simulate(scenario, out_dir=out_dir, progress=recorder)
+    summary = simulate(scenario, out_dir=out_dir, progress=recorder,
+                       on_built=None if pairing is None else lambda built: built.events.extend(
+                           pairing.events(scenario.duration)))
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     rows = recorder.rows
     if not rows:
@@ -174,17 +262,20 @@ def main(argv=None):
         "log_npz_bytes_per_sim_s": (out_dir / "log.npz").stat().st_size / d,
         "log": check_log(out_dir / "log.npz", d, period),
         "load_average": {"min": min(r["load"] for r in rows), "max": max(r["load"] for r in rows)},
-        "leftover_spools": sorted(p.name for p in out_dir.parent.glob(".log-spool-*")),
+        "beside_the_results": sorted(p.name for p in out_dir.parent.iterdir()),
         "summary": {k: summary.get(k) for k in ("complete", "object_position_error_rms_m",
                                                   "object_mass_estimate_kg", "max_grasp_violation_m")},
         "rows": rows,
     }
+    if pairing is not None:
+        result["paired"] = pairing.report()
+        result["paired_rows"] = pairing.pairs
     if not args.no_post:
         result["post_run"] = time_post_run(scenario, out_dir)
     text = json.dumps(result, indent=1)
     if args.json is not None:
         args.json.write_text(text + "\n")
-    print(json.dumps({k: v for k, v in result.items() if k != "rows"}, indent=1))
+    print(json.dumps({k: v for k, v in result.items() if k not in ("rows", "paired_rows")}, indent=1))
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """The run's signal log with bounded memory: Drake's VectorLogs streamed to disk.
 
-A ``VectorLogSink`` keeps every sample of the run in memory (848 B a control
-tick for kawasaki_experiment: 1.7 MB per simulated second at 0.5 ms), and
+A ``VectorLogSink`` keeps every sample of the run in memory (880 B a control
+tick for kawasaki_experiment: 1.76 MB per simulated second at 0.5 ms), and
 reading it back out copied all of it once more. ``LogSpool.drain``, called by
 the run loop after every chunk, appends each logger's new samples to a raw
 float64 file per signal and ``Clear()``s the log (which keeps its capacity),
@@ -10,48 +10,42 @@ so the process holds at most a chunk of samples whatever the duration.
 dict ``{"time": (N,), name: (N, size)}``: the same arrays, bit for bit, as
 reading the loggers at the end of an undrained run.
 
-The spool is a hidden folder; it is gone once ``collect`` returns (or
-``close`` runs, on any failure): the maps it returns stay valid because an
-unlinked file lives on while it is mapped (POSIX), and the disk is freed when
-the last array over it is dropped. ``collect(in_memory=True)`` copies the
-arrays into memory instead, for callers that keep many logs (each mapped
-array holds a file descriptor).
+The spool is a set of anonymous files (``tempfile.TemporaryFile``: unlinked
+as soon as they are made) on the file system of the folder given: nothing of
+it is ever visible on disk, and whatever ends the run, an error, Ctrl-C, a
+SIGTERM or a SIGKILL, the kernel frees its space once the process (or the
+last array mapped over it) lets go. The maps ``collect`` returns stay valid
+after the spool is closed; ``collect(in_memory=True)`` copies the arrays into
+memory instead, for callers that keep many logs (each mapped array holds a
+file descriptor).
 """
 
-import os
-import shutil
 import tempfile
-from pathlib import Path
 
 import numpy as np
 
 
 class LogSpool:
     """The samples of ``loggers`` ({name: VectorLogSink}) of one run (one
-    root context), on disk in a new folder under ``folder`` (None: the
-    temporary folder)."""
+    root context), in anonymous files in ``folder`` (None: the temporary
+    folder, which may be a tmpfs, that is memory)."""
 
-    def __init__(self, loggers, *, folder=None, prefix=".log-spool-"):
+    def __init__(self, loggers, *, folder=None):
         self._loggers = dict(loggers)
-        self._sizes = {name: logger.get_input_port().size() for name, logger in self._loggers.items()}
-        self.folder = Path(tempfile.mkdtemp(prefix=prefix, dir=folder))
-        # One file per signal, by position: logger names hold dots and
-        # brackets, and two names must never map to one file.
-        self._paths = {"time": self.folder / "time.f64"}
-        self._paths.update({name: self.folder / f"{i:03d}.f64" for i, name in enumerate(self._loggers)})
-        self._files = {}
+        # Signal: its size (None: the times); "time" first, as collect_log.
+        self._sizes = {"time": None}
+        self._sizes.update({name: logger.get_input_port().size() for name, logger in self._loggers.items()})
+        # Open for the whole run, closed by close().
+        self._files = {name: tempfile.TemporaryFile(dir=folder) for name in self._sizes}  # noqa: SIM115
         # Samples written per signal. Loggers of one diagram publish
         # together, but a run stopped inside a publish could leave them
         # apart: each signal keeps its own count, as reading the loggers did.
-        self.counts = dict.fromkeys(self._paths, 0)
+        self.counts = dict.fromkeys(self._sizes, 0)
 
     def _append(self, name, values):
-        f = self._files.get(name)
-        if f is None:
-            f = self._files[name] = open(self._paths[name], "wb")  # noqa: SIM115 - open for the run
         # Drake's data() is column-major (size, N), so its transpose is a
         # C-contiguous (N, size) view: written without a copy.
-        f.write(np.ascontiguousarray(values, dtype=np.float64).data)
+        self._files[name].write(np.ascontiguousarray(values, dtype=np.float64).data)
         self.counts[name] += len(values)
 
     def drain(self, root_context):
@@ -71,29 +65,23 @@ class LogSpool:
     def collect(self, root_context, *, in_memory=False):
         """The whole log, ``{"time": t, name: samples x size}`` (plain
         ndarrays: copy-on-write maps of the spool, or copies in memory with
-        ``in_memory``); the spool is removed."""
+        ``in_memory``); the spool is closed."""
         try:
             self.drain(root_context)
-            self._close_files()
             if not self._loggers:
                 return {}
             log = {}
-            for name in self._paths:
-                shape = (self.counts[name],) if name == "time" else (self.counts[name], self._sizes[name])
-                log[name] = _read(self._paths[name], shape, in_memory)
+            for name, size in self._sizes.items():
+                shape = (self.counts[name],) if size is None else (self.counts[name], size)
+                log[name] = _read(self._files[name], shape, in_memory)
             return log
         finally:
             self.close()
 
-    def _close_files(self):
+    def close(self):
+        """Frees the spool (idempotent); maps returned earlier stay valid."""
         for f in self._files.values():
             f.close()
-        self._files = {}
-
-    def close(self):
-        """Removes the spool (idempotent); maps returned earlier stay valid."""
-        self._close_files()
-        shutil.rmtree(self.folder, ignore_errors=True)
 
     def __enter__(self):
         return self
@@ -102,11 +90,14 @@ class LogSpool:
         self.close()
 
 
-def _read(path, shape, in_memory):
-    if shape[0] == 0 or not os.path.exists(path):
+def _read(f, shape, in_memory):
+    f.flush()
+    if shape[0] == 0:
         return np.empty(shape)
     if in_memory:
-        return np.fromfile(path, dtype=np.float64).reshape(shape)
+        f.seek(0)
+        return np.fromfile(f, dtype=np.float64, count=int(np.prod(shape))).reshape(shape)
     # "c": writable like the arrays of an undrained run, never written back.
-    # The plain ndarray view keeps the map alive through its base.
-    return np.memmap(path, dtype=np.float64, mode="c", shape=shape).view(np.ndarray)
+    # The map holds its own descriptor of the file, and the plain ndarray
+    # view keeps the map alive through its base.
+    return np.memmap(f, dtype=np.float64, mode="c", shape=shape).view(np.ndarray)

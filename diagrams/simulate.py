@@ -4,8 +4,9 @@
 path check, the controller), simulates it, and writes into ``out_dir``:
 ``log.npz``, ``summary.json``, ``recording.html`` (and the controller's
 figures), atomically (``diagrams/results.py``). The log streams to disk
-during the run (``diagrams/log_store.py``: a spool beside ``out_dir``, or a
-temporary folder without one), so memory does not grow with the duration.
+during the run (``diagrams/log_store.py``: anonymous files beside
+``out_dir``, or in the temporary folder without one), so memory does not
+grow with the duration.
 
 A run that stops early raises a ``RunStopped`` carrying its log so far
 (``diagrams/errors.py``): ``DivergenceError`` for the divergence guard or a
@@ -79,12 +80,14 @@ def run_built(scenario, built, *, meshcat=None, record=False, progress=None, spo
     would have held.
 
     Args:
-        spool_dir: the folder (on disk, not a tmpfs) to stream the log into;
-            the log returned is then memory-mapped from there (``simulate``
-            writes ``log.npz`` from the maps). None: a temporary folder, and
-            the log is copied into memory (callers that keep many logs,
-            compare, sweep, tests). The spool is removed before this returns
-            or raises, whatever happens; the maps stay valid.
+        spool_dir: the folder (on disk, not a tmpfs) to stream the log into,
+            as anonymous files that never show there and vanish with the
+            process whatever stops it; the log returned is then
+            memory-mapped from them (``simulate`` writes ``log.npz`` from the
+            maps). None: the temporary folder, and the log is copied into
+            memory (callers that keep many logs: compare, sweep, tests). The
+            spool is closed before this returns or raises; the maps stay
+            valid.
     """
     simulator, guard = make_simulator(scenario, built)
     with LogSpool(built.loggers, folder=spool_dir) as spool:

@@ -7,6 +7,12 @@ The 10-minute measurement itself is ``python -m benchmarks.long_run`` (about
 20 minutes of wall time), not a test.
 """
 
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -16,6 +22,7 @@ from coopmanip.diagrams.results import INCOMPLETE_MARKER, collect_log
 from coopmanip.diagrams.scenario import load_scenario
 from coopmanip.diagrams.simulate import make_simulator, run_built, simulate
 
+ROOT = Path(__file__).resolve().parents[1]
 # The run loop's chunk (simulate._PROGRESS_CHUNK_S): the loggers are drained
 # after each.
 CHUNK_S = 0.25
@@ -71,7 +78,8 @@ def test_streamed_log_is_bit_identical(reference, tmp_path, where):
     spool_dir = tmp_path if where == "beside the results" else None
     log, summary, _ = run_built(scenario, MakeCooperativeDiagram(scenario), spool_dir=spool_dir)
     assert summary["complete"]
-    # The spool is gone as soon as the run returns; the maps stay readable.
+    # The spool's files are anonymous: never a trace of them beside the
+    # results, and the maps stay readable once the spool is closed.
     assert list(tmp_path.iterdir()) == []
     assert_same_log(log, expected)
     log["time"][0] = -1.0  # writable like any log, and nothing written back
@@ -80,8 +88,8 @@ def test_streamed_log_is_bit_identical(reference, tmp_path, where):
 
 def test_stopped_run_writes_the_log_so_far(reference, tmp_path):
     """Ctrl-C at t = 0.6 s (two chunks drained, the third half full): the
-    incomplete log.npz is the first 0.6 s of the unstreamed log, and no spool
-    is left beside it."""
+    incomplete log.npz is the first 0.6 s of the unstreamed log, and nothing
+    else is beside it."""
     scenario, expected = reference
     stop = 0.6
 
@@ -99,6 +107,32 @@ def test_stopped_run_writes_the_log_so_far(reference, tmp_path):
     assert (out_dir / INCOMPLETE_MARKER).exists()
     with np.load(out_dir / "log.npz") as data:
         assert_same_log({k: data[k] for k in data.files}, expected, samples)
+
+
+def test_a_killed_run_leaves_no_spool(tmp_path):
+    """SIGKILL in the middle of the run loop (after its first progress line,
+    some chunks streamed): nothing is left beside the results, neither the
+    results folder (never written) nor any spool."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "coopmanip.diagrams.cli", "simulate", "--duration", "20",
+         "--out", str(tmp_path / "run"), "--scenario-text", "{visualization: {record: false}}"],
+        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        line = ""
+        while not line.strip().startswith("t =") and time.monotonic() < deadline:
+            line = process.stderr.readline()
+            if not line and process.poll() is not None:
+                break
+        assert line.strip().startswith("t ="), line
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert process.returncode == -signal.SIGKILL
+    assert list(tmp_path.iterdir()) == []
 
 
 def status_kb(field):
@@ -124,10 +158,12 @@ def test_memory_stays_flat_over_a_long_run(tmp_path):
     assert unstreamed_growth_kb_per_s > 1000.0
     probes = []
     held = []
+    seen = set()
 
     def probe(root):
         probes.append((root.get_time(), status_kb("VmRSS")))
         held.append(max(logger.FindLog(root).num_samples() for logger in built.loggers.values()))
+        seen.update(p.name for p in tmp_path.iterdir())
 
     # A probe every simulated second, half way through a chunk; the first 4 s
     # left out: the loggers' buffers, Drake's caches and numpy's pools settle.
@@ -135,6 +171,7 @@ def test_memory_stays_flat_over_a_long_run(tmp_path):
     log, summary, _ = run_built(scenario, built, spool_dir=tmp_path)
     assert summary["complete"] and len(log["time"]) == 40001
     assert max(held) <= round(CHUNK_S / period) + 1
+    assert seen == set()  # streaming, yet nothing to clean up if the process dies
     t, rss = np.array(probes, dtype=float).T
     slope_kb_per_s = np.polyfit(t, rss, 1)[0]
     # Measured: 0.2 kB/s, 4 kB from the lowest probe to the highest (the
