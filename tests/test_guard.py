@@ -31,6 +31,11 @@ ROOT = Path(__file__).resolve().parents[1]
 # Arm gains 100 times the paper's: h lambda_max(M^-1 K) ~ 77, far past the
 # sampled loop's limit of 2 (README, SPEC §3), so the chain tears apart.
 DIVERGING = "{controller: {kawasaki: {arm_gain: [5.0e4, 5.0e4, 5.0e2]}}, visualization: {record: false}}"
+# The same with the guard's command and tracking checks off, so that the
+# grasp check is the one that trips.
+DIVERGING_GRASP_CHECK_ONLY = ("{controller: {kawasaki: {arm_gain: [5.0e4, 5.0e4, 5.0e2]}}, "
+                              "guard: {max_torque: 0, max_position_error: 0, max_angle_error: 0}, "
+                              "visualization: {record: false}}")
 
 
 def coop(*args, **kwargs):
@@ -111,7 +116,7 @@ def test_cli_refuses_a_singular_path_before_simulating(tmp_path):
 
 def test_a_diverging_run_stops_with_exit_1_and_an_incomplete_log(tmp_path):
     out = tmp_path / "run"
-    result = coop("simulate", "--scenario-text", DIVERGING, "--duration", "1.0", "--out", str(out))
+    result = coop("simulate", "--scenario-text", DIVERGING_GRASP_CHECK_ONLY, "--duration", "1.0", "--out", str(out))
     assert result.returncode == 1, result.stderr
     assert "Traceback" not in result.stderr
     (line,) = error_lines(result.stderr)
@@ -135,6 +140,21 @@ def test_a_diverging_run_stops_with_exit_1_and_an_incomplete_log(tmp_path):
     assert t[-1] == pytest.approx(t_stop, abs=1e-3)
     assert summary["max_grasp_violation_m"] > 5e-3
     assert summary["max_grasp_violation_m"] < 0.05
+
+
+def test_the_commands_of_a_diverging_run_stop_it_first():
+    """With every check on, the commands give the divergence away a period
+    of checks before the grasp tears: 4e4 N m on a joint asked at 0.01 s."""
+    scenario = load_scenario(text=[DIVERGING, "{duration: 1.0}"])
+    with pytest.raises(DivergenceError, match=r"commanded torque ([0-9.e+]+) N m .*exceeds guard.max_torque = 100 N m"
+                       ) as caught:
+        run(scenario)
+    e = caught.value
+    assert e.signal in ("arm_a.actuation", "arm_b.actuation")
+    assert e.time <= 2 * scenario.guard.check_period
+    assert e.summary["complete"] is False and e.summary["stop_signal"] == e.signal
+    # Stopped before the grasp tears (it holds to a millimetre still).
+    assert e.summary["max_grasp_violation_m"] < scenario.guard.max_grasp_violation
 
 
 def test_nan_in_a_controller_state_names_the_signal(monkeypatch):

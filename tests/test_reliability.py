@@ -10,6 +10,7 @@ are those measured (README, "Reliability").
 import json
 import subprocess
 import sys
+import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from types import SimpleNamespace
@@ -17,8 +18,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.scenario import ScenarioError, load_scenario
-from coopmanip.diagrams.sensors import noise_seed, per_arm, saturation_report
+from coopmanip.diagrams.scenario import load_scenario, per_arm, stacked_per_arm
+from coopmanip.diagrams.sensors import noise_seed, saturation_report
 from coopmanip.diagrams.simulate import run, simulate
 from coopmanip.systems.coulomb_friction import CoulombJointFriction, coulomb_torque
 from coopmanip.systems.encoder import QuantizedEncoder, quantize
@@ -38,25 +39,41 @@ RUNS = {
     "lighter": ("reliability_mass_mismatch", "object: {mass: 0.025}", 6.0),
     "heavy": ("reliability_heavy", "", 6.0),
     "saturation": ("reliability_saturation", "", None),
+    # reliability_noise's first 6 s with sigma-modification; its inertia
+    # gain 1000 (the README's 100, ten times) makes the leakage's time
+    # constant 1 / (Gamma_o,I sigma_I) = 1 s, so a short run settles.
+    "sigma": ("reliability_noise", ("controller: {kawasaki: {robust: {type: sigma_modification, "
+               "object_sigma_gain: [0.3, 1000]}}}"), 6.0),
 }
 
 
-def _coop_simulate(out, name, text, duration):
+def _coop_simulate(out, name, text, duration, progress):
+    """`coop simulate` of one run as a subprocess, its progress lines shown."""
     args = [sys.executable, "-m", "coopmanip.diagrams.cli", "simulate", "--scenario", name,
             "--scenario-text", "{" + ", ".join(t for t in (text, NO_REPLAY) if t) + "}", "--out", str(out)]
     if duration is not None:
         args += ["--duration", str(duration)]
-    return subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=1200, check=False)
+    progress.line(f"coop simulate --scenario {name} {text} ({duration or 'its duration'} s)")
+    start = time.perf_counter()
+    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    stderr = []
+    for line in process.stderr:  # stdout is two lines: no deadlock reading stderr first
+        stderr.append(line)
+        progress.write(line)
+    stdout = process.stdout.read()
+    process.wait(timeout=60)
+    progress.line(f"done in {time.perf_counter() - start:.0f} s (exit {process.returncode})")
+    return SimpleNamespace(returncode=process.returncode, stdout=stdout, stderr="".join(stderr))
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, progress_stream):
     """{name: (summary, log)} of every run in RUNS."""
     root = tmp_path_factory.mktemp("reliability")
     # The 60 s run alone on one core, the rest in turn on the other.
     with ThreadPoolExecutor(max_workers=2) as pool:
-        long = pool.submit(_coop_simulate, root / "noise", *RUNS["noise"])
-        rest = pool.submit(lambda: {name: _coop_simulate(root / name, *spec)
+        long = pool.submit(_coop_simulate, root / "noise", *RUNS["noise"], progress_stream("reliability noise"))
+        rest = pool.submit(lambda: {name: _coop_simulate(root / name, *spec, progress_stream(f"reliability {name}"))
                                     for name, spec in RUNS.items() if name != "noise"})
         results = {"noise": long.result(), **rest.result()}
     loaded = {}
@@ -77,7 +94,7 @@ def sample(log, key, t):
 def bias_wrench(scenario):
     """W b and the internal part |(I - W+ W) b| of the wrench biases, at the
     start pose (the circle does not turn the block)."""
-    b = np.concatenate(per_arm(scenario.sensors.wrench_bias, len(scenario.arms), 3, "bias"))
+    b = stacked_per_arm(scenario.sensors.wrench_bias, scenario.arm_names(), 3)
     W = grasp_matrix([np.asarray(a.grasp.position) for a in scenario.arms])
     return W @ b, float(np.linalg.norm(b - grasp_pseudo_inverse(W) @ (W @ b)))
 
@@ -143,6 +160,39 @@ def test_without_the_robust_option_noise_drives_the_inertia_estimate_up(runs):
     I_20, I_40, I_60 = (sample(log, key, t)[1] for t in (20.0, 40.0, 60.0))
     assert I_60 > 4 * I_true
     assert I_40 - I_20 > 0.8 * (I_60 - I_40) > 0  # steady, not settling
+
+
+@pytest.mark.slow
+def test_sigma_modification_bounds_the_inertia_estimate_where_it_predicts(runs):
+    """sigma-modification adds the leak -Gamma sigma_gain (I^ - I^(0)) to the
+    noise's steady push on I^ (the paper's law's drift rate r, measured on
+    the same noise): the estimate settles at I* = r / (Gamma_o,I sigma_I)
+    instead of growing without end."""
+    _, noisy = runs["noise"]
+    summary, log = runs["sigma"]
+    scenario = load_scenario(name="reliability_noise")
+    key = "object.reference_model.parameter_estimate"
+    Gamma_I = scenario.controller.kawasaki.object_adaptation_gain[1]
+    rate = (sample(noisy, key, 6.0)[1] - sample(noisy, key, 3.0)[1]) / 3.0  # measured 0.68e-6 kg m^2/s
+    assert rate > 0.5e-6
+    I_star = rate / (Gamma_I * 1000.0)
+    t = log["time"]
+    I = log[key][:, 1]
+    late = t > 3.0  # three time constants
+    # Settled within the noise: mean 6.6e-7 against 6.8e-7 predicted,
+    # 5.9-7.4e-7 from 3 s to 6 s, where the paper's law has reached 4.2e-6.
+    assert I[late].mean() == pytest.approx(I_star, rel=0.25)
+    assert I[late].max() < 1.5 * I_star
+    assert I[late].max() < 0.25 * sample(noisy, key, 6.0)[1]
+    # The mass leak (0.3) biases m^ low by 1 / (1 + sigma_m K_o / g^2), 0.9 %
+    # once settled; at 6 s it is still rising, 0.7 % under the paper's.
+    m_ratio = sample(log, key, 6.0)[0] / sample(noisy, key, 6.0)[0]
+    assert 0.985 < m_ratio < 1.0
+    # Tracking is the paper law's (1.18 and 0.64 mm in the first two
+    # revolutions).
+    np.testing.assert_allclose(summary["object_position_error_rms_per_cycle_m"],
+                               runs["noise"][0]["object_position_error_rms_per_cycle_m"][:2], rtol=0.03)
+    assert summary["max_grasp_violation_m"] < 5e-6
 
 
 @pytest.mark.slow
@@ -275,11 +325,12 @@ def test_the_sensor_layer_corrupts_what_the_controllers_read(short_noisy_run):
     h = scenario.controller.control_period
     t = log["time"]
     skip = t > 0.01
-    for i, arm in enumerate(scenario.arm_names()):
+    noise_std = per_arm(e.wrench_noise_std, scenario.arm_names())
+    biases = per_arm(e.wrench_bias, scenario.arm_names())
+    for arm in scenario.arm_names():
         # Wrench: true + bias + white noise of the given std.
         d = (log[f"measured.{arm}.wrench_measured"] - log[f"{arm}.wrench_measured"])[skip]
-        std = np.asarray(e.wrench_noise_std)
-        bias = np.asarray(e.wrench_bias[3 * i: 3 * i + 3])
+        std, bias = noise_std[arm], biases[arm]
         n = len(d)
         assert np.all(np.abs(d.mean(axis=0) - bias) < 4 * std / np.sqrt(n))
         assert d.std(axis=0) == pytest.approx(std, rel=0.1)
@@ -313,16 +364,19 @@ def test_a_default_scenario_adds_no_sensor_system():
     assert not any(k.startswith("measured.") for k in built.loggers)
 
 
-def test_per_arm_lists():
-    assert per_arm([], 2, 3, "f") is None
-    shared = per_arm([1, 2, 3], 2, 3, "f")
-    assert [a.tolist() for a in shared] == [[1, 2, 3], [1, 2, 3]]
-    split = per_arm([1, 2, 3, 4, 5, 6], 2, 3, "f")
-    assert [a.tolist() for a in split] == [[1, 2, 3], [4, 5, 6]]
-    with pytest.raises(ScenarioError, match="f"):
-        per_arm([1, 2], 2, 3, "f")
-    assert noise_seed(1, 0) != noise_seed(1, 1) != noise_seed(2, 0)
-    assert noise_seed(1, 0) == noise_seed(1, 0)
+def test_per_arm_maps_and_noise_seeds():
+    assert per_arm({}, ["a", "b"]) == {"a": None, "b": None}
+    shared = per_arm({"all": [1, 2, 3]}, ["a", "b"])
+    assert {k: v.tolist() for k, v in shared.items()} == {"a": [1, 2, 3], "b": [1, 2, 3]}
+    split = per_arm({"a": [1, 2, 3], "all": [4, 5, 6]}, ["a", "b"])
+    assert {k: v.tolist() for k, v in split.items()} == {"a": [1, 2, 3], "b": [4, 5, 6]}
+    # Every source of every seed its own stream: all different (a chained
+    # a != b != c would never compare a with c), and the same every time.
+    seeds = [noise_seed(seed, index) for seed in (1, 2, 3) for index in range(4)]
+    assert len(set(seeds)) == len(seeds)
+    # A fixed function of (seed, index), the same on every machine and numpy
+    # version (SeedSequence's output is stable): runs repeat bit for bit.
+    assert (noise_seed(1, 0), noise_seed(7, 3)) == (1835504127, 3466196061)
 
 
 def test_encoder_quantizes_positions_only():
@@ -411,7 +465,12 @@ def test_same_scenario_and_seed_repeat_bit_for_bit(tmp_path):
         assert a.files == b.files
         for key in a.files:
             assert np.array_equal(a[key], b[key]), key
-    # Another seed draws other noise: the check above could fail.
+    # Another seed draws other noise: the check above could fail. The same
+    # truth at the start, other measured wrenches from the first period.
     simulate(load_scenario(name="reliability_noise", text=text + ["{sensors: {random_seed: 2}}"]),
              out_dir=tmp_path / "other", progress=None)
     assert _summary_without_wall_times(tmp_path / "other" / "summary.json") != first
+    with np.load(tmp_path / "first" / "log.npz") as a, np.load(tmp_path / "other" / "log.npz") as b:
+        key = "measured.arm_a.wrench_measured"
+        assert np.array_equal(a["arm_a.state_estimated"][0], b["arm_a.state_estimated"][0])
+        assert not np.any(np.all(a[key][1:] == b[key][1:], axis=1))
