@@ -33,24 +33,27 @@ Faults (optional, off unless given):
   resumes from there when the sensor is back. sigma_i^ is paused because the
   fallback's s_i is a different error (it carries the internal force the
   force loop removed), which K 28 would learn as a parameter error.
-- Saturation without windup: with ``torque_limit`` (the arm's own actuator
-  limits), a tick on which any joint of tau_i is beyond its limit neither
-  adapts sigma_i^ (K 28) nor integrates eta_i (K 24) (conditional
-  integration). Why: with tau_a = sat(tau) = tau - delta the arm receives
-  u - J^-T delta, and V' of K 35 gains -s_i^T J^-T delta, the clipped part;
-  the error s_i it leaves is what the actuator cannot act on, and K 28 /
-  K 24 would integrate it into sigma_i^ and eta_i, which raise tau further
-  (the windup that ran to 1e21 N m). Paused, Delta sigma_i and eta_i are
-  constant, so their terms of V (Delta sigma^T Gamma^-1 Delta sigma,
-  eta^T Psi eta) cannot grow while saturated. What the pause gives up:
-  the cancellation of s_i^T Y_i Delta sigma_i in V' (K 36), so on a
-  saturated tick V' = -s^T K s - dF^T Omega dF + s_i^T Y_i Delta sigma_i
-  - s_i^T J^-T delta has no sign; the Lyapunov argument holds on each
-  unsaturated stretch, with V restarted from where the saturated stretch
-  left it. If the task needs more torque than the limit for good (holding
-  the block needs 0.39 N m of arm_b's second joint), no rule brings V down:
-  the run then tracks badly with bounded estimates, and the divergence guard
-  (diagrams/guard.py) ends it on tracking.
+- Saturation without windup (back-calculation): with ``torque_limit`` (the
+  arm's own actuator limits), when tau_i is clipped the arm receives
+  u_a = u_i - w_i, w_i = J^-T (tau_i - sat(tau_i)) the task-space wrench
+  not delivered. u_a is exactly what K 26 gives for the error
+  s~_i = s_i + K_i^-1 w_i, so K 28 adapts on s~_i, and K 24 integrates
+  dF~_i = dF_i - w_i (in the grasp's stiff directions F_i ~ u_a, so w_i is
+  the part of dF_i the clip caused). Why: s_i and dF_i then carry the error
+  the actuator cannot act on, and K 28 / K 24 would integrate it into
+  sigma_i^ and eta_i, which raise tau_i further (the windup that ran to
+  1e21 N m); s~_i is the error the delivered torque answers, bounded by the
+  limits. Pausing both instead (conditional integration) stops the
+  integrators that were carrying the arm's weight (sigma_i^ starts at zero,
+  eta_i holds it): reliability_saturation (0.4 N m) then sags into a stop.
+  Where the Lyapunov argument breaks: with u_a, V' of K 36 becomes
+  -s^T K s - dF^T Omega dF - s^T w - dSigma^T Y^T K^-1 w (the second from
+  adapting on s~ rather than s): no sign while clipped, under any rule,
+  since the plant does not get the law's torque. It holds again on every
+  unclipped stretch, from the V the clipped one left; if the task needs more
+  than the limit for good (0.39 N m of arm_b's second joint holds the block;
+  0.3 N m cannot), nothing brings V down, and the divergence guard
+  (diagrams/guard.py) ends the run with bounded estimates.
 """
 
 import dataclasses as dc
@@ -159,7 +162,7 @@ class ArmControlTerms(NamedTuple):
     """What the outputs and the update of one tick share (the cache entry)."""
 
     s: np.ndarray  # s_i (K 26)
-    dF: np.ndarray  # F_i^d - F_i
+    dF: np.ndarray  # F_i^d - F_i, less the undelivered wrench when clipped (what K 24 integrates)
     dF_rate: np.ndarray  # filtered dF_i'
     tau: np.ndarray  # tau_i (K 29)
     adaptation_rate: np.ndarray  # -Gamma_i Y_i^T s_i (K 28)
@@ -174,10 +177,13 @@ class AdaptiveLaw(NamedTuple):
 
     s: np.ndarray  # s_i = r'_i - r'_ir (K 26)
     tau: np.ndarray  # tau_i = J^T u_i (K 26, K 29)
-    adaptation_rate: np.ndarray  # -Gamma_i Y_i^T s_i (K 28)
+    adaptation_rate: np.ndarray  # -Gamma_i Y_i^T s_i (K 28), of s~_i when clipped
+    # J^-T (tau - sat(tau)): the task-space wrench the actuators do not
+    # deliver (None without limits or when nothing is clipped).
+    undelivered: object = None
 
 
-def adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma):
+def adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma, torque_limit=None):
     """K 25-29 in joint space, for one arm at one instant.
 
     With q'_r = J^-1 r'_ir, q''_r = J^-1 (r''_ir - J' q'_r) and
@@ -191,6 +197,10 @@ def adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma
         reference: ArmReference (r'_ir, r''_ir).
         F_d: F_i^d.  sigma: sigma_i^.
         K: diagonal of K_i.  Gamma: the scalar of Gamma_i.
+        torque_limit: the joints' limits (inf: none), or None. When tau
+            is clipped, the adaptation rate is that of the error the
+            delivered torque answers, s~ = s + K^-1 J^-T (tau - sat(tau))
+            (the module docstring).
     """
     J, J_dot = kinematics.jacobian_and_derivative(q, v)
     # One inverse serves the three solves; J is square and invertible (K A1).
@@ -200,6 +210,13 @@ def adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma
     qdd_r = J_inv @ (reference.rdd_r - J_dot @ qd_r)
     Y_q = regressor.joint_regressor(q, v, qd_r, qdd_r)
     tau = Y_q @ sigma + J.T @ (F_d - K * s)
+    if torque_limit is not None:
+        excess = tau - np.clip(tau, -torque_limit, torque_limit)
+        if excess.any():
+            undelivered = J_inv.T @ excess
+            s_delivered = s + undelivered / K
+            return AdaptiveLaw(s=s, tau=tau, adaptation_rate=-Gamma * (Y_q.T @ (J_inv @ s_delivered)),
+                               undelivered=undelivered)
     return AdaptiveLaw(s=s, tau=tau, adaptation_rate=-Gamma * (Y_q.T @ (J_inv @ s)))
 
 
@@ -284,7 +301,9 @@ class AdaptiveArmController(LeafSystem):
         fallback: with a monitor, what the arm does while its sensor is
             faulty: "hold_integral", "sensorless" or "none" (FALLBACKS).
         torque_limit: the arm's joint torque limits (N m; 0 or inf: none),
-            or None. Adds the output ``saturated`` (1 on a tick that clips).
+            or None: K 24 and K 28 integrate the errors of the delivered
+            torque (back-calculation). Adds the output ``saturated`` (1 on
+            a tick that clips).
 
     Raises:
         ValueError: the arm is not non-redundant in the plane (3 joints, K
@@ -334,7 +353,7 @@ class AdaptiveArmController(LeafSystem):
             if limit.shape != (n,) or np.any(limit < 0):
                 raise ValueError(f"torque_limit must be {n} numbers >= 0, not {torque_limit!r}")
             limit = np.where(limit > 0, limit, np.inf)
-            self._limit = tuple(limit.tolist()) if np.any(np.isfinite(limit)) else None
+            self._limit = limit if np.any(np.isfinite(limit)) else None
         self._terms = self.DeclareCacheEntry(
             "arm control terms",
             ValueProducer(allocate=Value[object]().Clone, calc=self._calc_terms),
@@ -407,12 +426,11 @@ class AdaptiveArmController(LeafSystem):
             rho=g.rho, force_term=force_term, force_term_rate=force_term_rate,
         )
         law = adaptive_law(self._kin, self._regressor, q, v, ref, F_d,
-                           state.get_value(self._sigma), K=g.K, Gamma=g.Gamma)
-        saturated = False
-        if self._limit is not None:
-            tau = law.tau.tolist()
-            saturated = any(not abs(tau[j]) <= self._limit[j] for j in range(self._n))
-        value.set_value(ArmControlTerms(s=law.s, dF=dF, dF_rate=dF_rate, tau=law.tau,
+                           state.get_value(self._sigma), K=g.K, Gamma=g.Gamma, torque_limit=self._limit)
+        saturated = law.undelivered is not None
+        # K 24 integrates the force error the delivered torque answers.
+        force_error = dF - law.undelivered if saturated else dF
+        value.set_value(ArmControlTerms(s=law.s, dF=force_error, dF_rate=dF_rate, tau=law.tau,
                                         adaptation_rate=law.adaptation_rate, monitor=monitor,
                                         force_terms=force_terms, saturated=saturated))
 
@@ -427,10 +445,9 @@ class AdaptiveArmController(LeafSystem):
         # Whole groups through DiscreteValues.get_value / set_value: the
         # fewest calls into Drake (benchmarks/README.md).
         state = context.get_discrete_state()
-        # A faulty sensor (with the fallback) or a clipped command pauses
-        # K 28 and K 24 (the module docstring says why).
-        paused = terms.saturated or (terms.monitor is not None and self._fallback != NO_FALLBACK
-                                     and not terms.monitor.healthy)
+        # A faulty sensor (with the fallback) pauses K 28 and K 24 (the
+        # module docstring says why).
+        paused = terms.monitor is not None and self._fallback != NO_FALLBACK and not terms.monitor.healthy
         if terms.monitor is not None:
             discrete_state.set_value(self._monitor_state, terms.monitor.next_state)
         if self._adapt and not paused:

@@ -8,6 +8,8 @@ the closed-loop ones inject each fault into the reference experiment
 ``faults`` report says against the log.
 """
 
+import re
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -16,11 +18,17 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from coopmanip.diagrams.errors import DivergenceError, ScenarioError
 from coopmanip.diagrams.faults import make_fault
-from coopmanip.diagrams.scenario import FaultRecord, load_scenario
+from coopmanip.diagrams.build import MakeCooperativeDiagram
+from coopmanip.diagrams.scenario import FaultRecord, Scenario, load_scenario, named_scenarios
 from coopmanip.diagrams.simulate import run
 from coopmanip.diagrams.trajectory import make_reference
+from coopmanip.systems.adaptive_arm_controller import AdaptiveArmController
 from coopmanip.systems.fault_injector import DELAY, HOLD, OFFSET, RAMP, SCALE, ZERO, Fault, FaultInjector
 from coopmanip.systems.sensor_monitor import FROZEN, JUMP, RANGE, WristSensorMonitor
+
+# The contract tests' arm (Drake's model of arm_a) and inputs; pytest puts
+# tests/ on the path.
+from test_adaptive_arm_controller import GAINS, Arm, fix, random_inputs  # noqa: E402
 
 H = 5e-4
 
@@ -293,3 +301,232 @@ def test_a_spike_is_seen_on_its_tick(healthy_run):
     assert 0.0 <= report["detection_delay_s"] <= TICKS
     assert len(report["spike_times_s"]) == 3
     assert_grasp_and_tracking_recover(scenario, log, report, healthy_run, internal_force_N=0.1)
+
+
+@pytest.mark.slow
+def test_a_drifting_bias_is_not_seen_and_the_force_loop_turns_it_into_squeeze():
+    """The monitor's checks are all local to the reading, and a slow drift
+    passes them: the closed force loop makes the reading follow F_i^d, so
+    the arm pushes the bias into the block."""
+    rate = 1.0  # N/s on arm_a's f_x: 0.3 N by the fault's end
+    scenario, log, summary, report = one_fault(
+        f"{{signal: wrench, kind: drift, arm: arm_a, start: {START}, duration: {LENGTH}, size: [{rate}, 0.0, 0.0]}}")
+    assert report["detected"] is False and report["flagged_by"] == {}
+    # The true f_x of arm_a is F^d_x - b(t); its internal part, with b on one
+    # arm's f_x alone, is b / sqrt(2) of the squeeze at theta ~ 0 (the
+    # grasp's null space along x holds (1, 0, 0, -1, 0, 0) / sqrt(2)):
+    # 0.21 N at the end. The loop follows within a tenth.
+    end = window(log, START + LENGTH - 0.01, START + LENGTH)
+    bias = rate * LENGTH
+    measured = log["measured.arm_a.wrench_measured"][end, 0] - log["arm_a.wrench_measured"][end, 0]
+    np.testing.assert_allclose(measured, bias, rtol=0.05)
+    # The summary's metrics add the internal force of the true wrenches.
+    internal = np.linalg.norm(log["object.wrench_internal"][end], axis=1)
+    assert internal.mean() == pytest.approx(bias / np.sqrt(2), rel=0.1)
+    assert summary["complete"] is True
+
+
+@pytest.mark.parametrize("fault, internal_force_N", [
+    # Half the torque of arm_b's second joint for 0.3 s: 0.66 N of squeeze
+    # while arm_a takes the difference, nothing flagged.
+    (f"{{signal: actuator, kind: weak, arm: arm_b, joint: 2, start: {START}, duration: {LENGTH}, size: [0.5]}}", 1.0),
+    # arm_a's elbow reads 0.01 rad off for one tick.
+    (f"{{signal: encoder, kind: glitch, arm: arm_a, joint: 2, start: {START}, size: [0.01]}}", 0.05),
+], ids=["weak_actuator", "encoder_glitch"])
+def test_a_weak_motor_or_an_encoder_glitch_is_ridden_out(fault, internal_force_N, healthy_run):
+    scenario, log, summary, report = one_fault(fault)
+    # No wrist sensor is at fault, and none is flagged.
+    assert report["flagged_by"] == {}
+    assert_grasp_and_tracking_recover(scenario, log, report, healthy_run, internal_force_N=internal_force_N)
+
+
+# --- saturation without windup, and the guard ------------------------------------------
+
+WEAK_ACTUATORS = "{actuators: {torque_limit: {all: [0.3, 0.3, 0.3]}}, visualization: {record: false}}"
+
+
+@pytest.mark.parametrize("guard, signal, reason", [
+    # The default: holding the block needs 0.39 N m of arm_b's second joint;
+    # at 0.3 N m it sags off its path (15 mm at 0.28 s), the commands
+    # bounded by then (2.9 N m: K_i s_i on the sag, no windup).
+    ("{}", r"object\.position",
+     r"object [0-9.]+ mm from its desired position exceeds guard.max_position_error = 15 mm"),
+    # Without the tracking check the commands pass ten times the limit.
+    ("{guard: {max_position_error: 0}}", r"arm_[ab]\.actuation",
+     r"commanded torque [0-9.]+ N m on joint \d is beyond guard.max_torque_over_limit = 10 times its limit 0.3 N m"),
+])
+def test_actuators_too_weak_end_in_a_clear_stop_with_bounded_estimates(guard, signal, reason):
+    scenario = load_scenario(name="kawasaki_experiment", text=[WEAK_ACTUATORS, guard])
+    with pytest.raises(DivergenceError) as caught:
+        run(scenario)
+    e = caught.value
+    assert re.fullmatch(signal, e.signal), e.signal
+    assert re.search(reason, str(e)), str(e)
+    assert "\n" not in str(e)
+    assert 0.2 < e.time < 0.4
+    assert e.summary["complete"] is False and e.summary["stop_signal"] == e.signal
+    log = e.log
+    # The arms clip on most ticks, and integrate only what the delivered
+    # torque answers: the estimates stay at their start-up size (5e-4
+    # against the paper's law's 1e21), the force integrals within 2 m/s /
+    # (m/s/(N s)) (1.6 measured, the sag's force error; 0.11 on the
+    # unclipped run), the commands within 12 times the limit.
+    for arm in scenario.arm_names():
+        assert log[f"{arm}.controller.saturated"].mean() > 0.8
+        assert np.abs(log[f"{arm}.controller.parameter_estimate"]).max() < 1e-3
+        assert np.abs(log[f"{arm}.controller.force_integral"]).max() < 2.0
+        assert np.abs(log[f"{arm}.actuation"]).max() < 12 * 0.3
+
+
+def test_on_a_clipped_tick_the_arm_integrates_the_error_of_the_delivered_torque():
+    """Back-calculation on one controller: clipped, K 28 adapts on
+    s~ = s + K^-1 J^-T (tau - sat(tau)) and K 24 integrates dF - J^-T (tau -
+    sat(tau)), the errors of the torque the arm receives; unclipped, the
+    paper's laws."""
+    arm = Arm(Scenario().arms[0])
+    inputs = random_inputs(arm, np.random.default_rng(0))
+    limit = np.array([0.02, 0.05, 1e3])
+    steps, taus = {}, {}
+    for clipped in (False, True):
+        controller = AdaptiveArmController(
+            kinematics=arm.kinematics, regressor=arm.regressor, grasp_point=arm.grasp, gains=GAINS, period=H,
+            initial_estimate=np.zeros(arm.regressor.num_parameters), torque_limit=limit if clipped else None)
+        context = controller.CreateDefaultContext()
+        fix(controller, context, inputs)
+        after = controller.EvalUniquePeriodicDiscreteUpdate(context)
+        steps[clipped] = [(after.get_vector(i).CopyToVector() - context.get_discrete_state(i).CopyToVector()) / H
+                          for i in range(2)]
+        taus[clipped] = controller.GetOutputPort("actuation").Eval(context)
+        if clipped:
+            assert controller.GetOutputPort("saturated").Eval(context)[0] == 1.0
+    # The command itself is the law's (the actuator clips it, not the law).
+    np.testing.assert_array_equal(taus[True], taus[False])
+    tau = taus[False]
+    assert abs(tau[0]) > limit[0] and abs(tau[1]) > limit[1]
+    x = inputs["x"]
+    q, v = x[:3], x[3:]
+    J = arm.kinematics.jacobian(q)
+    w = np.linalg.solve(J.T, tau - np.clip(tau, -limit, limit))
+    # K 24: the force error less the undelivered wrench.
+    np.testing.assert_allclose(steps[True][1], steps[False][1] - w, rtol=1e-9, atol=1e-12)
+    # K 28 is linear in the error: adapting on s + K^-1 w adds the rate of
+    # the error K^-1 w, -Gamma Y_q^T J^-1 K^-1 w, with Y_q read off the
+    # command (tau is affine in sigma^: column j is tau(e_j) - tau(0)).
+    base = controller.GetOutputPort("actuation").Eval(context)
+    columns = []
+    for j in range(arm.regressor.num_parameters):
+        # A fresh get_mutable_ each time: that is what invalidates the cache.
+        context.get_mutable_discrete_state(0).SetFromVector(
+            np.eye(arm.regressor.num_parameters)[j] + np.asarray(inputs["sigma"]))
+        columns.append(controller.GetOutputPort("actuation").Eval(context) - base)
+    Y_q = np.column_stack(columns)
+    expected = -GAINS.Gamma * Y_q.T @ np.linalg.solve(J, w / GAINS.K)
+    np.testing.assert_allclose(steps[True][0] - steps[False][0], expected, rtol=1e-6,
+                               atol=1e-9 * np.abs(expected).max())
+    assert np.abs(expected).max() > 1e-6
+
+
+@pytest.mark.parametrize("text, signal, reason", [
+    ("{guard: {max_position_error: 1.0e-5}}", "object.position",
+     r"object [0-9.]+ mm from its desired position exceeds guard.max_position_error = 0.01 mm"),
+    ("{guard: {max_angle_error: 1.0e-6}}", "object.angle",
+     r"object [0-9.e-]+ rad from its desired angle exceeds guard.max_angle_error = 1e-06 rad"),
+    ("{guard: {max_mass_estimate_ratio: 0.001}}", "object.mass_estimate",
+     r"mass estimate [0-9.]+ g exceeds guard.max_mass_estimate_ratio = 0.001 times the object's 50 g"),
+    ("{guard: {max_torque: 0.05}}", r"arm_[ab].actuation",
+     r"commanded torque [0-9.]+ N m on joint \d exceeds guard.max_torque = 0.05 N m"),
+])
+def test_each_guard_limit_stops_the_run_with_its_reason(text, signal, reason):
+    scenario = load_scenario(text=[text, "{duration: 0.2, visualization: {record: false}}"])
+    with pytest.raises(DivergenceError) as caught:
+        run(scenario)
+    assert re.fullmatch(signal, caught.value.signal), caught.value.signal
+    assert re.search(reason, str(caught.value)), str(caught.value)
+    # Stopped at a check (every guard.check_period), the log kept to there.
+    assert caught.value.log["time"][-1] == pytest.approx(caught.value.time, abs=1e-3)
+
+
+def test_the_tracking_check_waits_for_its_start():
+    scenario = load_scenario(text="{duration: 0.1, guard: {max_position_error: 1.0e-5, tracking_check_start: 0.2}, "
+                                  "visualization: {record: false}}")
+    _, summary, _ = run(scenario)
+    assert summary["complete"] is True
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", named_scenarios())
+def test_the_default_guard_stops_no_shipped_scenario(name):
+    """One second of every shipped scenario (the grasp's first load and a
+    third of a revolution) with the default limits."""
+    scenario = load_scenario(name=name, text="{duration: 1.0, visualization: {record: false}}")
+    _, summary, _ = run(scenario)
+    assert summary["complete"] is True
+
+
+@pytest.mark.parametrize("name", ["fault_wrist_sensor", "fault_hardware"])
+def test_the_faults_keep_the_arms_decentralized(name):
+    """The fault injectors sit in the hardware layer: each arm controller
+    still reaches only its own arm's signals and the object's."""
+    from test_decentralization import foreign_reads, station_reads
+
+    scenario = load_scenario(name=name)
+    built = MakeCooperativeDiagram(scenario)
+    assert foreign_reads(built.diagram, scenario.arm_names()) == []
+    reads = station_reads(built.diagram, built.controllers["arm_a.controller"])
+    assert "arm_a.wrench_measured.fault.y" in next(iter(reads["wrench_measured"].values())) or \
+        name != "fault_wrist_sensor"
+
+
+# --- the 25 g bursts (issue 13 item 5) -----------------------------------------------------
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("force_gain, largest_N", [
+    # The paper's Omega: a 50 Hz squeeze oscillation grows from 1.8 s
+    # (doubling every 50 ms) to 10 N at 2.34 s and dies out by 2.7 s.
+    ([1e-3, 1e-3, 0.1], None),
+    # Half of Omega_x, Omega_z: none (0.012 N measured, the 50 g run's level).
+    ([5e-4, 5e-4, 0.1], 0.05),
+])
+def test_the_light_block_bursts_come_from_the_force_loop_gain(force_gain, largest_N):
+    scenario = load_scenario(text=[
+        "{object: {mass: 0.025}, duration: 2.7, visualization: {record: false}, "
+        "faults: {detection: {enabled: false}}}",
+        f"{{controller: {{kawasaki: {{force_gain: {force_gain}}}}}}}"])
+    log, _, _ = run(scenario)
+    t = log["time"]
+    internal = np.linalg.norm(log["object.wrench_internal"], axis=1)
+    late = t > 1.5
+    if largest_N is not None:
+        assert internal[late].max() < largest_N
+        return
+    peak = np.argmax(np.where(late, internal, 0.0))
+    assert internal[peak] > 5.0 and 2.1 < t[peak] < 2.5
+    # A squeeze: the arms' f_x opposite, at 50 Hz.
+    burst = (t > 2.1) & (t < 2.4)
+    f_a, f_b = log["arm_a.wrench_measured"][burst, 0], log["arm_b.wrench_measured"][burst, 0]
+    assert np.corrcoef(f_a, f_b)[0, 1] < -0.99
+    spectrum = np.abs(np.fft.rfft(f_a - f_a.mean()))
+    frequency = np.fft.rfftfreq(len(f_a), t[1] - t[0])[np.argmax(spectrum)]
+    assert 40.0 < frequency < 60.0
+
+
+@pytest.mark.slow
+def test_dropping_the_force_integral_at_the_switch_kicks_the_arm():
+    """Why the default fallback holds Psi_i eta_i: with the literal
+    sensorless reference (both force terms dropped) r'_ir steps by
+    Psi_i eta_i (eta_z ~ -0.11 m/s carries the arm's weight while sigma_i^ is
+    still near zero) and u_i by K_i times that; holding it, nothing steps."""
+    fault = f"{{signal: wrench, kind: dropout, arm: arm_a, start: {START}, duration: {LENGTH}}}"
+    peaks = {}
+    for fallback in ("hold_integral", "sensorless"):
+        _, log, _, report = one_fault(fault, fallback=fallback)
+        switch = window(log, START + report["detection_delay_s"], START + report["detection_delay_s"] + 0.02)
+        peaks[fallback] = np.abs(log["arm_a.actuation"][switch]).max()
+        eta = log["arm_a.controller.force_integral"][switch][0]
+        if fallback == "sensorless":
+            assert eta[1] < -0.05
+    # Holding: the command stays at its size on the circle (under 0.4 N m).
+    assert peaks["hold_integral"] < 0.4
+    # Dropping: several N m at once, ten times the arms' whole range.
+    assert peaks["sensorless"] > 10 * peaks["hold_integral"]
