@@ -2,9 +2,9 @@
 ``faults`` entry.
 
 Per fault (``faults.inject``): its window, which arms' wrist monitors
-(systems/sensor_monitor.py) flagged their sensor while it acted, after how
-long (from a spike fault's first spike), with which checks, and for how
-long they ran on the sensorless fallback (a wrench fault is ``detected`` when its own arm flags it, any
+(systems/sensor_monitor.py) saw a check fail while it acted, after how long
+(from a spike fault's first spike), which checks, and for how long (and
+until when) they ran on the fallback (a wrench fault is ``detected`` when its own arm flags it, any
 other fault when any arm does), and what the object
 and the grasp did from the fault's start to ``AFTER_S`` past its end: the
 largest object position and angle error against the desired path, the
@@ -21,7 +21,7 @@ from coopmanip.diagrams.analysis import external_and_internal_forces, grasp_viol
 from coopmanip.diagrams.faults import make_fault, port_of
 from coopmanip.diagrams.sensors import MEASURED_PREFIX
 from coopmanip.diagrams.trajectory import make_reference
-from coopmanip.systems.sensor_monitor import check_names
+from coopmanip.systems.sensor_monitor import CHECK_NAMES
 
 # Seconds after a fault's end still counted as its effect (a hold-off, the
 # loops settling), and before its start as the comparison.
@@ -44,6 +44,17 @@ def _max(values, mask):
     return float(np.max(values[mask])) if np.any(mask) else None
 
 
+def _new_failures(count, watch):
+    """(first sample, check names) of the checks whose failure count grows
+    inside ``watch``, or None."""
+    grew = np.diff(count, axis=0, prepend=count[:1]) > 0
+    grew &= watch[:, None]
+    rows = np.flatnonzero(grew.any(axis=1))
+    if not len(rows):
+        return None
+    return int(rows[0]), [CHECK_NAMES[bit] for bit, hit in zip(CHECK_NAMES, grew.any(axis=0)) if hit]
+
+
 def fault_report(log, scenario, built=None):
     """{"faults": [...], "false_alarms": {arm: ...}, "detection": {...}}
     for ``log`` (the run's signals, ``time`` first)."""
@@ -61,7 +72,9 @@ def fault_report(log, scenario, built=None):
         violation = np.max([d for d, _ in grasp_violation(log, scenario, kinematics).values()], axis=0)
     hold_off = scenario.faults.detection.hold_off
     healthy = {arm: log.get(f"{arm}.controller.sensor_healthy") for arm in scenario.arm_names()}
-    checks = {arm: log.get(f"{arm}.controller.sensor_checks") for arm in scenario.arm_names()}
+    # Ticks each check has failed, cumulative: a one-tick spike shows in a
+    # log sampled slower than the ticks.
+    counts = {arm: log.get(f"{arm}.controller.sensor_check_counts") for arm in scenario.arm_names()}
     explained = {arm: np.zeros(len(t), dtype=bool) for arm in scenario.arm_names()}
     faults = []
     for i, f in enumerate(scenario.faults.inject):
@@ -93,16 +106,16 @@ def fault_report(log, scenario, built=None):
             if flag is None:
                 continue
             explained[arm] |= watch
-            faulty = (flag[:, 0] < 0.5) & watch
-            if not faulty.any():
+            new_checks = _new_failures(counts[arm], watch)
+            if new_checks is None:
                 continue
-            first, last = np.flatnonzero(faulty)[[0, -1]]
-            flagged[arm] = {
-                "delay_s": float(t[first] - onset),
-                "checks": check_names(int(np.bitwise_or.reduce(checks[arm][faulty, 0].astype(int)))),
-                "fallback_s": float(faulty.sum() * (t[1] - t[0] if len(t) > 1 else h)),
-                "healthy_again_s": float(t[min(last + 1, len(t) - 1)]),
-            }
+            first, names = new_checks
+            fallback = (flag[:, 0] < 0.5) & watch
+            flagged[arm] = {"delay_s": float(t[first] - onset), "checks": names,
+                            "fallback_s": float(fallback.sum() * (t[1] - t[0] if len(t) > 1 else h))}
+            if fallback.any():
+                last = np.flatnonzero(fallback)[-1]
+                flagged[arm]["healthy_again_s"] = float(t[min(last + 1, len(t) - 1)])
         entry["flagged_by"] = flagged
         if f.signal == "wrench":
             # The faulty sensor's own arm must see it.
@@ -113,13 +126,14 @@ def fault_report(log, scenario, built=None):
             entry["detected"] = bool(flagged)
         faults.append(entry)
     false_alarms = {}
-    for arm, flag in healthy.items():
-        if flag is None:
+    for arm, count in counts.items():
+        if count is None:
             continue
-        stray = (flag[:, 0] < 0.5) & ~explained[arm]
+        stray = np.diff(count, axis=0, prepend=count[:1]).sum(axis=1) > 0
+        stray &= ~explained[arm]
+        failed = np.diff(count, axis=0, prepend=count[:1])[stray].sum(axis=0) > 0
         false_alarms[arm] = {"count": len(_intervals(t, stray)), "intervals_s": _intervals(t, stray)[:10],
-                             "checks": check_names(int(np.bitwise_or.reduce(checks[arm][stray, 0].astype(int))))
-                             if stray.any() else []}
+                             "checks": [CHECK_NAMES[bit] for bit, hit in zip(CHECK_NAMES, failed) if hit]}
     d = scenario.faults.detection
     return {"faults": faults, "false_alarms": false_alarms,
             "detection": {"enabled": d.enabled, "fallback": d.fallback,

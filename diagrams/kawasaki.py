@@ -101,7 +101,8 @@ def wrist_monitor(scenario, size):
     try:
         return WristSensorMonitor.from_times(
             size=size, max_wrench=d.max_wrench, max_jump=d.max_jump, frozen_time=d.frozen_time,
-            frozen_tolerance=d.frozen_tolerance, hold_off=d.hold_off, period=scenario.controller.control_period)
+            frozen_tolerance=d.frozen_tolerance, hold_off=d.hold_off, period=scenario.controller.control_period,
+            fallback_checks=d.fallback_checks)
     except ValueError as e:
         raise ScenarioError("faults.detection", [d.max_wrench, d.max_jump], str(e)) from None
 

@@ -36,27 +36,45 @@ DEFAULT_SCENARIO = "kawasaki_experiment"
 
 @dc.dataclass
 class GraspConfig:
-    # Grasp point C_i in the object frame, (x, z) in metres: p_oci^O of docs/conventions.md.
+    # Grasp point C_i in the object frame, p_oci^O of docs/conventions.md, in
+    # metres: planar (x, z); spatial (x, y, z).
     position: list[float] = dc.field(default_factory=lambda: [-0.022, 0.0])
-    # Angle (rad) of the wrist sensor frame relative to the object frame: 0 for
-    # a hand whose last link points along +x of the object, pi for one pointing
-    # along -x.
+    # Planar: angle (rad) of the wrist sensor frame relative to the object
+    # frame: 0 for a hand whose last link points along +x of the object, pi
+    # for one pointing along -x. Spatial: must be 0 (see `orientation`).
     angle: float = 0.0
+    # Spatial: orientation of the grasp frame (the wrist sensor frame, tool z
+    # axis into the object) in the object frame, roll-pitch-yaw (rad; Drake's
+    # RollPitchYaw, R = R_z(yaw) R_y(pitch) R_x(roll)). Planar: empty.
+    orientation: list[float] = dc.field(default_factory=list)
 
 
 @dc.dataclass
 class ArmConfig:
     # Name of the arm; prefixes every port of the arm ("{name}.actuation").
     name: str = "arm_a"
-    # The arm's model file, a package:// URL into models/.
+    # The arm's model file, a package:// URL: planar, a file under models/
+    # (package://coop/...); spatial, the UR5 of the installed
+    # example-robot-data, package://example-robot-data/robots/ur_description/
+    # urdf/ur5_robot.urdf (UR5_MODEL_URL of systems/spatial_ik.py;
+    # systems/ur5_model.py makes it loadable: no collisions, a massless
+    # wrist sensor at tool0).
     model: str = "package://coop/arms/arm_a.sdf"
-    # Position (x, z) in metres of the arm's base (joint 1) in the world.
+    # Pose of the arm's base in the world: planar (x, z) of joint 1 in
+    # metres; spatial (x, y, z, roll, pitch, yaw) of the base link, metres
+    # and radians (roll-pitch-yaw as in GraspConfig.orientation).
     base: list[float] = dc.field(default_factory=lambda: [-0.12, 0.0])
     # Where the arm holds the object.
     grasp: GraspConfig = dc.field(default_factory=GraspConfig)
     # Elbow branch of the initial inverse kinematics: "up" puts the elbow
-    # above the base-to-wrist line, "down" below it.
+    # above the base-to-wrist line, "down" below it. Spatial: "up" (the
+    # default guess below); another branch needs `ik_guess`.
     elbow: str = "up"
+    # Spatial: joint positions (rad) the inverse kinematics of the start
+    # starts from; empty: the elbow-up guess (0, -1, 1.5, -0.5, pi/2, 0),
+    # UR5_ELBOW_UP_GUESS of systems/spatial_ik.py. Planar: empty
+    # (the planar arms have a closed form).
+    ik_guess: list[float] = dc.field(default_factory=list)
 
 
 def _default_arms():
@@ -73,16 +91,20 @@ def _default_arms():
 
 @dc.dataclass
 class ObjectConfig:
-    # Model file of the grasped object.
+    # Model file of the grasped object; spatial: its visual box is resized
+    # to `size`.
     model: str = "package://coop/objects/block.sdf"
     # Mass (kg) of the object; overrides the model file.
     mass: float = 0.05
-    # Rotational inertia (kg m^2) about the in-plane axis through the centre
-    # of mass; zero or less means that of a solid box of `size` and `mass`.
+    # Planar: rotational inertia (kg m^2) about the in-plane axis through
+    # the centre of mass; zero or less means that of a solid box of `size`
+    # and `mass`. Spatial: must be 0, the inertia is the solid box's.
     inertia: float = 0.0
-    # Box size (x, z, depth along y) in metres, used for the default inertia.
+    # Box size in metres: planar (x, z, depth along y), used for the default
+    # inertia; spatial (x, y, z), the box's inertia and its picture.
     size: list[float] = dc.field(default_factory=lambda: [0.03, 0.03, 0.02])
-    # Initial object pose r_o = (x, z, theta) in metres and radians, at rest.
+    # Initial object pose, at rest: planar r_o = (x, z, theta); spatial
+    # (x, y, z, roll, pitch, yaw) of the centre of mass, metres and radians.
     initial_pose: list[float] = dc.field(default_factory=lambda: [0.0, 0.12, 0.0])
 
     def rotational_inertia(self):
@@ -90,6 +112,13 @@ class ObjectConfig:
             return self.inertia
         a, c = self.size[0], self.size[1]
         return self.mass * (a * a + c * c) / 12.0
+
+    def box_inertia(self):
+        """Spatial: (Ixx, Iyy, Izz) about the centre of mass, in the object
+        frame, of a solid box of `size` (x, y, z) and `mass`."""
+        a, b, c = self.size
+        m = self.mass
+        return m * (b * b + c * c) / 12.0, m * (a * a + c * c) / 12.0, m * (a * a + b * b) / 12.0
 
 
 @dc.dataclass
@@ -414,6 +443,11 @@ class FaultDetectionConfig:
     # every sample).
     frozen_time: float = 0.01
     frozen_tolerance: float = 1e-9
+    # The checks whose failure makes the arm fall back ("range", "jump",
+    # "frozen"); the others are reported only. A jump alone is no reason:
+    # a spike has passed by the time it is seen, and real force transients
+    # jump as much (systems/sensor_monitor.py).
+    fallback_checks: list[str] = dc.field(default_factory=lambda: ["range", "frozen"])
     # The sensor is healthy again once every check has passed for this long (s).
     hold_off: float = 0.1
 
@@ -441,6 +475,11 @@ class VisualizationConfig:
 class Scenario:
     # Name of the scenario, for the summary.
     name: str = DEFAULT_SCENARIO
+    # The task space (systems/task_space.py): "planar" (arms and object in
+    # the x-z plane, r = (x, z, theta)) or "spatial" (6-DOF arms, the object
+    # on a free joint, r = (p, roll-pitch-yaw); docs/conventions.md). It
+    # sets the length of every pose, grasp and wrench field.
+    task_space: str = "planar"
     # Simulated time (s).
     duration: float = 15.0
     # The plant: discrete SAP MultibodyPlant (weld constraints need SAP).

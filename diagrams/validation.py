@@ -17,8 +17,25 @@ from coopmanip.diagrams.errors import ScenarioError
 from coopmanip.systems.adaptive_arm_controller import FALLBACKS
 from coopmanip.systems.choi_controller import DECOUPLINGS
 from coopmanip.systems.robust_adaptation import TYPES as ROBUST_ADAPTATION_TYPES
+from coopmanip.systems.sensor_monitor import CHECK_NAMES
 
 TRAJECTORY_TYPES = ("circle", "hold")
+# The values of ``task_space`` (systems/task_space.py's PLANAR and SPATIAL).
+TASK_SPACES = ("planar", "spatial")
+# Per task space: m (pose, twist and wrench entries), n (joints of its arms:
+# the planar models and the UR5; the station checks the models), and the
+# lengths of the arm and object fields.
+_SIZES = {
+    "planar": {"m": 3, "n": 3, "base": 2, "grasp": 2, "orientation": 0, "pose": 3},
+    "spatial": {"m": 6, "n": 6, "base": 6, "grasp": 3, "orientation": 3, "pose": 6},
+}
+# Controllers that run the spatial station so far.
+SPATIAL_CONTROLLERS = ("hold", "none")
+
+
+def sizes(scenario):
+    """The field lengths of the scenario's task space (``_SIZES``)."""
+    return _SIZES[scenario.task_space]
 # The key of a per-arm map that applies to every arm not named in it.
 EVERY_ARM = "all"
 
@@ -40,9 +57,9 @@ def _finite_nonnegative(field, value):
              "must be a finite number >= 0")
 
 
-def _vector(field, value, size, *, positive=False, nonnegative=False):
+def _vector(field, value, size, *, positive=False, nonnegative=False, why=""):
     _require(isinstance(value, (list, tuple, np.ndarray)), field, value, "must be a list")
-    _require(len(value) == size, field, value, f"must have {size} entries")
+    _require(len(value) == size, field, value, f"must have {size} entries" + (f" {why}" if why else ""))
     _require(all(math.isfinite(v) for v in value), field, value, "entries must be finite")
     if positive:
         _require(all(v > 0 for v in value), field, value, "entries must be > 0")
@@ -50,17 +67,19 @@ def _vector(field, value, size, *, positive=False, nonnegative=False):
         _require(all(v >= 0 for v in value), field, value, "entries must be >= 0")
 
 
-def _per_arm_map(field, mapping, names, size, *, nonnegative=False):
+def _per_arm_map(field, mapping, names, size, *, nonnegative=False, why=""):
     """A map keyed by arm name (or EVERY_ARM) of ``size``-vectors."""
     for key, value in mapping.items():
         _require(key == EVERY_ARM or key in names, f"{field}.{key}", value,
                  f"is not an arm (arms: {', '.join(names)}; '{EVERY_ARM}' for every arm not named)")
-        _vector(f"{field}.{key}", value, size, nonnegative=nonnegative)
+        _vector(f"{field}.{key}", value, size, nonnegative=nonnegative, why=why)
 
 
 def _validate_arms(s):
     _require(len(s.arms) >= 2, "arms", [a.name for a in s.arms], "cooperative manipulation needs k >= 2 arms")
     names = s.arm_names()
+    size = sizes(s)
+    spatial = s.task_space == "spatial"
     for i, arm in enumerate(s.arms):
         prefix = f"arms[{i}]"
         _require(bool(arm.name) and arm.name.isidentifier(), f"{prefix}.name", arm.name,
@@ -70,17 +89,34 @@ def _validate_arms(s):
         _require(arm.name not in names[:i], f"{prefix}.name", arm.name, "arm names must be unique")
         _require(arm.model.startswith("package://"), f"{prefix}.model", arm.model,
                  "must be a package:// URL")
-        _vector(f"{prefix}.base", arm.base, 2)
-        _vector(f"{prefix}.grasp.position", arm.grasp.position, 2)
+        what = f"in the {s.task_space} task space"
+        _vector(f"{prefix}.base", arm.base, size["base"], why=what)
+        _vector(f"{prefix}.grasp.position", arm.grasp.position, size["grasp"], why=what)
         _require(math.isfinite(arm.grasp.angle), f"{prefix}.grasp.angle", arm.grasp.angle, "must be finite")
+        _vector(f"{prefix}.grasp.orientation", arm.grasp.orientation, size["orientation"], why=what)
         _require(arm.elbow in ("up", "down"), f"{prefix}.elbow", arm.elbow, "must be 'up' or 'down'")
+        if spatial:
+            _require(arm.grasp.angle == 0, f"{prefix}.grasp.angle", arm.grasp.angle,
+                     "must be 0 in the spatial task space (the grasp's orientation is grasp.orientation)")
+            if arm.ik_guess:
+                _vector(f"{prefix}.ik_guess", arm.ik_guess, size["n"], why="(one angle per joint)")
+            else:
+                _require(arm.elbow == "up", f"{prefix}.elbow", arm.elbow,
+                         "the spatial default guess is elbow up; give arms[i].ik_guess for another branch")
+        else:
+            _vector(f"{prefix}.ik_guess", arm.ik_guess, 0, why="in the planar task space (closed-form IK)")
 
 
-def _validate_object(o):
+def _validate_object(o, task_space):
     _finite_positive("object.mass", o.mass)
     _require(math.isfinite(o.inertia) and o.inertia >= 0, "object.inertia", o.inertia,
              "must be >= 0 (0: a solid box of object.size)")
     _vector("object.size", o.size, 3, positive=True)
+    _vector("object.initial_pose", o.initial_pose, _SIZES[task_space]["pose"], why=f"in the {task_space} task space")
+    if task_space == "spatial":
+        _require(o.inertia == 0, "object.inertia", o.inertia,
+                 "must be 0 in the spatial task space (the inertia is the solid box of object.size)")
+        return
     # A rigid body's principal moments obey the triangle inequality: the
     # in-plane one is at most the sum of the box's other two.
     a, c, depth = o.size
@@ -88,7 +124,6 @@ def _validate_object(o):
     _require(o.inertia <= bound, "object.inertia", o.inertia,
              f"a {o.mass:g} kg body of object.size {list(o.size)} has at most {bound:.3g} kg m^2 "
              "(triangle inequality of its principal moments)")
-    _vector("object.initial_pose", o.initial_pose, 3)
 
 
 def _validate_trajectory(t):
@@ -152,7 +187,10 @@ def _validate_controller(s, variants, modes):
     _finite_positive("controller.control_period", c.control_period)
     _require(s.plant.time_step * (1 - 1e-9) <= c.control_period <= 0.1, "controller.control_period",
              c.control_period, f"must be in [plant.time_step = {s.plant.time_step:g}, 0.1] s")
-    _per_arm_map("controller.internal_force", c.internal_force, s.arm_names(), 3)
+    _per_arm_map("controller.internal_force", c.internal_force, s.arm_names(), sizes(s)["m"],
+                 why=f"in the {s.task_space} task space")
+    _require(s.task_space == "planar" or c.type in SPATIAL_CONTROLLERS, "controller.type", c.type,
+             f"the spatial station runs {' and '.join(SPATIAL_CONTROLLERS)} so far")
     _finite_nonnegative("controller.hold.arm_damping", c.hold.arm_damping)
     _finite_nonnegative("controller.hold.arm_stiffness", c.hold.arm_stiffness)
     _validate_kawasaki(c.kawasaki, variants)
@@ -161,24 +199,31 @@ def _validate_controller(s, variants, modes):
 
 def _validate_reliability(s):
     names = s.arm_names()
-    n = 3  # joints per arm; the station checks the models
+    m, n = sizes(s)["m"], sizes(s)["n"]  # the station checks the models' joints
+    what = f"in the {s.task_space} task space"
     h = s.controller.control_period
     e = s.sensors
     _require(isinstance(e.random_seed, int) and 0 <= e.random_seed < 2**32, "sensors.random_seed",
              e.random_seed, "must be a whole number in [0, 2^32)")
-    _per_arm_map("sensors.wrench_noise_std", e.wrench_noise_std, names, 3, nonnegative=True)
-    _per_arm_map("sensors.wrench_bias", e.wrench_bias, names, 3)
+    _per_arm_map("sensors.wrench_noise_std", e.wrench_noise_std, names, m, nonnegative=True, why=what)
+    _per_arm_map("sensors.wrench_bias", e.wrench_bias, names, m, why=what)
     _require(math.isfinite(e.encoder_resolution) and 0 <= e.encoder_resolution <= 0.1,
              "sensors.encoder_resolution", e.encoder_resolution, "must be in [0, 0.1] rad (0: ideal)")
     if e.object_pose_noise_std:
+        # The object-state layer (diagrams/sensors.py) is planar so far.
+        _require(s.task_space == "planar", "sensors.object_pose_noise_std", e.object_pose_noise_std,
+                 "must be empty in the spatial task space (no object-pose noise there yet)")
         _vector("sensors.object_pose_noise_std", e.object_pose_noise_std, 3, nonnegative=True)
     d = e.object_pose_delay
     _require(math.isfinite(d) and 0 <= d <= 1.0, "sensors.object_pose_delay", d, "must be in [0, 1] s")
+    _require(d == 0 or s.task_space == "planar", "sensors.object_pose_delay", d,
+             "must be 0 in the spatial task space (no object-state delay there yet)")
     _require(abs(d / h - round(d / h)) < 1e-6, "sensors.object_pose_delay", d,
              f"must be a whole number of control periods ({h:g} s)")
-    _per_arm_map("actuators.torque_limit", s.actuators.torque_limit, names, n, nonnegative=True)
+    _per_arm_map("actuators.torque_limit", s.actuators.torque_limit, names, n, nonnegative=True,
+                 why="(one per joint)")
     f = s.plant_friction
-    _per_arm_map("plant_friction.coulomb", f.coulomb, names, n, nonnegative=True)
+    _per_arm_map("plant_friction.coulomb", f.coulomb, names, n, nonnegative=True, why="(one per joint)")
     _finite_positive("plant_friction.velocity_scale", f.velocity_scale)
     g = s.guard
     _finite_positive("guard.max_grasp_violation", g.max_grasp_violation)
@@ -232,6 +277,8 @@ def _validate_faults(s, fault_kinds):
         _require(isinstance(value, list) and len(value) >= 1 and all(
             isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in value),
             f"faults.detection.{name}", value, "must be a list of finite numbers > 0 (one, or one per wrench entry)")
+    _require(all(c in CHECK_NAMES.values() for c in d.fallback_checks), "faults.detection.fallback_checks",
+             d.fallback_checks, f"entries must be among {list(CHECK_NAMES.values())}")
     _finite_positive("faults.detection.frozen_time", d.frozen_time)
     _finite_nonnegative("faults.detection.frozen_tolerance", d.frozen_tolerance)
     _finite_nonnegative("faults.detection.hold_off", d.hold_off)
@@ -258,8 +305,9 @@ def validate(scenario, *, variants, modes, fault_kinds=None):
         "plant.discrete_contact_approximation", s.plant.discrete_contact_approximation,
         "the weld constraints of the grasp need 'sap'",
     )
+    _require(s.task_space in TASK_SPACES, "task_space", s.task_space, f"must be one of {TASK_SPACES}")
     _validate_arms(s)
-    _validate_object(s.object)
+    _validate_object(s.object, s.task_space)
     _validate_trajectory(s.trajectory)
     _validate_controller(s, variants, modes)
     _validate_reliability(s)

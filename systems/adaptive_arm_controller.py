@@ -296,8 +296,9 @@ class AdaptiveArmController(LeafSystem):
             or None for the paper's law.
         monitor: a systems.sensor_monitor.WristSensorMonitor of this arm's
             wrist sensor, or None. Adds the state group ``monitor`` and the
-            output ``sensor_healthy`` (1 healthy, 0 faulty) and
-            ``sensor_checks`` (the bits of the failed checks).
+            outputs ``sensor_healthy`` (1 healthy, 0 faulty: the fallback),
+            ``sensor_checks`` (the bits of the checks failed at the last
+            tick) and ``sensor_check_counts`` (ticks each has failed).
         fallback: with a monitor, what the arm does while its sensor is
             faulty: "hold_integral", "sensorless" or "none" (FALLBACKS).
         torque_limit: the arm's joint torque limits (N m; 0 or inf: none),
@@ -378,6 +379,11 @@ class AdaptiveArmController(LeafSystem):
                                          prerequisites_of_calc={self.xd_ticket()})
             self.DeclareVectorOutputPort("sensor_checks", BasicVector(1), verdict(1),
                                          prerequisites_of_calc={self.xd_ticket()})
+            self.DeclareVectorOutputPort(
+                "sensor_check_counts", BasicVector(3),
+                lambda context, output: output.SetFromVector(self._monitor.counts(
+                    context.get_discrete_state().get_value(self._monitor_state))),
+                prerequisites_of_calc={self.xd_ticket()})
         if self._limit is not None:
             self.DeclareVectorOutputPort(
                 "saturated", BasicVector(1),

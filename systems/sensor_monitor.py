@@ -12,8 +12,15 @@ arm's signal, no model) and calls the sensor faulty when
   ``frozen_ticks`` ticks (a stuck sensor, a dead one reading zero: a live
   strain-gauge signal moves every sample, by its noise if by nothing else).
 
-It is healthy again once every check has passed for ``hold_off_ticks``
-ticks in a row. A slow bias drift passes all three (it is smooth, moving,
+Every failed check is reported; only those in ``fallback_checks`` make the
+sensor unhealthy (the arm's fallback), by default range and frozen. A jump
+alone does not: a single-sample spike has gone through the loop by the time
+it is seen (one tick of Omega dF, 0.5 mm/s for a 1 N spike), and a real
+force transient (a late object pose, a dropped tracker sample) jumps as
+much; falling back on it opens the force loop just when the squeeze needs
+it (a 20 ms pose dropout: 32 N of squeeze with the fallback, 18 N and
+recovered without). It is healthy again once those checks have passed for
+``hold_off_ticks`` ticks in a row. A slow bias drift passes all three (it is smooth, moving,
 and, inside the closed force loop, F_k tracks F_i^d whatever the bias):
 seeing it needs a second measurement of the same force.
 
@@ -44,6 +51,15 @@ class MonitorResult(NamedTuple):
     next_state: np.ndarray
 
 
+def bits_of(names):
+    """The bits of check names ("range", "jump", "frozen")."""
+    by_name = {name: bit for bit, name in CHECK_NAMES.items()}
+    unknown = [n for n in names if n not in by_name]
+    if unknown:
+        raise ValueError(f"no such checks {unknown}; have {list(by_name)}")
+    return sum(by_name[n] for n in set(names))
+
+
 @dc.dataclass(frozen=True)
 class WristSensorMonitor:
     """The checks of one wrist sensor of ``size`` entries.
@@ -53,6 +69,7 @@ class WristSensorMonitor:
         frozen_ticks: ticks without change that make a frozen sensor.
         frozen_tolerance: the change below which an entry has not moved.
         hold_off_ticks: ticks of passed checks before healthy again.
+        fallback_checks: bits of the checks that make the sensor unhealthy.
     """
 
     max_wrench: tuple
@@ -60,6 +77,7 @@ class WristSensorMonitor:
     frozen_ticks: int
     frozen_tolerance: float
     hold_off_ticks: int
+    fallback_checks: int = RANGE | FROZEN
 
     def __post_init__(self):
         if len(self.max_wrench) != len(self.max_jump):
@@ -72,7 +90,8 @@ class WristSensorMonitor:
         object.__setattr__(self, "max_jump", tuple(float(v) for v in self.max_jump))
 
     @classmethod
-    def from_times(cls, *, size, max_wrench, max_jump, frozen_time, frozen_tolerance, hold_off, period):
+    def from_times(cls, *, size, max_wrench, max_jump, frozen_time, frozen_tolerance, hold_off, period,
+                   fallback_checks=("range", "frozen")):
         """A monitor from limits in seconds (one number of a limit list
         stands for every entry)."""
         def entries(values):
@@ -85,7 +104,7 @@ class WristSensorMonitor:
 
         return cls(max_wrench=entries(max_wrench), max_jump=entries(max_jump),
                    frozen_ticks=max(1, int(round(frozen_time / period))), frozen_tolerance=float(frozen_tolerance),
-                   hold_off_ticks=int(round(hold_off / period)))
+                   hold_off_ticks=int(round(hold_off / period)), fallback_checks=bits_of(fallback_checks))
 
     @property
     def size(self):
@@ -93,15 +112,22 @@ class WristSensorMonitor:
 
     def initial_state(self):
         """[previous reading (size), frozen count, passed count, has a
-        previous reading, healthy, failed]: healthy, no reading yet. The
-        last two are the verdict of the last tick (what a log shows: the
-        verdict the controller acted on, not a re-evaluation of a reading
-        the state has already taken in)."""
-        return np.concatenate([np.zeros(self.size), [0.0, float(self.hold_off_ticks), 0.0, 1.0, 0.0]])
+        previous reading, healthy, failed, ticks each check has failed
+        (range, jump, frozen)]: healthy, no reading yet. The verdict is the
+        last tick's (what a log shows: the verdict the controller acted on,
+        not a re-evaluation of a reading the state has already taken in);
+        the counts let a log sampled slower than the ticks see a one-tick
+        spike."""
+        return np.concatenate([np.zeros(self.size), [0.0, float(self.hold_off_ticks), 0.0, 1.0, 0.0],
+                               np.zeros(len(CHECK_NAMES))])
 
     def last_verdict(self, state):
         """(healthy, failed) of the tick that produced ``state``."""
         return bool(state[self.size + 3] > 0.5), int(state[self.size + 4])
+
+    def counts(self, state):
+        """Ticks each check (range, jump, frozen) has failed so far."""
+        return np.asarray(state[self.size + 5:], dtype=float)
 
     def evaluate(self, state, reading):
         """The checks of ``reading`` given the monitor's ``state``."""
@@ -123,10 +149,12 @@ class WristSensorMonitor:
         frozen = 0.0 if moved else frozen + 1.0
         if frozen >= self.frozen_ticks:
             failed |= FROZEN
-        passed = 0.0 if failed else min(passed + 1.0, float(self.hold_off_ticks))
-        healthy = not failed and passed >= self.hold_off_ticks
+        unhealthy = failed & self.fallback_checks
+        passed = 0.0 if unhealthy else min(passed + 1.0, float(self.hold_off_ticks))
+        healthy = not unhealthy and passed >= self.hold_off_ticks
+        counts = [state[n + 5 + i] + (1.0 if failed & bit else 0.0) for i, bit in enumerate(CHECK_NAMES)]
         # A reading that is not a number is kept out of the state (the
         # divergence guard stops a run on a NaN state).
         kept = [F[j] if math.isfinite(F[j]) else previous[j] for j in range(n)]
-        next_state = np.array([*kept, frozen, passed, 1.0, float(healthy), float(failed)])
+        next_state = np.array([*kept, frozen, passed, 1.0, float(healthy), float(failed), *counts])
         return MonitorResult(healthy=healthy, failed=failed, next_state=next_state)

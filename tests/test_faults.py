@@ -142,7 +142,7 @@ def test_a_fault_that_cannot_be_injected_is_refused_before_the_run(text, field):
 
 
 def make_monitor(**kw):
-    values = dict(size=3, max_wrench=[5.0, 5.0, 0.5], max_jump=[0.5, 0.5, 0.05], frozen_time=0.01,
+    values = dict(size=3, max_wrench=[20.0, 20.0, 2.0], max_jump=[0.5, 0.5, 0.05], frozen_time=0.01,
                   frozen_tolerance=1e-9, hold_off=0.1, period=H)
     values.update(kw)
     return WristSensorMonitor.from_times(**values)
@@ -164,17 +164,24 @@ def live(k):
 
 
 def test_the_monitor_flags_each_check_at_once_and_releases_after_its_hold_off():
-    monitor = make_monitor()
     readings = [live(k) for k in range(100)]
     readings[50] = [live(50)[0] + 0.8, live(50)[1], 0.0]  # one spike
-    out = feed(monitor, readings + [live(k) for k in range(100, 400)])
-    flagged = [k for k, (healthy, _) in enumerate(out) if not healthy]
-    # The spike's tick (jump), the tick after (jump back), then 200 ticks
-    # (hold_off 0.1 s) of passed checks.
-    assert out[50][1] == JUMP and out[51][1] == JUMP
-    assert flagged == list(range(50, 52 + 200 - 1))
-    assert feed(monitor, [[6.0, 0.0, 0.0]])[0] == (False, RANGE)
-    assert feed(monitor, [[np.nan, 0.0, 0.0]])[0] == (False, RANGE)
+    readings += [live(k) for k in range(100, 400)]
+    # By default a jump is reported, and the sensor stays healthy.
+    out = feed(make_monitor(), readings)
+    assert [k for k, (_, failed) in enumerate(out) if failed] == [50, 51]
+    assert out[50] == (True, JUMP) and out[51] == (True, JUMP)
+    # Made a reason to fall back: unhealthy from the spike's tick, through
+    # the tick after (the jump back), then 200 ticks (hold_off 0.1 s).
+    out = feed(make_monitor(fallback_checks=("range", "jump", "frozen")), readings)
+    assert [k for k, (healthy, _) in enumerate(out) if not healthy] == list(range(50, 52 + 200 - 1))
+    assert feed(make_monitor(), [[25.0, 0.0, 0.0]])[0] == (False, RANGE)
+    assert feed(make_monitor(), [[np.nan, 0.0, 0.0]])[0] == (False, RANGE)
+    # The counts keep every failed tick.
+    state = make_monitor().initial_state()
+    for F in readings[:60]:
+        state = make_monitor().evaluate(state, np.asarray(F)).next_state
+    np.testing.assert_array_equal(make_monitor().counts(state), [0, 2, 0])
 
 
 def test_a_frozen_reading_is_flagged_after_frozen_time():
@@ -260,7 +267,7 @@ def assert_grasp_and_tracking_recover(scenario, log, report, healthy_run, *, int
     # (frozen_time 0.01 s) the check fires.
     ("dropout", 20),
     # A stuck one repeats the tick before: one tick sooner.
-    ("stuck", 19),
+    pytest.param("stuck", 19, marks=pytest.mark.slow),
 ])
 def test_a_wrist_sensor_that_dies_is_seen_by_its_own_arm_alone_and_the_fallback_releases(kind, delay_ticks,
                                                                                           healthy_run):
@@ -296,11 +303,19 @@ def test_a_spike_is_seen_on_its_tick(healthy_run):
         f"{{signal: wrench, kind: spike, arm: arm_a, start: {START}, duration: {LENGTH}, "
         f"size: [1.0, 1.0, 0.0], count: 3}}")
     assert report["detected"] is True and list(report["flagged_by"]) == ["arm_a"]
-    assert report["flagged_by"]["arm_a"]["checks"] == ["jump"]
-    # The first spike's tick (the log shows the verdict a tick on).
+    flagged = report["flagged_by"]["arm_a"]
+    assert flagged["checks"] == ["jump"]
+    # Seen on the first spike's tick (the log shows the verdict a tick on),
+    # and only reported: no fallback for a jump.
     assert 0.0 <= report["detection_delay_s"] <= TICKS
+    assert flagged["fallback_s"] == 0.0 and "healthy_again_s" not in flagged
     assert len(report["spike_times_s"]) == 3
-    assert_grasp_and_tracking_recover(scenario, log, report, healthy_run, internal_force_N=0.1)
+    # Each spike fails the jump check twice (up, and back down).
+    counts = log["arm_a.controller.sensor_check_counts"]
+    assert counts[-1].tolist() == [0.0, 6.0, 0.0]
+    # 1 N spikes: 0.11 N of squeeze (0.03 N with the fallback the jump
+    # check no longer triggers).
+    assert_grasp_and_tracking_recover(scenario, log, report, healthy_run, internal_force_N=0.15)
 
 
 @pytest.mark.slow
@@ -326,6 +341,7 @@ def test_a_drifting_bias_is_not_seen_and_the_force_loop_turns_it_into_squeeze():
     assert summary["complete"] is True
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fault, internal_force_N", [
     # Half the torque of arm_b's second joint for 0.3 s: 0.66 N of squeeze
     # while arm_a takes the difference, nothing flagged.
