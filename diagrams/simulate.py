@@ -167,7 +167,10 @@ def stopped_run(error, *, scenario, built, simulator, guard, wall_time, spool=No
         if found is not None:
             t, signal, reason = found
         else:
-            found = guard.check(root) if guard is not None else None
+            try:
+                found = guard.check(root) if guard is not None else None
+            except Exception:  # the failure that stopped the run recurs when the guard evaluates ports
+                found = None
             first_line = (str(error).strip().splitlines() or [""])[0]
             if not isinstance(error, RuntimeError):
                 first_line = f"{type(error).__name__}: {first_line}"
