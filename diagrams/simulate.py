@@ -169,7 +169,7 @@ def stopped_run(error, *, scenario, built, simulator, guard, wall_time, spool=No
         else:
             try:
                 found = guard.check(root) if guard is not None else None
-            except Exception:  # the failure that stopped the run recurs when the guard evaluates ports
+            except Exception:  # noqa: BLE001 - the failure that stopped the run may recur here
                 found = None
             first_line = (str(error).strip().splitlines() or [""])[0]
             if not isinstance(error, RuntimeError):
