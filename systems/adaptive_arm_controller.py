@@ -16,44 +16,17 @@ z' = (dF_i - z) / tau_f, dF_i' ~ (dF_i - z) / tau_f.
 The controller reads only its own arm's state and wrist wrench, the object
 state, the desired object motion and its own F_i^d: no other arm's signal.
 
-Faults (optional, off unless given):
+Faults (optional, off unless given; the rules and why in
+systems/fault_handling.py):
 
-- Wrist sensor fallback: with a ``monitor`` (systems/sensor_monitor.py) the
-  arm checks its own wrist reading every tick; while the sensor is faulty
-  (and for the monitor's hold-off after) it pauses sigma_i^ and eta_i and
-  takes no term of the reading into K 23: "sensorless" drops
-  Omega_i dF_i + Psi_i eta_i (the force-sensorless reference);
-  "hold_integral" (the default) drops Omega_i dF_i and keeps Psi_i eta_i at
-  its paused value. Why the default keeps it: eta_i is the force correction
-  that balances the arm's model error (sigma_i^ starts at zero, so on the
-  reference run Psi eta_z ~ -0.11 m/s carries the arm's weight); dropping it
-  steps r'_ir by that much and u_i by K_i times it, 55 N at the paper's
-  gains (tests/test_faults.py measures the kick), and the step back when
-  the sensor returns trips the monitor again. Paused, not reset: eta_i
-  resumes from there when the sensor is back. sigma_i^ is paused because the
-  fallback's s_i is a different error (it carries the internal force the
-  force loop removed), which K 28 would learn as a parameter error.
-- Saturation without windup (back-calculation): with ``torque_limit`` (the
-  arm's own actuator limits), when tau_i is clipped the arm receives
-  u_a = u_i - w_i, w_i = J^-T (tau_i - sat(tau_i)) the task-space wrench
-  not delivered. u_a is exactly what K 26 gives for the error
-  s~_i = s_i + K_i^-1 w_i, so K 28 adapts on s~_i, and K 24 integrates
-  dF~_i = dF_i - w_i (in the grasp's stiff directions F_i ~ u_a, so w_i is
-  the part of dF_i the clip caused). Why: s_i and dF_i then carry the error
-  the actuator cannot act on, and K 28 / K 24 would integrate it into
-  sigma_i^ and eta_i, which raise tau_i further (the windup that ran to
-  1e21 N m); s~_i is the error the delivered torque answers, bounded by the
-  limits. Pausing both instead (conditional integration) stops the
-  integrators that were carrying the arm's weight (sigma_i^ starts at zero,
-  eta_i holds it): reliability_saturation (0.4 N m) then sags into a stop.
-  Where the Lyapunov argument breaks: with u_a, V' of K 36 becomes
-  -s^T K s - dF^T Omega dF - s^T w - dSigma^T Y^T K^-1 w (the second from
-  adapting on s~ rather than s): no sign while clipped, under any rule,
-  since the plant does not get the law's torque. It holds again on every
-  unclipped stretch, from the V the clipped one left; if the task needs more
-  than the limit for good (0.39 N m of arm_b's second joint holds the block;
-  0.3 N m cannot), nothing brings V down, and the divergence guard
-  (diagrams/guard.py) ends the run with bounded estimates.
+- with a ``monitor`` of its own wrist sensor, while the sensor is faulty the
+  arm pauses sigma_i^ and eta_i and takes no term of the reading into K 23
+  ("hold_integral": Psi_i eta_i held, Omega_i dF_i dropped; "sensorless":
+  both dropped);
+- with ``torque_limit``, on a clipped tick K 28 adapts on
+  s~_i = s_i + K_i^-1 J^-T (tau_i - sat(tau_i)) and K 24 integrates
+  dF_i - J^-T (tau_i - sat(tau_i)): the errors of the torque delivered
+  (back-calculation), so a clip is not learnt as a parameter error.
 """
 
 import dataclasses as dc
@@ -64,12 +37,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-
-# What an arm does while its wrist sensor is faulty (the module docstring).
-HOLD_INTEGRAL = "hold_integral"
-SENSORLESS = "sensorless"
-NO_FALLBACK = "none"
-FALLBACKS = (HOLD_INTEGRAL, SENSORLESS, NO_FALLBACK)
+from coopmanip.systems.fault_handling import FALLBACKS, HOLD_INTEGRAL, NO_FALLBACK
 
 
 class ArmReference(NamedTuple):
@@ -200,7 +168,7 @@ def adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma
         torque_limit: the joints' limits (inf: none), or None. When tau
             is clipped, the adaptation rate is that of the error the
             delivered torque answers, s~ = s + K^-1 J^-T (tau - sat(tau))
-            (the module docstring).
+            (systems/fault_handling.py).
     """
     J, J_dot = kinematics.jacobian_and_derivative(q, v)
     # One inverse serves the three solves; J is square and invertible (K A1).
@@ -451,8 +419,8 @@ class AdaptiveArmController(LeafSystem):
         # Whole groups through DiscreteValues.get_value / set_value: the
         # fewest calls into Drake (benchmarks/README.md).
         state = context.get_discrete_state()
-        # A faulty sensor (with the fallback) pauses K 28 and K 24 (the
-        # module docstring says why).
+        # A faulty sensor (with the fallback) pauses K 28 and K 24
+        # (systems/fault_handling.py says why).
         paused = terms.monitor is not None and self._fallback != NO_FALLBACK and not terms.monitor.healthy
         if terms.monitor is not None:
             discrete_state.set_value(self._monitor_state, terms.monitor.next_state)
