@@ -8,6 +8,7 @@ import pytest
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from test_closed_chain import random_states, terms_at
 
+from coopmanip.diagrams.build import MakeCooperativeDiagram
 from coopmanip.diagrams.choi import CHOI, MakeChainModel, choi_gains
 from coopmanip.diagrams.choi_schedule import choi_configuration
 from coopmanip.diagrams.errors import ScenarioError
@@ -281,3 +282,25 @@ def test_open_chain_run_reaches_the_grasp_with_the_block_held(scenario):
     q0 = log["arm_a.state_estimated"][0, :3]
     assert np.abs(q0 - log["choi.reference.desired_state"][-1, :3]).max() > 0.2
     assert summary["open_chain_final_joint_error_rad"] < 0.02
+
+
+@pytest.mark.parametrize("mass, inertia", [(0.05, 0.0), (0.12, 1.2e-5)])
+def test_the_run_s_controller_models_the_object_it_carries(mass, inertia):
+    """The controller's own model of the chain (the plant C 1 decouples) holds
+    the simulated object's mass and inertia: its object block of M is
+    diag(m, m, I) and it matches the station plant's mass matrix. A wrong
+    object inertia does not show in a closed-loop run (the law barely depends
+    on it), so only the model itself can be checked."""
+    scenario = load_scenario(name="choi_closed", text=f"{{object: {{mass: {mass}, inertia: {inertia}}}}}")
+    built = MakeCooperativeDiagram(scenario)
+    controller = built.controllers["choi.controller"]
+    root = built.diagram.CreateDefaultContext()
+    terms = controller.chain_terms(controller.GetMyContextFromRoot(root))
+    np.testing.assert_allclose(np.diag(terms.M[6:, 6:]),
+                               [mass, mass, scenario.object.rotational_inertia()], rtol=1e-12)
+    plant = built.model.plant
+    station_M = plant.CalcMassMatrix(plant.GetMyContextFromRoot(root))
+    # The station's velocities in Choi's order x = (q_1, q_2, x_0).
+    layout = built.controllers["choi.reference"].schedule.layout
+    order = np.concatenate(list(layout.arm_v) + [layout.object_v])
+    np.testing.assert_allclose(terms.M, station_M[np.ix_(order, order)], rtol=1e-12, atol=1e-15)
