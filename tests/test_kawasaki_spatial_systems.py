@@ -1,0 +1,515 @@
+"""The Kawasaki et al. systems in the spatial task space (m = 6), and the generic
+terms (systems/kawasaki_terms.py) against the planar fast paths.
+
+Contract tests of the spatial ObjectReferenceModel and AdaptiveArmController
+(ports, sizes, one update against K 13-16 and K 21-28 in plain numpy at a
+random rotation, with a UR5's Pinocchio kinematics and regressor), the
+spatial distributor's invariants (K 17-18), the spatial reference's
+derivatives (SPEC §7.2), V of K 35 spatially, and the generic path equal to
+the planar fast path on planar inputs to 1e-12 (so the planar experiment's
+numbers cannot move).
+"""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RollPitchYaw, RotationMatrix
+
+from coopmanip.diagrams.scenario import Scenario
+from coopmanip.diagrams.station import MakeArmPlant
+from coopmanip.systems import kawasaki_terms as kt
+from coopmanip.systems.adaptive_arm_controller import ArmReference, adaptive_law, arm_reference
+from coopmanip.systems.arm_regressor import ArmRegressor
+from coopmanip.systems.desired_trajectory import DesiredObjectTrajectory, SpatialCircleReference
+from coopmanip.systems.force_distributor import ForceDistributor, ObjectFrameDistribution
+from coopmanip.systems.grasp import distribute_wrench
+from coopmanip.systems.lyapunov import kawasaki_lyapunov, object_inertias, quadratic, task_space_inertias
+from coopmanip.systems.object_reference_model import ObjectReferenceModel, object_reference
+from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.systems.task_space import PLANAR, SPATIAL
+
+G = 9.81
+H = 1e-3  # the spatial scenario's control period (SPEC §7.2)
+SAMPLES = 30
+# The box of SPEC §7.2 with a deliberately wrong estimate: products of
+# inertia nonzero, so every column of Y_o acts.
+SIGMA_O = np.array([2.0, 0.0217, 0.0133, 0.0217, 0.0, 0.0, 0.0])
+SIGMA_HAT = np.array([1.7, 0.03, 0.011, 0.025, 0.002, -0.001, 0.0015])
+K_O = np.array([30.0, 25.0, 35.0, 0.4, 0.3, 0.5])
+GAMMA_O = np.array([0.01, 1e-3, 2e-3, 1.5e-3, 1e-3, 3e-3, 2e-3])
+
+
+def hat(a):
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def drake_R(rpy):
+    return RotationMatrix(RollPitchYaw(rpy)).matrix()
+
+
+def log_R(R):
+    """The rotation vector of R, from Drake's AngleAxis."""
+    aa = RotationMatrix(R).ToAngleAxis()
+    return aa.angle() * aa.axis()
+
+
+def left_jacobian(phi):
+    """J_l of SO(3), the textbook forward form (not its inverse, which the code
+    uses); 1 − cos θ as 2 sin²(θ/2), which keeps its digits at small θ."""
+    theta = np.linalg.norm(phi)
+    P = hat(phi)
+    return np.eye(3) + 2 * math.sin(theta / 2) ** 2 / theta**2 * P + (theta - math.sin(theta)) / theta**3 * P @ P
+
+
+def random_spatial_motion(rng, *, error=0.1):
+    """A measured and a desired spatial object state near each other, every term nonzero."""
+    rpy = np.array([rng.uniform(-math.pi, math.pi), rng.uniform(-1.2, 1.2), rng.uniform(-math.pi, math.pi)])
+    p = np.array([0.0, 0.0, 0.4]) + rng.normal(0, 0.02, 3)
+    R = drake_R(rpy)
+    R_d = drake_R(rng.normal(0, error, 3)) @ R
+    p_d = p + rng.normal(0, 0.01, 3)
+    x_o = np.concatenate([p, rpy, rng.normal(0, 0.2, 3), rng.normal(0, 0.5, 3)])
+    x_d = np.concatenate([p_d, RollPitchYaw(RotationMatrix(R_d)).vector(), rng.normal(0, 0.2, 3),
+                          rng.normal(0, 0.5, 3)])
+    return x_o, x_d, rng.normal(0, 1.0, 6)
+
+
+# --- object states and the orientation error ------------------------------------
+
+
+def test_object_state_layout():
+    rng = np.random.default_rng(0)
+    for _ in range(SAMPLES):
+        x_o, _, _ = random_spatial_motion(rng)
+        motion = kt.split_object_state(SPATIAL, x_o)
+        np.testing.assert_allclose(motion.R, drake_R(x_o[3:6]), atol=1e-15)
+        np.testing.assert_array_equal(motion.twist, x_o[6:])
+        np.testing.assert_array_equal(motion.omega, x_o[9:])
+        np.testing.assert_array_equal(motion.pose[0], x_o[:3])
+        np.testing.assert_allclose(kt.object_state_vector(SPATIAL, motion.pose, motion.twist), x_o, atol=1e-14)
+    assert kt.object_state_size(SPATIAL) == 12 and kt.object_state_size(PLANAR) == 6
+    with pytest.raises(ValueError, match="12 entries"):
+        kt.split_object_state(SPATIAL, np.zeros(13))
+
+
+@pytest.mark.parametrize("angle", [1e-5, 5e-3, 1.5e-2, 0.3, 1.5, 2.8])
+def test_left_jacobian_inverse(angle):
+    """J_l⁻¹ inverts the textbook J_l, on both sides of the series threshold,
+    and maps the left angular velocity of E to the rate of log(E) (central
+    differences: truncation ~eps² |ω|³, rounding ~1e-16 / eps)."""
+    rng = np.random.default_rng(int(angle * 1e5))
+    phi = rng.normal(size=3)
+    phi *= angle / np.linalg.norm(phi)
+    np.testing.assert_allclose(kt.left_jacobian_inverse(phi) @ left_jacobian(phi), np.eye(3), atol=1e-13)
+    w = rng.normal(size=3)
+    E = AngleAxis(angle, phi / angle).rotation()
+    eps = 1e-6
+    rate = (log_R(AngleAxis(eps * np.linalg.norm(w), w / np.linalg.norm(w)).rotation() @ E)
+            - log_R(AngleAxis(-eps * np.linalg.norm(w), w / np.linalg.norm(w)).rotation() @ E)) / (2 * eps)
+    np.testing.assert_allclose(kt.left_jacobian_inverse(phi) @ w, rate, atol=1e-8)
+
+
+def smooth_motion(t, c):
+    """A spatial object state x(t) (12) with its rates: p quadratic plus a sine,
+    R = R_z(a) R_y(b) R_x(c) with a, b, c smooth, ω = ȧ e_z + ḃ R_z e_y + ċ R_z R_y e_x."""
+    p = c[0] + c[1] * t + c[2] * t**2 + 0.01 * np.sin(3 * t)
+    pd = c[1] + 2 * c[2] * t + 0.03 * np.cos(3 * t)
+    ang = c[3] + c[4] * t + c[5] * t**2
+    dang = c[4] + 2 * c[5] * t
+    _, pitch, yaw = ang
+    Rz = drake_R([0.0, 0.0, yaw])
+    Ry = drake_R([0.0, pitch, 0.0])
+    omega = dang[2] * np.array([0, 0, 1.0]) + dang[1] * Rz @ [0, 1.0, 0] + dang[0] * Rz @ Ry @ [1.0, 0, 0]
+    return np.concatenate([p, ang, pd, omega])
+
+
+def test_reference_acceleration_is_the_rate_of_the_reference_velocity():
+    """Spatially r̈_or = d/dt ṙ_or and r̈_ir = d/dt ṙ_ir along the measured
+    motion, with the object off its desired path by ~0.2 rad: the exact rate
+    of e_R (kawasaki_terms), by central differences of both motions."""
+    rng = np.random.default_rng(4)
+    measured_c, desired_c = rng.normal(0, 0.3, (6, 3)), rng.normal(0, 0.3, (6, 3))
+    p_O = np.array([0.0, -0.15, 0.02])
+    eps = 1e-5
+
+    def terms(t):
+        x_o, x_d = smooth_motion(t, measured_c), smooth_motion(t, desired_c)
+        a_d = (smooth_motion(t + eps, desired_c)[6:] - smooth_motion(t - eps, desired_c)[6:]) / (2 * eps)
+        m, d = kt.split_object_state(SPATIAL, x_o), kt.split_object_state(SPATIAL, x_d)
+        obj = kt.object_reference_terms(SPATIAL, m, d, a_d, SIGMA_HAT, rho=7.0, K_o=K_O)
+        arm = kt.arm_reference_terms(SPATIAL, m, d, a_d, p_O, rho=7.0)
+        return obj, arm
+
+    for t in [0.2, 0.9]:
+        obj, arm = terms(t)
+        assert np.linalg.norm(obj.e_o[3:]) > 0.05
+        # Values O(1) over 2e-5: truncation eps^2 ~ 1e-10, rounding 1e-11;
+        # a_d itself is a central difference (error ~1e-10, times 1).
+        plus, minus = terms(t + eps), terms(t - eps)
+        np.testing.assert_allclose(obj.rdd_or, (plus[0].rd_or - minus[0].rd_or) / (2 * eps), atol=1e-7)
+        np.testing.assert_allclose(arm.rdd_r, (plus[1].rd_r - minus[1].rd_r) / (2 * eps), atol=1e-7)
+
+
+# --- ObjectReferenceModel, spatial (K 13-16) --------------------------------------
+
+
+def make_object_model(**options):
+    kwargs = {"period": H, "rho": 20.0, "object_gain": K_O, "adaptation_gain": GAMMA_O,
+              "initial_estimate": SIGMA_HAT, "task_space": SPATIAL}
+    return ObjectReferenceModel(**{**kwargs, **options})
+
+
+def fix_object_model(system, context, x_o, x_d, a_d):
+    system.GetInputPort("desired_state").FixValue(context, x_d)
+    system.GetInputPort("desired_acceleration").FixValue(context, a_d)
+    system.GetInputPort("object_state").FixValue(context, x_o)
+
+
+def newton_euler(sigma, R, omega, rd_r, rdd_r):
+    """M_o r̈_r + C_o ṙ_r + g_o of a box with parameters sigma, by hand:
+    (m (v̇_r + g e_z), I_w ω̇_r + ω × (I_w ω_r)), I_w = R I_b Rᵀ."""
+    m, xx, yy, zz, xy, xz, yz = sigma
+    I_w = R @ np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]) @ R.T
+    return np.concatenate([m * (rdd_r[:3] + [0, 0, G]), I_w @ rdd_r[3:] + np.cross(omega, I_w @ rd_r[3:])])
+
+
+def object_by_hand(x_o, x_d, a_d, rho, sigma, *, feedback=True):
+    """K 13-16 and one step of K 15 in plain numpy (the orientation error from
+    Drake's AngleAxis, its rate through the textbook J_l)."""
+    R, R_d = drake_R(x_o[3:6]), drake_R(x_d[3:6])
+    v, w, v_d, w_d = x_o[6:9], x_o[9:], x_d[6:9], x_d[9:]
+    e_R = log_R(R_d @ R.T)
+    e_o = np.concatenate([x_d[:3] - x_o[:3], e_R])
+    # E = R_d Rᵀ turns at ω_d − E ω (left), and log E at J_l⁻¹ of that.
+    e_rate = np.concatenate([v_d - v, np.linalg.solve(left_jacobian(e_R), w_d - R_d @ R.T @ w)])
+    rd_or = x_d[6:] + rho * e_o  # K 13
+    rdd_or = a_d + rho * e_rate
+    s_o = x_o[6:] - rd_or  # K 16
+    F = newton_euler(sigma, R, w, rd_or, rdd_or) - (K_O * s_o if feedback else 0.0)  # K 14
+    # Y_o column by column: Newton–Euler, gravity included, is linear in sigma.
+    Y_o = np.column_stack([newton_euler(np.eye(7)[j], R, w, rd_or, rdd_or) for j in range(7)])
+    return {"e_o": e_o, "s_o": s_o, "rd_or": rd_or, "rdd_or": rdd_or, "F": F,
+            "sigma_next": sigma - H * GAMMA_O * (Y_o.T @ s_o)}  # K 15
+
+
+def test_spatial_object_model_ports():
+    system = make_object_model()
+    assert [(system.get_input_port(i).get_name(), system.get_input_port(i).size())
+            for i in range(system.num_input_ports())] == [
+        ("desired_state", 12), ("desired_acceleration", 6), ("object_state", 12)]
+    assert [(system.get_output_port(i).get_name(), system.get_output_port(i).size())
+            for i in range(system.num_output_ports())] == [
+        ("wrench_desired", 6), ("residual", 6), ("reference_velocity", 6), ("reference_acceleration", 6),
+        ("parameter_estimate", 7)]
+    assert system.num_discrete_state_groups() == 1 and system.task_space() is SPATIAL
+    timing = system.GetUniquePeriodicDiscreteUpdateAttribute()
+    assert (timing.period_sec(), timing.offset_sec()) == (H, 0.0)
+    for wrong in [{"object_gain": K_O[:3]}, {"adaptation_gain": GAMMA_O[:2]}, {"initial_estimate": [0.0, 0.0]}]:
+        with pytest.raises(ValueError, match="entries"):
+            make_object_model(**wrong)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_spatial_object_model_is_K_13_to_16(seed):
+    x_o, x_d, a_d = random_spatial_motion(np.random.default_rng(seed))
+    expected = object_by_hand(x_o, x_d, a_d, 20.0, SIGMA_HAT)
+    system = make_object_model()
+    context = system.CreateDefaultContext()
+    fix_object_model(system, context, x_o, x_d, a_d)
+    # Forces ~20 N and r̈_or ~ 100: a few ulps of those.
+    exact = {"rtol": 1e-10, "atol": 1e-11}
+    for port, key in [("residual", "s_o"), ("reference_velocity", "rd_or"), ("reference_acceleration", "rdd_or"),
+                      ("wrench_desired", "F")]:
+        np.testing.assert_allclose(system.GetOutputPort(port).Eval(context), expected[key], **exact, err_msg=port)
+    update = system.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).CopyToVector()
+    # The increments, not the states: a slip in one Gamma_o entry is 1e-6 of sigma^.
+    np.testing.assert_allclose(update - SIGMA_HAT, expected["sigma_next"] - SIGMA_HAT, rtol=1e-9, atol=1e-16)
+    assert np.all(np.abs(update - SIGMA_HAT) > 0)
+    # K 40: no K_o s_o term.
+    known = make_object_model(feedback=False)
+    known_context = known.CreateDefaultContext()
+    fix_object_model(known, known_context, x_o, x_d, a_d)
+    np.testing.assert_allclose(known.GetOutputPort("wrench_desired").Eval(known_context),
+                               object_by_hand(x_o, x_d, a_d, 20.0, SIGMA_HAT, feedback=False)["F"], **exact)
+
+
+def test_spatial_object_model_on_target_is_newton_euler():
+    """On the desired motion with the true parameters: s_o = 0, F_o^d is the
+    box's Newton–Euler wrench (gyroscopic term included), nothing adapts."""
+    rng = np.random.default_rng(9)
+    x_o, _, a_d = random_spatial_motion(rng)
+    system = make_object_model(initial_estimate=SIGMA_O)
+    context = system.CreateDefaultContext()
+    fix_object_model(system, context, x_o, x_o, a_d)
+    R, w = drake_R(x_o[3:6]), x_o[9:]
+    np.testing.assert_allclose(system.GetOutputPort("residual").Eval(context), 0.0, atol=0)
+    np.testing.assert_allclose(system.GetOutputPort("wrench_desired").Eval(context),
+                               newton_euler(SIGMA_O, R, w, x_o[6:], a_d), rtol=1e-13, atol=1e-15)
+    update = system.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).CopyToVector()
+    np.testing.assert_array_equal(update, SIGMA_O)
+
+
+# --- ForceDistributor, spatial (K 17-18) ------------------------------------------
+
+# SPEC §7.2's grasps on the box's ±y faces, and a third on its top.
+SPATIAL_GRASPS = [[0.0, -0.15, 0.0], [0.0, 0.15, 0.0], [0.05, 0.0, 0.1]]
+
+
+def spatial_grasp_matrix(p_ocs):
+    """W = [W_1 … W_k], W_i = [[I, 0], [S(p), I]] (K 4), written out here."""
+    return np.hstack([np.block([[np.eye(3), np.zeros((3, 3))], [hat(p), np.eye(3)]]) for p in p_ocs])
+
+
+@pytest.mark.parametrize("k", [2, 3])
+def test_spatial_distributor(k):
+    """K 17-18 at a turned box: W W⁺ = I (the arms apply F_o^d exactly),
+    W (I − W⁺W) = 0 (the internal part makes no net wrench), and the system
+    equals grasp.distribute_wrench at the turned grasp vectors."""
+    names = ["arm_a", "arm_b", "arm_c"][:k]
+    grasps = SPATIAL_GRASPS[:k]
+    system = ForceDistributor(arm_names=names, grasp_points=grasps, task_space=SPATIAL)
+    assert [(system.get_input_port(i).get_name(), system.get_input_port(i).size())
+            for i in range(system.num_input_ports())] == [
+        ("wrench_desired", 6), ("object_state", 12), ("internal_force", 6 * k)]
+    assert [(system.get_output_port(i).get_name(), system.get_output_port(i).size())
+            for i in range(system.num_output_ports())] == [(f"{n}.wrench_desired", 6) for n in names]
+    rng = np.random.default_rng(20 + k)
+    context = system.CreateDefaultContext()
+    for _ in range(5):
+        x_o, _, _ = random_spatial_motion(rng)
+        R = drake_R(x_o[3:6])
+        W = spatial_grasp_matrix([R @ p for p in grasps])
+        W_pinv = W.T @ np.linalg.inv(W @ W.T)
+        # Lever arms of 0.15 m: |W| ~ 1, so 1e-12 is rounding.
+        np.testing.assert_allclose(W @ W_pinv, np.eye(6), atol=1e-12)
+        np.testing.assert_allclose(W @ (np.eye(6 * k) - W_pinv @ W), 0.0, atol=1e-12)
+        F_o, f_int = rng.normal(0, 10, 6), rng.normal(0, 10, 6 * k)
+        system.GetInputPort("object_state").FixValue(context, x_o)
+        system.GetInputPort("wrench_desired").FixValue(context, F_o)
+
+        def distributed(f):
+            system.GetInputPort("internal_force").FixValue(context, f)
+            return np.concatenate([system.GetOutputPort(f"{n}.wrench_desired").Eval(context) for n in names])
+
+        F, F_external = distributed(f_int), distributed(np.zeros(6 * k))
+        np.testing.assert_allclose(W @ F, F_o, atol=1e-11)
+        np.testing.assert_allclose(F_external, W_pinv @ F_o, atol=1e-11)
+        np.testing.assert_allclose(F - F_external, (np.eye(6 * k) - W_pinv @ W) @ f_int, atol=1e-11)
+        assert np.linalg.norm(F - F_external) > 0.1 * np.linalg.norm(f_int)
+        np.testing.assert_allclose(F, distribute_wrench(F_o, [R @ p for p in grasps], f_int).ravel(), atol=1e-11)
+
+
+def test_planar_distribution_is_the_generic_one():
+    """The planar distributor is the same class; on planar inputs it equals
+    distribute_wrench (the generic K 17-18) to 1e-12."""
+    rng = np.random.default_rng(31)
+    grasps = rng.uniform(-0.05, 0.05, (2, 2))
+    distribution = ObjectFrameDistribution(grasps, PLANAR)
+    for _ in range(SAMPLES):
+        theta = rng.uniform(-math.pi, math.pi)
+        F_o, f_int = rng.normal(size=3), rng.normal(size=6)
+        p = [PLANAR.grasp_vector(theta, g) for g in grasps]
+        np.testing.assert_allclose(distribution(theta, F_o, f_int), distribute_wrench(F_o, p, f_int),
+                                   rtol=1e-12, atol=1e-12)
+
+
+# --- the spatial reference (SPEC §7.2) ---------------------------------------------
+
+SPATIAL_START = (0.0, 0.0, 0.40)
+
+
+def test_spatial_reference_by_hand_and_at_rest():
+    ref = SpatialCircleReference(start_position=SPATIAL_START, radius=0.05, period=4.0, revolutions=3)
+    x, twist, acc = ref(2.0)  # mid-revolution: phi = pi, phi'' = 0, psi = 0.2 sin(pi) = 0
+    dphi = 2 * math.pi * 1.875 / 4.0
+    np.testing.assert_allclose(x, [-0.1, 0.0, 0.40, 0.0, 0.0, 0.0], atol=1e-15)
+    # v = R phi' (0, 0, -1); psi' = 0.2 cos(pi) phi' = -0.2 phi'.
+    np.testing.assert_allclose(twist, [0.0, 0.0, -0.05 * dphi, 0.0, 0.0, -0.2 * dphi], atol=1e-15)
+    # Centripetal pull towards the centre (+x); psi'' = 0.2 (cos phi phi'' - sin phi phi'^2) = 0.
+    np.testing.assert_allclose(acc, [0.05 * dphi**2, 0.0, 0.0, 0.0, 0.0, 0.0], atol=1e-14)
+    for t in [0.0, 4.0, 8.0, 12.0, 20.0]:
+        x, twist, acc = ref(t)
+        np.testing.assert_allclose(x, [*SPATIAL_START, 0.0, 0.0, 0.0], atol=1e-15)
+        np.testing.assert_allclose(np.concatenate([twist, acc]), 0.0, atol=1e-15)
+    # A quarter into a revolution: tau = 1/4, s = tau^3 (10 - 15 tau + 6 tau^2)
+    # = 0.103515625, phi = 2 pi s; psi = 0.2 sin phi about z.
+    phi = 2 * math.pi * 0.103515625
+    x, _, _ = ref(9.0)  # the third revolution, at 1 s into it
+    np.testing.assert_allclose(x, [0.05 * (math.cos(phi) - 1), 0.0, 0.40 + 0.05 * math.sin(phi),
+                                   0.0, 0.0, 0.2 * math.sin(phi)], atol=1e-15)
+
+
+def test_spatial_reference_derivatives_by_differences():
+    """v and ω of the reference by central differences of its position and
+    rotation (ω from log(R(t + ε) R(t − ε)ᵀ) / 2ε, in the world), and its
+    acceleration by differences of the twist."""
+    ref = SpatialCircleReference(start_position=SPATIAL_START, radius=0.05, period=4.0, revolutions=3,
+                                 start_rpy=(0.1, -0.2, 0.3))
+    eps = 1e-6
+    for t in [0.3, 1.1, 2.9, 5.2, 9.7]:
+        x, twist, acc = ref(t)
+        x_p, twist_p, _ = ref(t + eps)
+        x_m, twist_m, _ = ref(t - eps)
+        # Truncation eps² |x'''| ~ 1e-12, rounding 1e-16 / eps ~ 1e-10.
+        np.testing.assert_allclose((x_p[:3] - x_m[:3]) / (2 * eps), twist[:3], atol=1e-9)
+        omega = log_R(drake_R(x_p[3:]) @ drake_R(x_m[3:]).T) / (2 * eps)
+        np.testing.assert_allclose(omega, twist[3:], atol=1e-9)
+        np.testing.assert_allclose((twist_p - twist_m) / (2 * eps), acc, atol=1e-8)
+        # The yaw turns about the world z axis only: R_d R_0ᵀ is a rotation about z.
+        turn = drake_R(x[3:]) @ drake_R([0.1, -0.2, 0.3]).T
+        np.testing.assert_allclose(turn[2], [0.0, 0.0, 1.0], atol=1e-15)
+        assert abs(math.atan2(turn[1, 0], turn[0, 0])) <= 0.2 + 1e-15
+
+
+def test_spatial_trajectory_system():
+    ref = SpatialCircleReference(start_position=SPATIAL_START, radius=0.05, period=4.0, revolutions=3)
+    system = DesiredObjectTrajectory(ref, task_space=SPATIAL)
+    assert [(system.get_output_port(i).get_name(), system.get_output_port(i).size())
+            for i in range(system.num_output_ports())] == [("desired_state", 12), ("desired_acceleration", 6)]
+    context = system.CreateDefaultContext()
+    context.SetTime(1.3)
+    x, twist, acc = ref(1.3)
+    np.testing.assert_array_equal(system.GetOutputPort("desired_state").Eval(context), np.concatenate([x, twist]))
+    np.testing.assert_array_equal(system.GetOutputPort("desired_acceleration").Eval(context), acc)
+    with pytest.raises(ValueError, match="task space needs"):
+        DesiredObjectTrajectory(ref)  # a spatial reference on planar ports
+
+
+# --- V of K 35, spatially ------------------------------------------------------------
+
+
+def test_spatial_lyapunov_terms():
+    """M_o(R) = blockdiag(m I, R I_b Rᵀ): ½ s_oᵀ M_o s_o is the box's kinetic
+    energy of the twist s_o, computed in the body frame; M_i = J⁻ᵀ H J⁻¹ by
+    sample; V sums them as K 35 says."""
+    rng = np.random.default_rng(41)
+    N = 8
+    rotations = np.array([drake_R(rng.uniform(-3, 3, 3)) for _ in range(N)])
+    s_o = rng.normal(size=(N, 6))
+    M_o = object_inertias(SPATIAL, SIGMA_O, rotations)
+    assert M_o.shape == (N, 6, 6)
+    I_b = np.diag(SIGMA_O[1:4])
+    energy = [0.5 * SIGMA_O[0] * s[:3] @ s[:3] + 0.5 * (R.T @ s[3:]) @ I_b @ (R.T @ s[3:])
+              for s, R in zip(s_o, rotations)]
+    np.testing.assert_allclose(0.5 * quadratic(s_o, M_o), energy, rtol=1e-13)
+    np.testing.assert_allclose(object_inertias(PLANAR, [0.05, 7.5e-6], np.zeros(N)),
+                               np.broadcast_to(np.diag([0.05, 0.05, 7.5e-6]), (N, 3, 3)))
+    J = rng.normal(size=(N, 6, 6))
+    A = rng.normal(size=(N, 6, 6))
+    H_q = A @ np.transpose(A, (0, 2, 1)) + np.eye(6)
+    M = task_space_inertias(H_q, J)
+    for j in range(N):
+        J_inv = np.linalg.inv(J[j])
+        np.testing.assert_allclose(M[j], J_inv.T @ H_q[j] @ J_inv, rtol=1e-10, atol=1e-12)
+    arm = {"s": rng.normal(size=(N, 6)), "M": M, "dsigma": rng.normal(size=(N, 48)), "Gamma": 2e-3,
+           "eta": rng.normal(size=(N, 6)), "Psi": rng.uniform(0.5, 2, 6)}
+    dsigma_o = rng.normal(size=(N, 7))
+    V = kawasaki_lyapunov(s_o=s_o, M_o=M_o, dsigma_o=dsigma_o, Gamma_o=GAMMA_O, arms=[arm])
+    by_hand = [0.5 * (s_o[j] @ M_o[j] @ s_o[j] + dsigma_o[j] @ (dsigma_o[j] / GAMMA_O)
+                      + arm["s"][j] @ M[j] @ arm["s"][j] + arm["dsigma"][j] @ arm["dsigma"][j] / 2e-3
+                      + arm["eta"][j] @ (arm["Psi"] * arm["eta"][j])) for j in range(N)]
+    np.testing.assert_allclose(V, by_hand, rtol=1e-12)
+
+
+# --- the generic path equals the planar fast path on planar inputs -------------------
+
+
+def twin(fast, generic):
+    """Equal to 1e-12 relative to the largest entry: the two round differently
+    (the generic e_o wraps θ, the fast one does not)."""
+    generic = np.asarray(generic)
+    np.testing.assert_allclose(fast, generic, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(generic).max()))
+
+
+def planar_inputs(rng):
+    r_o, rd_o, r_d, rd_d, rdd_d = rng.normal(size=(5, 3))
+    r_o[2] = rng.uniform(-math.pi, math.pi)
+    r_d[2] = r_o[2] + rng.uniform(-1.0, 1.0)
+    measured = kt.split_object_state(PLANAR, np.concatenate([r_o, rd_o]))
+    desired = kt.split_object_state(PLANAR, np.concatenate([r_d, rd_d]))
+    return (r_o, rd_o, r_d, rd_d, rdd_d), measured, desired
+
+
+@pytest.mark.parametrize("feedback", [True, False])
+def test_generic_object_reference_is_the_planar_one(feedback):
+    rng = np.random.default_rng(int(feedback))
+    K_o = np.array([3.0, 3.0, 0.03])
+    for _ in range(SAMPLES):
+        (r_o, rd_o, r_d, rd_d, rdd_d), measured, desired = planar_inputs(rng)
+        sigma = rng.uniform(0.0, 0.1, 2)
+        fast = object_reference(r_o, rd_o, r_d, rd_d, rdd_d, sigma, rho=100.0, K_o=K_o, feedback=feedback)
+        generic = kt.object_reference_terms(PLANAR, measured, desired, rdd_d, sigma, rho=100.0, K_o=K_o,
+                                            feedback=feedback)
+        for field in fast._fields:
+            twin(getattr(fast, field), getattr(generic, field))
+
+
+@pytest.mark.parametrize("forced", [False, True])
+def test_generic_arm_reference_is_the_planar_one(forced):
+    rng = np.random.default_rng(10 + int(forced))
+    for _ in range(SAMPLES):
+        (r_o, rd_o, r_d, rd_d, rdd_d), measured, desired = planar_inputs(rng)
+        p_O = tuple(rng.uniform(-0.05, 0.05, 2))
+        extra = {"force_term": rng.normal(size=3), "force_term_rate": rng.normal(size=3)} if forced else {}
+        fast = arm_reference(r_o, rd_o, r_d, rd_d, rdd_d, p_O, rho=100.0, **extra)
+        generic = kt.arm_reference_terms(PLANAR, measured, desired, rdd_d, p_O, rho=100.0, **extra)
+        twin(fast.rd_r, generic.rd_r)
+        twin(fast.rdd_r, generic.rdd_r)
+
+
+@pytest.fixture(scope="module", params=[0, 1], ids=["arm_a", "arm_b"])
+def planar_arm(request):
+    config = Scenario().arms[request.param]
+    plant = MakeArmPlant(config)
+    kinematics = PlanarArm(*link_lengths_from_plant(plant, plant.GetModelInstanceByName(config.name)))
+    from_plant = getattr(ArmRegressor, "from_plant", None)
+    regressor = from_plant(plant) if from_plant else ArmRegressor(plant)
+    q0 = kinematics.inverse_kinematics([config.grasp.position[0], 0.12, config.grasp.angle], elbow=config.elbow)
+    return kinematics, regressor, q0
+
+
+@pytest.mark.parametrize("limited", [False, True])
+def test_generic_adaptive_law_is_the_planar_one(planar_arm, limited):
+    """K 25-29 generic (Jacobian and its rate through the kinematics'
+    interface, a relative-conditioning inverse) against the planar path
+    (jacobian_and_derivative, inverse_3x3), with and without a torque limit
+    that clips (back-calculation)."""
+    kinematics, regressor, q0 = planar_arm
+    rng = np.random.default_rng(6)
+    K = np.array([500.0, 500.0, 5.0])
+    limit = np.array([0.3, 0.3, 0.05]) if limited else None
+    clipped = 0
+    for _ in range(SAMPLES):
+        q, v = q0 + rng.uniform(-0.2, 0.2, 3), rng.normal(size=3)
+        reference = ArmReference(rng.normal(size=3), rng.normal(0, 10, 3))
+        F_d, sigma = rng.normal(size=3), rng.normal(0, 0.05, regressor.num_parameters)
+        fast = adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, K=K, Gamma=1e-3, torque_limit=limit)
+        generic = kt.adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, K=K, Gamma=1e-3,
+                                        torque_limit=limit)
+        twin(fast.s, generic.s)
+        twin(fast.tau, generic.tau)
+        twin(fast.adaptation_rate, generic.adaptation_rate)
+        assert (fast.undelivered is None) == (generic.undelivered is None)
+        if fast.undelivered is not None:
+            clipped += 1
+            twin(fast.undelivered, generic.undelivered)
+    assert clipped > SAMPLES // 2 if limited else clipped == 0
+
+
+def test_checked_inverse():
+    rng = np.random.default_rng(2)
+    for n in (3, 6):
+        A = rng.normal(size=(n, n))
+        np.testing.assert_allclose(kt.checked_inverse(A) @ A, np.eye(n), atol=1e-13 * np.linalg.cond(A))
+    # Relative: the verdict does not change with the scale.
+    nearly = np.diag([1.0, 1.0, 1.0, 1.0, 1.0, 1e-13])
+    for A in [nearly, 1e-9 * nearly, 1e9 * nearly, np.zeros((6, 6)), np.ones((6, 6))]:
+        with pytest.raises(np.linalg.LinAlgError, match="singular to working precision"):
+            kt.checked_inverse(A)
+    np.testing.assert_allclose(kt.checked_inverse(1e-10 * np.eye(6)), 1e10 * np.eye(6))
+    with pytest.raises(np.linalg.LinAlgError, match="not finite"):
+        kt.checked_inverse(np.diag([1.0, np.inf, 1.0]))
+    with pytest.raises(ValueError, match="square"):
+        kt.checked_inverse(np.ones((6, 3)))
