@@ -24,7 +24,7 @@ from coopmanip.diagrams.station import MIN_JACOBIAN_SINGULAR_VALUE
 from coopmanip.systems import chain_kinematics as ck
 from coopmanip.systems import closed_chain as cc
 from coopmanip.systems.desired_trajectory import CircleReference, minimum_jerk
-from coopmanip.systems.planar_arm import KinematicsError
+from coopmanip.systems.errors import KinematicsError
 
 REFERENCE_NAME = "choi.reference"
 # Poses checked along the circle before a run (one every 15 degrees).

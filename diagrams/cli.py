@@ -26,6 +26,7 @@ from coopmanip.diagrams.compare import DEFAULT_VARIANTS, compare, format_table
 from coopmanip.diagrams.errors import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
+    EXIT_PROGRAMMING_ERROR,
     RunCrashed,
     RunInterrupted,
     RunStopped,
@@ -114,6 +115,10 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("coop: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception as e:  # noqa: BLE001 - anything else is a bug, not bad input nor physics
+        traceback.print_exception(e, file=sys.stderr)
+        print(f"coop: error: a programming error ({type(e).__name__}: {e}); please report it", file=sys.stderr)
+        return EXIT_PROGRAMMING_ERROR
 
 
 if __name__ == "__main__":

@@ -11,6 +11,16 @@
   outcome.
 """
 
+from coopmanip.systems.errors import KinematicsError, ModelNotFoundError, RegressorDerivationError
+
+# The numerical layer's errors, listed here too so that this module is the
+# project's one list of error types.
+__all__ = [
+    "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_PROGRAMMING_ERROR", "EXIT_RUN_FAILED",
+    "DivergenceError", "KinematicsError", "ModelNotFoundError", "RegressorDerivationError",
+    "RunCrashed", "RunInterrupted", "RunStopped", "ScenarioError", "StudyError",
+]
+
 EXIT_BAD_INPUT = 2
 # A run the divergence guard (or the simulation) stopped; its log so far is
 # written, marked incomplete.

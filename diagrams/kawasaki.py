@@ -23,10 +23,10 @@ from coopmanip.diagrams.station import MIN_JACOBIAN_SINGULAR_VALUE, OBJECT_NAME,
 from coopmanip.diagrams.trajectory import make_reference, sample_times
 from coopmanip.systems.adaptive_arm_controller import AdaptiveArmController, AdaptiveArmGains
 from coopmanip.systems.desired_trajectory import DesiredObjectTrajectory
+from coopmanip.systems.errors import KinematicsError
 from coopmanip.systems.force_distributor import ForceDistributor
 from coopmanip.systems.grasp import rotate_planar
 from coopmanip.systems.object_reference_model import ObjectReferenceModel
-from coopmanip.systems.planar_arm import KinematicsError
 from coopmanip.systems.robust_adaptation import NONE as NO_ROBUST_ADAPTATION
 from coopmanip.systems.robust_adaptation import RobustAdaptation
 from coopmanip.systems.sensor_monitor import WristSensorMonitor

@@ -22,11 +22,19 @@ import time
 import traceback
 from pathlib import Path
 
+import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from coopmanip.diagrams.analysis import run_summary
 from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.errors import DivergenceError, RunCrashed, RunInterrupted, RunStopped, ScenarioError
+from coopmanip.diagrams.errors import (
+    DivergenceError,
+    KinematicsError,
+    RunCrashed,
+    RunInterrupted,
+    RunStopped,
+    ScenarioError,
+)
 from coopmanip.diagrams.guard import DivergenceGuard
 from coopmanip.diagrams.log_store import LogSpool
 from coopmanip.diagrams.replay import animate_wrench_arrows, draw_paths
@@ -39,7 +47,10 @@ _PROGRESS_CHUNK_S = 0.25
 # diverging physical loop (the simulator's own failures are RuntimeErrors;
 # numpy's on a diverged state are LinAlgError, FloatingPointError).
 _PROGRAMMING_ERRORS = (TypeError, AttributeError, IndexError, KeyError, NameError, AssertionError,
-                       ImportError, NotImplementedError)
+                       ImportError, NotImplementedError, ZeroDivisionError, RecursionError, ValueError)
+# ValueErrors that are physics (a singular solve, an unreachable pose of a
+# diverging loop), not bugs.
+_PHYSICAL_VALUE_ERRORS = (np.linalg.LinAlgError, KinematicsError)
 
 
 def run(scenario, *, meshcat=None, record=False, progress=None, spool_dir=None):
@@ -145,6 +156,8 @@ def _run(scenario, built, simulator, guard, spool, *, meshcat, record, progress,
 def _programming_error(error):
     """The programming error behind ``error``, or None: Drake re-raises a
     Python system's exception as it was, so its type tells."""
+    if isinstance(error, _PHYSICAL_VALUE_ERRORS):
+        return None
     return error if isinstance(error, _PROGRAMMING_ERRORS) else None
 
 

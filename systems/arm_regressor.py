@@ -82,6 +82,8 @@ from pydrake.symbolic import (
     Variable,
 )
 
+from coopmanip.systems.errors import RegressorDerivationError
+
 # A coefficient of a reduced regressor entry this much smaller than the entry's
 # largest is floating-point residue of a cancellation (sin² + cos² − 1 with
 # coefficients that took different rounding paths), not physics.
@@ -92,10 +94,6 @@ _DEPENDENCE_TOLERANCE = 1e-8
 # Regrouping coefficients (in unit-norm column scaling) below this are
 # least-squares noise and are set to zero, which keeps the names readable.
 _REGROUPING_NOISE = 1e-9
-
-
-class RegressorDerivationError(RuntimeError):
-    """The arm's model does not have the structure the derivation assumes."""
 
 
 class ArmRegressor:

@@ -50,6 +50,7 @@ concurrent use from several threads.
 import numpy as np
 import pinocchio
 
+from coopmanip.systems.errors import RegressorDerivationError
 from coopmanip.systems.object_model import STANDARD_GRAVITY
 
 # Random states for the rank: q uniform on the circle, rates unit normals.
@@ -65,10 +66,6 @@ _REGROUPING_NOISE = 1e-10
 # A column this much smaller than the largest is zero up to round-off.
 _ZERO_COLUMN = 1e-12
 _STANDARD_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
-
-
-class RegressorDerivationError(RuntimeError):
-    """The arm's model does not have the structure the regressor assumes."""
 
 
 class PinocchioArmRegressor:

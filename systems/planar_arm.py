@@ -14,9 +14,7 @@ import math
 
 import numpy as np
 
-
-class KinematicsError(ValueError):
-    """A pose the arm cannot take (out of reach or too near a singularity)."""
+from coopmanip.systems.errors import KinematicsError
 
 
 @dc.dataclass(frozen=True)

@@ -34,6 +34,8 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
+from coopmanip.systems.errors import ModelNotFoundError
+
 DISTRIBUTION = "example-robot-data"
 # The name the URDFs' package:// URIs use.
 PACKAGE_NAME = "example-robot-data"
@@ -53,10 +55,6 @@ JOINT_NAMES = (
     "shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
     "wrist_1_joint", "wrist_2_joint", "wrist_3_joint",
 )
-
-
-class ModelNotFoundError(FileNotFoundError):
-    """The ``example-robot-data`` distribution, or the UR5 file in it, is not installed."""
 
 
 def _distribution():
