@@ -4,7 +4,6 @@ import numpy as np
 
 from coopmanip.diagrams.analysis import external_and_internal_forces, per_cycle, rms
 from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS
-from coopmanip.diagrams.station import MakeArmPlant
 from coopmanip.diagrams.trajectory import make_reference
 from coopmanip.systems.lyapunov import kawasaki_lyapunov
 from coopmanip.systems.object_model import object_mass_matrix
@@ -22,16 +21,17 @@ def desired_object_motion(log, scenario):
     return np.array([s[0] for s in samples]), np.array([s[1] for s in samples])
 
 
-def task_space_inertia(arm_config, kinematics, q):
-    """M_i = J^-T H J^-1 (K 8) at every sample of q (N, n), from the arm's
-    true model."""
-    plant = MakeArmPlant(arm_config)
+def task_space_inertia(plant, kinematics, q):
+    """M_i = J^-T H J^-1 (K 8) at every sample of q (N, n), from ``plant``
+    (the arm's true model: the one its regressor was derived from)."""
     context = plant.CreateDefaultContext()
     M = np.empty((len(q), 3, 3))
     for j, qj in enumerate(q):
         plant.SetPositions(context, qj)
-        J_inv = np.linalg.inv(kinematics.jacobian(qj))
-        M[j] = J_inv.T @ plant.CalcMassMatrix(context) @ J_inv
+        J = kinematics.jacobian(qj)
+        H = plant.CalcMassMatrix(context)
+        J_inv_H = np.linalg.solve(J.T, H)
+        M[j] = np.linalg.solve(J.T, J_inv_H.T).T
     return M
 
 
@@ -49,7 +49,7 @@ def lyapunov_from_log(log, scenario, built):
         sigma_i = controller.regressor().true_parameters()
         arms.append({
             "s": log[f"{arm.name}.controller.residual"],
-            "M": task_space_inertia(arm, built.model.arm_kinematics[arm.name], q),
+            "M": task_space_inertia(controller.regressor().plant, built.model.arm_kinematics[arm.name], q),
             "dsigma": log[f"{arm.name}.controller.parameter_estimate"] - sigma_i if variant.adapt_arms else None,
             "Gamma": controller.gains().Gamma,
             "eta": log[f"{arm.name}.controller.force_integral"] if variant.use_force else None,
