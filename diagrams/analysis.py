@@ -6,22 +6,21 @@ import math
 import numpy as np
 
 from coopmanip.diagrams.sensors import saturation_report
+from coopmanip.diagrams.station import grasp_errors, position_size, task_space_of
 from coopmanip.systems.grasp import grasp_matrix, grasp_pseudo_inverse, rotate_planar
 
 
 def grasp_violation(log, scenario, arm_kinematics):
     """Per arm, the distance (m) and angle (rad) between the wrist sensor
-    frame and its grasp point on the block, at every log sample."""
-    r_o = log["object.state_estimated"][:, :3]
+    frame and its grasp frame on the object, at every log sample
+    (``station.grasp_errors``, both task spaces)."""
+    task_space = task_space_of(scenario)
+    r_o = log["object.state_estimated"][:, :task_space.m]
     result = {}
     for arm in scenario.arms:
         kin = arm_kinematics[arm.name]
-        n = kin.num_joints
-        r_i = kin.forward(log[f"{arm.name}.state_estimated"][:, :n])
-        p_oc = rotate_planar(r_o[:, 2], arm.grasp.position).T
-        distance = np.linalg.norm(r_i[:, :2] - (r_o[:, :2] + p_oc), axis=1)
-        angle = np.angle(np.exp(1j * (r_i[:, 2] - r_o[:, 2] - arm.grasp.angle)))
-        result[arm.name] = (distance, np.abs(angle))
+        q = log[f"{arm.name}.state_estimated"][:, :kin.num_joints]
+        result[arm.name] = grasp_errors(task_space, kin, arm.grasp, q, r_o)
     return result
 
 
@@ -70,7 +69,9 @@ def run_summary(scenario, built, log, wall_time):
     """The summary entries of every run: timing, grasp, object motion,
     final wrist wrenches and, with torque limits, the saturation report."""
     violations = grasp_violation(log, scenario, built.model.arm_kinematics)
-    r_o = log["object.state_estimated"][:, :3]
+    task_space = task_space_of(scenario)
+    r_o = log["object.state_estimated"][:, :task_space.m]
+    p_o = r_o[:, :position_size(task_space)]
     summary = {
         "scenario": scenario.name,
         "controller": built.controller.label(scenario),
@@ -84,7 +85,7 @@ def run_summary(scenario, built, log, wall_time):
         "object_final_pose": r_o[-1].tolist(),
         # The largest distance of the object from where it started: a drift
         # for a hold, the path's extent (a circle's diameter) on a moving run.
-        "object_max_distance_from_start_m": float(np.linalg.norm(r_o[:, :2] - r_o[0, :2], axis=1).max()),
+        "object_max_distance_from_start_m": float(np.linalg.norm(p_o - p_o[0], axis=1).max()),
         "final_wrench_measured": {
             arm: log[f"{arm}.wrench_measured"][-1].tolist() for arm in scenario.arm_names()
         },

@@ -30,8 +30,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import Diagram, EventStatus
 
-from coopmanip.diagrams.station import OBJECT_NAME
-from coopmanip.systems.grasp import rotate_planar
+from coopmanip.diagrams.station import OBJECT_NAME, grasp_errors
 
 
 def _leaf_systems(system, prefix=""):
@@ -73,8 +72,8 @@ class DivergenceGuard:
         self._instances = [(f"{a.name}.state", model.arm_instances[a.name]) for a in scenario.arms]
         self._instances.append((f"{OBJECT_NAME}.state", model.object_instance))
         self._arms = [(a.name, model.arm_kinematics[a.name], model.arm_instances[a.name],
-                       tuple(a.grasp.position), model.weld_constraints[a.name]) for a in scenario.arms]
-        self._object = model.object_instance
+                       a.grasp, model.weld_constraints[a.name]) for a in scenario.arms]
+        self._model = model
         self._systems = [(name, s) for name, s in _leaf_systems(built.diagram) if s is not self._plant]
         self._guard = g
         # What each arm commands: the port its controller drives (the
@@ -113,12 +112,12 @@ class DivergenceGuard:
         found = self._check_commands(root_context) or self._check_estimates(root_context)
         if found is not None:
             return found
-        r_o = self._plant.GetPositions(plant_context, self._object)
+        r_o = self._model.object_pose(plant_context)
         for name, kin, instance, grasp, weld in self._arms:
             if not self._plant.GetConstraintActiveStatus(plant_context, weld):
                 continue  # an open hand (Choi's "open" and "switch" modes)
-            r_i = kin.forward(self._plant.GetPositions(plant_context, instance))
-            distance = float(np.linalg.norm(r_i[:2] - (r_o[:2] + rotate_planar(r_o[2], grasp))))
+            q = self._plant.GetPositions(plant_context, instance)
+            distance = float(grasp_errors(self._model.task_space, kin, grasp, q[None], r_o[None])[0][0])
             if distance > self._limit:
                 return f"{name}.grasp", (f"grasp violation {distance * 1e3:.3f} mm exceeds "
                                          f"guard.max_grasp_violation = {self._limit * 1e3:g} mm")

@@ -3,24 +3,28 @@
 Each arm compensates its gravity and carries its share of the object's weight
 plus the internal force, F_i^d of K 17 with F_o^d = g_o at the start pose
 (``systems/hold_controller.py``), with a joint spring-damper about the start
-(``controller.hold``).
+(``controller.hold``). One code path for both task spaces: the task space
+(systems/task_space.py, PLANAR or SPATIAL) gives the grasp vectors
+p_oci = R_o p_oci^O and g_o, the arm's regressor its gravity (planar
+ArmRegressor, UR5 PinocchioArmRegressor: ``station.arm_regressor``), its
+kinematics J (m x n).
 """
-
-import numpy as np
 
 from coopmanip.diagrams.controller_base import Controller
 from coopmanip.diagrams.scenario import stacked_per_arm
-from coopmanip.diagrams.station import arm_regressor
-from coopmanip.systems.grasp import distribute_wrench, rotate_planar
+from coopmanip.diagrams.station import arm_regressor, object_orientation, task_space_of
+from coopmanip.systems.grasp import distribute_wrench
 from coopmanip.systems.hold_controller import HoldController
 
 
 def static_wrench_distribution(scenario, gravity):
-    """F_i^d holding the object still at its start pose: K 17 with F_o^d = g_o."""
-    theta = scenario.object.initial_pose[2]
-    p_ocs = [rotate_planar(theta, arm.grasp.position) for arm in scenario.arms]
-    F_o = np.array([0.0, scenario.object.mass * gravity, 0.0])
-    f_int = stacked_per_arm(scenario.controller.internal_force, scenario.arm_names(), 3)
+    """F_i^d (k x m) holding the object still at its start pose: K 17 with F_o^d = g_o."""
+    task_space = task_space_of(scenario)
+    R_o = object_orientation(task_space, scenario.object.initial_pose)
+    p_ocs = [task_space.grasp_vector(R_o, arm.grasp.position) for arm in scenario.arms]
+    # g_o reads the mass alone of sigma_o.
+    F_o = task_space.object_gravity([scenario.object.mass], gravity)
+    f_int = stacked_per_arm(scenario.controller.internal_force, scenario.arm_names(), task_space.m)
     return distribute_wrench(F_o, p_ocs, f_int)
 
 

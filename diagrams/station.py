@@ -1,20 +1,37 @@
-"""The station: k planar arms rigidly holding one block, with wrist sensors.
+"""The station: k arms rigidly holding one object, with wrist sensors, planar or spatial.
 
 ``MakeStation(scenario)`` returns a ``Diagram`` holding a discrete SAP
 ``MultibodyPlant`` (docs/drake_notes.md) and its ``SceneGraph``. The grasp is closed by
-one weld constraint per arm between its wrist sensor body and the block at
-p_oci; the initial arm configuration is solved from the object pose so that
-every weld holds at t = 0.
+one weld constraint per arm between its wrist sensor body and the object at
+its grasp frame; the initial arm configuration is solved from the object pose
+so that every weld holds at t = 0. ``scenario.task_space`` picks the scene:
 
-Exported ports, for every arm name ``{arm}``:
+- "planar": the planar arms of models/ and the block on a ``PlanarJoint``
+  (docs/conventions.md), closed-form inverse kinematics (systems/planar_arm.py);
+- "spatial": UR5 arms and a box on a free joint, inverse kinematics by damped
+  least squares (diagrams/spatial_station.py).
+
+Exported ports, for every arm name ``{arm}``, with m = 3 (planar) or 6
+(spatial) and n joints:
 
 - ``{arm}.actuation`` (input, n joint torques),
 - ``{arm}.state_estimated`` (q, q'),
-- ``{arm}.wrench_measured`` (F_i = (f_x, f_z, n), docs/conventions.md),
+- ``{arm}.wrench_measured`` (F_i, m entries, applied by the arm to the
+  object at its grasp point, world frame, force first: planar
+  (f_x, f_z, n), spatial (f, n); docs/conventions.md),
 
-and ``object.state_estimated`` (r_o, r_o'), ``query_object``,
+and ``object.state_estimated`` (r_o, r_o'), 2m entries: planar
+(x, z, theta, x', z', theta'); spatial (x, y, z, roll, pitch, yaw, v, w),
+the centre of mass, Drake's roll-pitch-yaw, then the twist linear first in
+the world (w the angular velocity, not the angle rates); ``query_object``,
 ``body_poses``; input ``applied_generalized_force`` (the plant's, for
 unmodelled effects; unconnected means zero).
+
+``StationModel`` carries per arm a kinematics object with the interface the
+controllers and checks use (``num_joints``, ``forward``, ``jacobian`` m x n,
+``jacobian_dot``, ``inverse_kinematics``; ``pose`` too in the spatial case),
+and ``grasp_errors`` is the one grasp-violation computation of both task
+spaces (diagrams/analysis.py, diagrams/guard.py).
 """
 
 import copy
@@ -38,10 +55,17 @@ from pydrake.multibody.parsing import (
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, PlanarJoint
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import MatrixGain
 
+from coopmanip.diagrams import spatial_station
 from coopmanip.diagrams.errors import ScenarioError
+from coopmanip.systems import ur5_model
 from coopmanip.systems.arm_regressor import ArmRegressor
+from coopmanip.systems.grasp import rotate_planar
+from coopmanip.systems.pinocchio_regressor import PinocchioArmRegressor
 from coopmanip.systems.planar_arm import KinematicsError, PlanarArm, link_lengths_from_plant
+from coopmanip.systems.spatial_ik import UR5_MODEL_URL, rotation_matrices
+from coopmanip.systems.task_space import PLANAR, SPATIAL, rotation_vector
 from coopmanip.systems.wrist_sensor import WristWrenchSensor
 
 # Installed unzipped (as pip installs every wheel), so a real folder.
@@ -50,8 +74,29 @@ OBJECT_NAME = "object"
 OBJECT_BODY = "block"
 SENSOR_BODY = "wrist_sensor"
 SENSOR_JOINT = "wrist_ft"
-# Smallest singular value of an arm's task Jacobian accepted at the start pose.
+# Smallest singular value of an arm's task Jacobian accepted at the start
+# pose (units of J: m and 1; the UR5's at the spatial reference start is 0.197).
 MIN_JACOBIAN_SINGULAR_VALUE = 0.01
+TASK_SPACES = {"planar": PLANAR, "spatial": SPATIAL}
+
+
+def task_space_of(scenario):
+    """systems/task_space.py's PLANAR or SPATIAL, as the scenario says."""
+    return TASK_SPACES[scenario.task_space]
+
+
+def position_size(task_space):
+    """Entries of a position in a pose vector: 2 (x, z) or 3 (x, y, z)."""
+    return 2 if task_space is PLANAR else 3
+
+
+def object_orientation(task_space, pose):
+    """The object's orientation as the task space takes it (``grasp_vector``,
+    ``object_mass_matrix``): planar the angle theta, spatial R (3 x 3), of a
+    pose vector (x, z, theta) or (x, y, z, roll, pitch, yaw)."""
+    if task_space is PLANAR:
+        return pose[2]
+    return rotation_matrices(pose[3:6])
 
 
 def X_planar(x, z, theta):
@@ -70,22 +115,25 @@ def resolve_url(parser, url):
     return parser.package_map().ResolveUrl(url)
 
 
-def _object_sdf(parser, config):
-    """The object's model text with the scenario's mass and inertia."""
+def _object_sdf(parser, config, task_space=PLANAR):
+    """The object's model text with the scenario's mass and inertia; spatial:
+    the inertia of the solid box of ``size`` (x, y, z), and its geometry
+    resized to it."""
     tree = ET.parse(resolve_url(parser, config.model))
     inertial = tree.find(".//link/inertial")
     if inertial is None:
         raise ScenarioError("object.model", config.model, "has no <inertial> to set the mass on")
     inertial.find("mass").text = repr(float(config.mass))
-    a, c, depth = config.size
     m = config.mass
-    iyy = config.rotational_inertia()
+    if task_space is PLANAR:
+        a, c, depth = config.size
+        moments = (m * (depth**2 + c**2) / 12.0, config.rotational_inertia(), m * (a**2 + depth**2) / 12.0)
+    else:
+        moments = config.box_inertia()
+        for size in tree.findall(".//link/*/geometry/box/size"):
+            size.text = " ".join(repr(float(v)) for v in config.size)
     inertia = inertial.find("inertia")
-    for tag, value in (
-        ("ixx", m * (depth**2 + c**2) / 12.0),
-        ("iyy", iyy),
-        ("izz", m * (a**2 + depth**2) / 12.0),
-    ):
+    for tag, value in zip(("ixx", "iyy", "izz"), moments):
         inertia.find(tag).text = repr(float(value))
     return ET.tostring(tree.getroot(), encoding="unicode")
 
@@ -109,21 +157,34 @@ def MakeArmPlant(arm):
     """A continuous plant of one arm alone, welded at its base: the model an
     arm's own controller has of its arm (nothing of the others)."""
     plant = MultibodyPlant(0.0)
-    ProcessModelDirectives(ModelDirectives(directives=arm_directives(arm)), plant, make_parser(plant))
+    if arm.model == UR5_MODEL_URL:
+        ur5_model.add_ur5(plant, name=arm.name, X_WB=spatial_station.base_pose(arm),
+                          sensor_mass=spatial_station.SENSOR_MASS, visuals=False)
+    else:
+        ProcessModelDirectives(ModelDirectives(directives=arm_directives(arm)), plant, make_parser(plant))
     plant.Finalize()
     return plant
 
 
-# Regressors derived by ``arm_regressor``, per model file. An ArmRegressor is
+# Regressors derived by ``arm_regressor``, per model file (and base rotation
+# for a spatial arm, which turns gravity in its base frame). A regressor is
 # immutable after construction, so one instance serves every controller of
 # the same arm model in this process (and a sweep worker's later samples).
 _REGRESSORS = {}
 
 
 def arm_regressor(arm):
-    """The ArmRegressor (K 25) of a scenario arm's own model plant
-    (``MakeArmPlant``), derived once per model file: the base is a
-    translation only, which changes no dynamics."""
+    """The joint-space regressor (K 25) of a scenario arm's own model,
+    derived once per model file: planar, ``ArmRegressor`` of ``MakeArmPlant``
+    (the base is a translation only, which changes no dynamics); the UR5,
+    ``PinocchioArmRegressor`` of the station's URDF text (massless sensor)
+    with gravity turned into its base frame."""
+    if arm.model == UR5_MODEL_URL:
+        key = (arm.model, tuple(float(v) for v in arm.base[3:6]))
+        if key not in _REGRESSORS:
+            R_WB = spatial_station.base_pose(arm).rotation().matrix()
+            _REGRESSORS[key] = PinocchioArmRegressor(spatial_station.arm_urdf(arm, visuals=False), R_WB=R_WB)
+        return _REGRESSORS[key]
     if arm.model not in _REGRESSORS:
         _REGRESSORS[arm.model] = ArmRegressor(MakeArmPlant(arm))
     return _REGRESSORS[arm.model]
@@ -140,6 +201,54 @@ class StationModel:
     weld_constraints: dict
     arm_kinematics: dict
     initial_positions: dict
+    # systems/task_space.py's PLANAR or SPATIAL.
+    task_space: object = PLANAR
+    # {arm: X_OC}, the grasp frame in the object frame.
+    grasp_frames: dict = dc.field(default_factory=dict)
+
+    def object_pose(self, plant_context):
+        """The object's pose vector in ``plant_context``: the first half of
+        ``object.state_estimated``."""
+        q = self.plant.GetPositions(plant_context, self.object_instance)
+        if self.task_space is PLANAR:
+            return q
+        return np.concatenate([q[3:], q[:3]])
+
+
+def grasp_errors(task_space, kinematics, grasp, q, object_pose):
+    """Distance (m) and angle (rad) between an arm's wrist sensor frame and
+    its grasp frame on the object, at every sample.
+
+    Args:
+        task_space: PLANAR or SPATIAL.
+        kinematics: the arm's (``StationModel.arm_kinematics``).
+        grasp: the arm's GraspConfig.
+        q: joint positions (N x n).
+        object_pose: object pose vectors (N x m), the first half of
+            ``object.state_estimated``.
+
+    Returns:
+        (distance (N), angle (N)).
+    """
+    q = np.asarray(q, dtype=float)
+    r_o = np.asarray(object_pose, dtype=float)
+    if task_space is PLANAR:
+        r_i = kinematics.forward(q)
+        p_oc = rotate_planar(r_o[:, 2], grasp.position).T
+        distance = np.linalg.norm(r_i[:, :2] - (r_o[:, :2] + p_oc), axis=1)
+        angle = np.angle(np.exp(1j * (r_i[:, 2] - r_o[:, 2] - grasp.angle)))
+        return distance, np.abs(angle)
+    R_o = rotation_matrices(r_o[:, 3:6])
+    R_OC = RollPitchYaw(grasp.orientation).ToRotationMatrix().matrix()
+    p_C = r_o[:, :3] + R_o @ np.asarray(grasp.position, dtype=float)
+    R_C = R_o @ R_OC
+    distance = np.empty(len(q))
+    angle = np.empty(len(q))
+    for j, qj in enumerate(q):
+        X = kinematics.pose(qj)
+        distance[j] = np.linalg.norm(X.translation() - p_C[j])
+        angle[j] = np.linalg.norm(rotation_vector(R_C[j].T @ X.rotation().matrix()))
+    return distance, angle
 
 
 def AddPlantWithArmsAndObject(builder, scenario):
@@ -153,6 +262,17 @@ def AddPlantWithArmsAndObject(builder, scenario):
     plant, scene_graph = AddMultibodyPlant(config, builder)
     plant.set_name("plant")
     parser = make_parser(plant)
+    task_space = task_space_of(scenario)
+    if task_space is SPATIAL:
+        arm_instances, object_instance, welds, grasps = spatial_station.add_scene(
+            plant, parser, scenario, _object_sdf(parser, scenario.object, SPATIAL),
+            object_body=OBJECT_BODY, sensor_body=SENSOR_BODY)
+        plant.Finalize()
+        kinematics, initial = spatial_station.solve_start(
+            plant, scenario, arm_instances, object_instance, min_singular_value=MIN_JACOBIAN_SINGULAR_VALUE)
+        return StationModel(plant=plant, scene_graph=scene_graph, arm_instances=arm_instances,
+                            object_instance=object_instance, weld_constraints=welds, arm_kinematics=kinematics,
+                            initial_positions=initial, task_space=SPATIAL, grasp_frames=grasps)
     try:
         ProcessModelDirectives(scene_directives(scenario), plant, parser)
     except RuntimeError as e:
@@ -168,11 +288,13 @@ def AddPlantWithArmsAndObject(builder, scenario):
 
     arm_instances = {a.name: plant.GetModelInstanceByName(a.name) for a in scenario.arms}
     welds = {}
+    grasps = {}
     for arm in scenario.arms:
         sensor = plant.GetBodyByName(SENSOR_BODY, arm_instances[arm.name])
         X_OC = X_planar(arm.grasp.position[0], arm.grasp.position[1], arm.grasp.angle)
         plant.AddFrame(FixedOffsetFrame(f"{arm.name}_grasp", block.body_frame(), X_OC))
         welds[arm.name] = plant.AddWeldConstraint(sensor, RigidTransform(), block, X_OC)
+        grasps[arm.name] = X_OC
     plant.Finalize()
 
     kinematics = {}
@@ -182,8 +304,7 @@ def AddPlantWithArmsAndObject(builder, scenario):
     for i, arm in enumerate(scenario.arms):
         base, lengths = link_lengths_from_plant(plant, arm_instances[arm.name])
         kin = PlanarArm(base=base, lengths=lengths)
-        X_OC = X_planar(arm.grasp.position[0], arm.grasp.position[1], arm.grasp.angle)
-        X_WC = X_WO @ X_OC
+        X_WC = X_WO @ grasps[arm.name]
         pose = np.array([X_WC.translation()[0], X_WC.translation()[2], r_o[2] + arm.grasp.angle])
         try:
             q0 = kin.inverse_kinematics(pose, elbow=arm.elbow)
@@ -208,6 +329,8 @@ def AddPlantWithArmsAndObject(builder, scenario):
         weld_constraints=welds,
         arm_kinematics=kinematics,
         initial_positions=initial,
+        task_space=PLANAR,
+        grasp_frames=grasps,
     )
 
 
@@ -228,14 +351,20 @@ def MakeStation(scenario):
             WristWrenchSensor(
                 joint_index=plant.GetJointByName(SENSOR_JOINT, instance).index(),
                 sensor_body_index=plant.GetBodyByName(SENSOR_BODY, instance).index(),
+                task_space=model.task_space,
             ),
         )
         builder.Connect(plant.get_reaction_forces_output_port(), sensor.GetInputPort("reaction_forces"))
         builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
         builder.ExportOutput(sensor.GetOutputPort("wrench_measured"), f"{arm.name}.wrench_measured")
-    builder.ExportOutput(
-        plant.get_state_output_port(model.object_instance), f"{OBJECT_NAME}.state_estimated"
-    )
+    object_state = plant.get_state_output_port(model.object_instance)
+    if model.task_space is SPATIAL:
+        # (rpy, p, w, v) of the free joint to (p, rpy, v, w): a C++ gain, no Python tick.
+        reorder = builder.AddNamedSystem(f"{OBJECT_NAME}.state_layout",
+                                         MatrixGain(spatial_station.OBJECT_STATE_PERMUTATION))
+        builder.Connect(object_state, reorder.get_input_port())
+        object_state = reorder.get_output_port()
+    builder.ExportOutput(object_state, f"{OBJECT_NAME}.state_estimated")
     # Unmodelled effects (diagrams/sensors.py: joint Coulomb friction); left
     # unconnected, the plant applies none.
     builder.ExportInput(plant.get_applied_generalized_force_input_port(), "applied_generalized_force")
