@@ -10,7 +10,7 @@ from test_closed_chain import random_states, terms_at
 
 from coopmanip.diagrams.build import MakeCooperativeDiagram
 from coopmanip.diagrams.choi import CHOI, MakeChainModel, choi_gains
-from coopmanip.diagrams.choi_schedule import choi_configuration
+from coopmanip.diagrams.choi_schedule import ChoiReference, choi_configuration, make_schedule
 from coopmanip.diagrams.errors import ScenarioError
 from coopmanip.diagrams.registry import controller_for
 from coopmanip.diagrams.scenario import load_scenario, named_scenarios
@@ -304,3 +304,25 @@ def test_the_run_s_controller_models_the_object_it_carries(mass, inertia):
     layout = built.controllers["choi.reference"].schedule.layout
     order = np.concatenate(list(layout.arm_v) + [layout.object_v])
     np.testing.assert_allclose(terms.M, station_M[np.ix_(order, order)], rtol=1e-12, atol=1e-15)
+
+
+def test_choi_reference_contract():
+    """ChoiReference: one 18-entry output, (x_d, x_d') of the schedule at the
+    context's time; on the closed chain x_d satisfies alpha = 0 and x_d' is
+    the rate of x_d (central differences)."""
+    scenario = load_scenario(name="choi_closed")
+    chain = MakeChainModel(scenario)
+    reference = ChoiReference(make_schedule(scenario, chain.layout))
+    assert reference.num_input_ports() == 0 and reference.num_output_ports() == 1
+    port = reference.GetOutputPort("desired_state")
+    assert port.size() == 18
+    context = reference.CreateDefaultContext()
+    h = 1e-6
+    for t in (0.0, 0.7, 1.9, 3.2):
+        values = []
+        for dt in (-h, 0.0, h):
+            context.SetTime(t + dt)
+            values.append(port.Eval(context).copy())
+        x, xd = values[1][:9], values[1][9:]
+        np.testing.assert_allclose(xd, (values[2][:9] - values[0][:9]) / (2 * h), atol=1e-6)
+        np.testing.assert_allclose(ck.alpha(chain.layout, x), 0.0, atol=1e-12)
