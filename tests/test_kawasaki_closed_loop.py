@@ -216,7 +216,11 @@ def test_the_theorem_1_check_catches_a_wrong_adaptation_law(plant, fails, monkey
     """The negative cases: the same check on runs whose adaptation law is
     wired wrong must fail, or the check above proves nothing."""
     plant(monkeypatch)
-    scenario = load_scenario(text="{controller: {kawasaki: {variant: adaptive}}, duration: 3.0}")
+    # The divergence guard off: the flipped object law takes the mass
+    # estimate to -49 g by 3 s, near the guard's bound of -1 times the mass,
+    # and what is judged here is V, not the guard.
+    scenario = load_scenario(text="{controller: {kawasaki: {variant: adaptive}}, duration: 3.0, "
+                                  "guard: {enabled: false}}")
     log, _summary, built = run(scenario)
     failures = theorem_1_failures(log, scenario, built, windows=revolutions_after_startup(scenario, 3.0),
                                   balance_tolerance=BALANCE_TOLERANCE)

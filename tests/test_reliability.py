@@ -76,14 +76,27 @@ def runs(tmp_path_factory, progress_stream):
         rest = pool.submit(lambda: {name: _coop_simulate(root / name, *spec, progress_stream(f"reliability {name}"))
                                     for name, spec in RUNS.items() if name != "noise"})
         results = {"noise": long.result(), **rest.result()}
-    loaded = {}
+    loaded = FinishedRuns()
     for name, result in results.items():
-        assert result.returncode == 0, (name, result.stderr[-2000:])
+        if result.returncode != 0:
+            dict.__setitem__(loaded, name, f"exit {result.returncode}: {result.stderr[-2000:]}")
+            continue
         summary = json.loads((root / name / "summary.json").read_text())
         with np.load(root / name / "log.npz") as data:
             log = {key: data[key] for key in data.files}
         loaded[name] = summary, log
     return loaded
+
+
+class FinishedRuns(dict):
+    """{name: (summary, log)}; a run that did not finish fails the tests
+    that read it, and only those."""
+
+    def __getitem__(self, name):
+        value = super().__getitem__(name)
+        if isinstance(value, str):
+            pytest.fail(f"coop simulate of the '{name}' run failed, {value}")
+        return value
 
 
 def sample(log, key, t):
