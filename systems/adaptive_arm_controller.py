@@ -9,9 +9,17 @@ tau_i  = J_i^T u_i                                               (K 29)
 
 with Y_i = J^-T Y_q(q, q', q'_r, q''_r), q'_r = J^-1 r'_ir and
 q''_r = J^-1 (r''_ir - J' q'_r) (docs/kawasaki.md). r''_ir differentiates K 23: the
-grasp vector turns with the object (W_i^T' from theta_o'), and dF_i' comes
-from a first-order filter of dF_i (time constant tau_f):
+grasp vector turns with the object (W_i^T' from the measured angular rate),
+and dF_i' comes from a first-order filter of dF_i (time constant tau_f):
 z' = (dF_i - z) / tau_f, dF_i' ~ (dF_i - z) / tau_f.
+
+For either task space (systems/task_space.py, ``task_space``): planar
+(m = 3, a 3-joint arm) through the hand-unrolled fast paths of
+systems/kawasaki_planar.py, which keep the planar experiment's numbers bit
+for bit; spatial (m = 6, a 6-joint arm) through systems/kawasaki_terms.py
+(the same terms written once against the task space; the spatial object
+state (p, roll, pitch, yaw, v, omega) and the form of e_o's rate are
+documented there).
 
 The controller reads only its own arm's state and wrist wrench, the object
 state, the desired object motion and its own F_i^d: no other arm's signal.
@@ -38,92 +46,25 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from coopmanip.systems.fault_handling import FALLBACKS, HOLD_INTEGRAL, NO_FALLBACK
+from coopmanip.systems.kawasaki_planar import adaptive_law, arm_reference, inverse_3x3
+from coopmanip.systems.kawasaki_terms import (
+    MIN_RECIPROCAL_CONDITION,
+    AdaptiveLaw,
+    ArmReference,
+    adaptive_law_terms,
+    arm_reference_terms,
+    object_state_size,
+    split_object_state,
+)
+from coopmanip.systems.task_space import PLANAR
 
-
-class ArmReference(NamedTuple):
-    """The task-space reference motion of one arm (K 23)."""
-
-    rd_r: np.ndarray  # r'_ir (K 23)
-    rdd_r: np.ndarray  # r''_ir
-
-
-def _floats(a):
-    return a.tolist() if isinstance(a, np.ndarray) else [float(x) for x in a]
-
-
-def arm_reference(r_o, rd_o, r_d, rd_d, rdd_d, p_oc_object, *, rho, force_term=None, force_term_rate=None):
-    """r'_ir and r''_ir of K 23 and its derivative.
-
-    W_i^T (K 20) maps the object twist to the grasp point's:
-    W_i^T (v_x, v_z, w) = (v_x, v_z, w) + w (-p_z, p_x, 0) with p = p_oci, and
-    p turns with the object (p' = theta_o' (-p_z, p_x)), so
-    d/dt(W_i^T) (v_x, v_z, w) = w theta_o' (-p_x, -p_z, 0).
-
-    Args:
-        r_o, rd_o: measured object pose and velocity.
-        r_d, rd_d, rdd_d: desired object pose, velocity, acceleration.
-        p_oc_object: p_oci^O, the grasp point in the object frame.
-        rho: the scalar of K 13.
-        force_term: Omega dF + Psi eta (None for the force-sensorless variant).
-        force_term_rate: its time derivative, Omega dF' + Psi dF.
-    """
-    # Component by component on Python floats: it runs on the control tick,
-    # where numpy's per-call cost on 3-vectors dominates (benchmarks/README.md;
-    # its numpy twin is in tests/test_fast_paths.py).
-    r_o, rd_o, r_d, rd_d, rdd_d = _floats(r_o), _floats(rd_o), _floats(r_d), _floats(rd_d), _floats(rdd_d)
-    c, s = math.cos(r_o[2]), math.sin(r_o[2])
-    p_x = c * p_oc_object[0] - s * p_oc_object[1]  # p_oci = R(theta_o) p_oci^O
-    p_z = s * p_oc_object[0] + c * p_oc_object[1]
-    # The object's reference velocity r'_o^d + rho e_o (K 13) and its rate
-    # along the measured motion.
-    v = [rd_d[k] + rho * (r_d[k] - r_o[k]) for k in range(3)]
-    a = [rdd_d[k] + rho * (rd_d[k] - rd_o[k]) for k in range(3)]
-    w = rd_o[2]
-    rd_r = np.array([v[0] - v[2] * p_z, v[1] + v[2] * p_x, v[2]])
-    rdd_r = np.array([a[0] - a[2] * p_z - v[2] * w * p_x, a[1] + a[2] * p_x - v[2] * w * p_z, a[2]])
-    if force_term is not None:
-        rd_r = rd_r + force_term
-        rdd_r = rdd_r + force_term_rate
-    return ArmReference(rd_r=rd_r, rdd_r=rdd_r)
-
-
-# Below this reciprocal condition number (Frobenius) the inverse keeps
-# fewer than about four correct digits (relative error ~ cond * eps); for a
-# Jacobian it means the arm is at a singularity, which K A1 excludes.
-MIN_RECIPROCAL_CONDITION = 1e-12
-
-
-def inverse_3x3(A):
-    """A^-1 of a 3 x 3 matrix (the Jacobian of a planar arm), in closed form
-    from its cofactors, A^-1 = adj(A) / det(A).
-
-    Raises:
-        ValueError: A is not 3 x 3.
-        numpy.linalg.LinAlgError: A is singular to working precision: its
-            reciprocal condition number 1 / (|A|_F |A^-1|_F) =
-            |det A| / (|A|_F |adj A|_F) is below MIN_RECIPROCAL_CONDITION,
-            or an entry is not finite.
-    """
-    if np.shape(A) != (3, 3):
-        raise ValueError(f"inverse_3x3 needs a 3 x 3 matrix, not shape {np.shape(A)}")
-    (a, b, c), (d, e, f), (g, h, i) = A.tolist() if isinstance(A, np.ndarray) else A
-    A00, A01, A02 = e * i - f * h, c * h - b * i, b * f - c * e
-    A10, A11, A12 = f * g - d * i, a * i - c * g, c * d - a * f
-    A20, A21, A22 = d * h - e * g, b * g - a * h, a * e - b * d
-    det = a * A00 + b * A10 + c * A20
-    norm2 = a * a + b * b + c * c + d * d + e * e + f * f + g * g + h * h + i * i
-    adj_norm2 = (A00 * A00 + A01 * A01 + A02 * A02 + A10 * A10 + A11 * A11 + A12 * A12
-                 + A20 * A20 + A21 * A21 + A22 * A22)
-    if not math.isfinite(det):
-        raise np.linalg.LinAlgError(f"3 x 3 matrix with entries that are not finite: {np.asarray(A)}")
-    # Squared, to stay in float multiplications.
-    if det == 0.0 or det * det < MIN_RECIPROCAL_CONDITION**2 * norm2 * adj_norm2:
-        rcond = abs(det) / math.sqrt(norm2 * adj_norm2) if det != 0.0 else 0.0
-        raise np.linalg.LinAlgError(
-            f"3 x 3 matrix singular to working precision: reciprocal condition number "
-            f"{rcond:.3g} < {MIN_RECIPROCAL_CONDITION:g} (det {det:.3g}, |A|_F {math.sqrt(norm2):.3g})"
-        )
-    return np.array([[A00, A01, A02], [A10, A11, A12], [A20, A21, A22]]) / det
+# The pure functions of the tick and their results, importable from here as
+# before they moved (tests, benchmarks/structure_floor.py patches the
+# functions on this module).
+__all__ = [
+    "MIN_RECIPROCAL_CONDITION", "AdaptiveArmController", "AdaptiveArmGains", "AdaptiveLaw", "ArmControlTerms",
+    "ArmReference", "adaptive_law", "arm_reference", "inverse_3x3",
+]
 
 
 class ArmControlTerms(NamedTuple):
@@ -140,62 +81,16 @@ class ArmControlTerms(NamedTuple):
     saturated: bool = False  # a joint of tau beyond its limit
 
 
-class AdaptiveLaw(NamedTuple):
-    """K 26-29 of one arm at one instant."""
-
-    s: np.ndarray  # s_i = r'_i - r'_ir (K 26)
-    tau: np.ndarray  # tau_i = J^T u_i (K 26, K 29)
-    adaptation_rate: np.ndarray  # -Gamma_i Y_i^T s_i (K 28), of s~_i when clipped
-    # J^-T (tau - sat(tau)): the task-space wrench the actuators do not
-    # deliver (None without limits or when nothing is clipped).
-    undelivered: object = None
-
-
-def adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma, torque_limit=None):
-    """K 25-29 in joint space, for one arm at one instant.
-
-    With q'_r = J^-1 r'_ir, q''_r = J^-1 (r''_ir - J' q'_r) and
-    Y_i = J^-T Y_q(q, q', q'_r, q''_r) (docs/kawasaki.md):
-    tau_i = J^T (Y_i sigma_i^ + F_i^d - K_i s_i) = Y_q sigma_i^ + J^T (F_i^d - K_i s_i)
-    and Y_i^T s_i = Y_q^T J^-1 s_i.
-
-    Args:
-        kinematics: the arm's PlanarArm; regressor: its ArmRegressor.
-        q, v: joint positions and velocities.
-        reference: ArmReference (r'_ir, r''_ir).
-        F_d: F_i^d.  sigma: sigma_i^.
-        K: diagonal of K_i.  Gamma: the scalar of Gamma_i.
-        torque_limit: the joints' limits (inf: none), or None. When tau
-            is clipped, the adaptation rate is that of the error the
-            delivered torque answers, s~ = s + K^-1 J^-T (tau - sat(tau))
-            (systems/fault_handling.py).
-    """
-    J, J_dot = kinematics.jacobian_and_derivative(q, v)
-    # One inverse serves the three solves; J is square and invertible (K A1).
-    J_inv = inverse_3x3(J)
-    s = J @ v - reference.rd_r
-    qd_r = J_inv @ reference.rd_r
-    qdd_r = J_inv @ (reference.rdd_r - J_dot @ qd_r)
-    Y_q = regressor.joint_regressor(q, v, qd_r, qdd_r)
-    tau = Y_q @ sigma + J.T @ (F_d - K * s)
-    if torque_limit is not None:
-        excess = tau - np.clip(tau, -torque_limit, torque_limit)
-        if excess.any():
-            undelivered = J_inv.T @ excess
-            s_delivered = s + undelivered / K
-            return AdaptiveLaw(s=s, tau=tau, adaptation_rate=-Gamma * (Y_q.T @ (J_inv @ s_delivered)),
-                               undelivered=undelivered)
-    return AdaptiveLaw(s=s, tau=tau, adaptation_rate=-Gamma * (Y_q.T @ (J_inv @ s)))
-
-
 @dc.dataclass(frozen=True)
 class AdaptiveArmGains:
-    """Gains of one arm (K 23, 26, 28); diagonals as vectors (x, z, theta).
+    """Gains of one arm (K 23, 26, 28); diagonals as vectors in the task
+    space's order: planar (x, z, theta), 3; spatial (v, omega), 6.
 
     Raises:
-        ValueError: a diagonal is not 3 finite numbers, K_i, rho or the
-            filter time constant is not positive, Omega_i or Psi_i has a
-            negative entry, or Gamma is not finite.
+        ValueError: a diagonal is not 3 or 6 finite numbers, the three
+            differ in size, K_i, rho or the filter time constant is not
+            positive, Omega_i or Psi_i has a negative entry, or Gamma is not
+            finite.
     """
 
     K: np.ndarray  # K_i
@@ -206,11 +101,14 @@ class AdaptiveArmGains:
     filter_time_constant: float
 
     def __post_init__(self):
+        size = np.shape(self.K)
         for name, positive in (("K", True), ("Omega", False), ("Psi", False)):
             value = np.array(getattr(self, name), dtype=float)
-            if value.shape != (3,) or not np.all(np.isfinite(value)):
-                raise ValueError(
-                    f"AdaptiveArmGains.{name} must be 3 finite numbers, not {getattr(self, name)!r}")
+            if value.shape not in ((3,), (6,)) or not np.all(np.isfinite(value)):
+                raise ValueError(f"AdaptiveArmGains.{name} must be 3 finite numbers (planar) or 6 (spatial), "
+                                 f"not {getattr(self, name)!r}")
+            if value.shape != size:
+                raise ValueError(f"AdaptiveArmGains.{name} has {value.size} entries, K has {size}")
             if np.any(value <= 0.0) if positive else np.any(value < 0.0):
                 raise ValueError(
                     f"AdaptiveArmGains.{name} must be {'positive' if positive else '>= 0'}: {value}")
@@ -227,6 +125,11 @@ class AdaptiveArmGains:
         if not math.isfinite(float(self.Gamma)):
             raise ValueError(f"AdaptiveArmGains.Gamma must be finite, not {self.Gamma}")
         object.__setattr__(self, "Gamma", float(self.Gamma))
+
+    @property
+    def size(self):
+        """m, the task dimension of the diagonals (3 or 6)."""
+        return len(self.K)
 
 
 class AdaptiveArmController(LeafSystem):
@@ -248,13 +151,27 @@ class AdaptiveArmController(LeafSystem):
         - parameter_estimate
         - force_integral
 
+    Sizes with m = task_space.m and n = m joints: ``estimated_state``
+    (q, q') 2n; ``wrench_measured``, ``wrench_desired`` (F_i, F_i^d: planar
+    (f_x, f_z, n), spatial (f, n), applied by the arm to the object, world
+    frame) m; ``object_state``, ``desired_state`` object states in the
+    layout of systems/kawasaki_terms.py (planar 6, spatial 12);
+    ``desired_acceleration`` m; ``actuation`` n; ``residual`` (s_i) m;
+    ``force_integral`` (eta_i) m.
+
     State: sigma_i^ (``parameter_estimate``), eta_i (``force_integral``) and
     the force filter z_i; explicit Euler at the control period.
 
     Args:
-        kinematics: the arm's PlanarArm (J, J').
-        regressor: the arm's ArmRegressor (Y_q).
-        grasp_point: p_oci^O of this arm.
+        kinematics: the arm's grasp-frame kinematics with ``jacobian(q)`` and
+            ``jacobian_dot(q, v)`` (m x n, twists linear first in the world)
+            and ``num_joints`` or ``num_velocities``: planar a PlanarArm
+            (whose ``jacobian_and_derivative`` the fast path uses), spatial
+            e.g. systems.pinocchio_kinematics.PinocchioArmKinematics.
+        regressor: the arm's joint-space regressor with
+            ``joint_regressor(q, v, v_r, a_r)`` and ``num_parameters``
+            (ArmRegressor, PinocchioArmRegressor).
+        grasp_point: p_oci^O of this arm (planar 2 entries, spatial 3).
         gains: AdaptiveArmGains.
         period: the control period h (s).
         initial_estimate: sigma_i^(0), one entry per regressor parameter.
@@ -273,22 +190,37 @@ class AdaptiveArmController(LeafSystem):
             or None: K 24 and K 28 integrate the errors of the delivered
             torque (back-calculation). Adds the output ``saturated`` (1 on
             a tick that clips).
+        task_space: systems.task_space.PLANAR (default) or SPATIAL.
 
     Raises:
-        ValueError: the arm is not non-redundant in the plane (3 joints, K
-            A1), or sigma_i^(0) does not have one entry per parameter.
+        ValueError: the arm is not non-redundant in the task space (m
+            joints, K A1), the gains, the grasp point or a monitor do not
+            have the task space's size, or sigma_i^(0) does not have one
+            entry per parameter.
     """
 
     def __init__(self, *, kinematics, regressor, grasp_point, gains, period, initial_estimate,
                  adapt=True, use_force=True, robust=None, monitor=None, fallback="hold_integral",
-                 torque_limit=None):
+                 torque_limit=None, task_space=PLANAR):
         super().__init__()
-        if kinematics.num_joints != 3:
-            raise ValueError(f"the planar task space needs a 3-joint arm (square J, K A1), "
-                             f"not {kinematics.num_joints} joints")
+        m = task_space.m
+        n = getattr(kinematics, "num_joints", None) or kinematics.num_velocities
+        if n != m:
+            raise ValueError(f"the {task_space.name} task space needs a {m}-joint arm (square J, K A1), "
+                             f"not {n} joints")
+        if regressor.num_velocities != n:
+            raise ValueError(f"the regressor models {regressor.num_velocities} joints; the arm has {n}")
         if np.shape(initial_estimate) != (regressor.num_parameters,):
             raise ValueError(f"initial_estimate has shape {np.shape(initial_estimate)}; the regressor has "
                              f"{regressor.num_parameters} parameters")
+        if gains.size != m:
+            raise ValueError(f"the gains have {gains.size} entries per diagonal; the {task_space.name} task "
+                             f"space has {m}")
+        grasp_size = 2 if task_space is PLANAR else 3
+        if np.shape(grasp_point) != (grasp_size,):
+            raise ValueError(f"the {task_space.name} grasp point has {grasp_size} entries, not {grasp_point!r}")
+        self._task_space = task_space
+        self._m = m
         self._robust = robust
         self._kin = kinematics
         self._regressor = regressor
@@ -297,24 +229,23 @@ class AdaptiveArmController(LeafSystem):
         self._period = float(period)
         self._adapt = bool(adapt)
         self._use_force = bool(use_force)
-        n = kinematics.num_joints
         self._n = n
         self._state = self.DeclareVectorInputPort("estimated_state", 2 * n)
-        self._wrench = self.DeclareVectorInputPort("wrench_measured", 3)
-        self._object_state = self.DeclareVectorInputPort("object_state", 6)
-        self._desired_state = self.DeclareVectorInputPort("desired_state", 6)
-        self._desired_acceleration = self.DeclareVectorInputPort("desired_acceleration", 3)
-        self._wrench_desired = self.DeclareVectorInputPort("wrench_desired", 3)
+        self._wrench = self.DeclareVectorInputPort("wrench_measured", m)
+        self._object_state = self.DeclareVectorInputPort("object_state", object_state_size(task_space))
+        self._desired_state = self.DeclareVectorInputPort("desired_state", object_state_size(task_space))
+        self._desired_acceleration = self.DeclareVectorInputPort("desired_acceleration", m)
+        self._wrench_desired = self.DeclareVectorInputPort("wrench_desired", m)
         self._sigma = self.DeclareDiscreteState(np.asarray(initial_estimate, dtype=float))
-        self._eta = self.DeclareDiscreteState(3)
-        self._filter = self.DeclareDiscreteState(3)
+        self._eta = self.DeclareDiscreteState(m)
+        self._filter = self.DeclareDiscreteState(m)
         self._monitor = monitor
         if fallback not in FALLBACKS:
             raise ValueError(f"fallback {fallback!r} is not one of {FALLBACKS}")
         self._fallback = fallback
         if monitor is not None:
-            if monitor.size != 3:
-                raise ValueError(f"the monitor checks {monitor.size} wrench entries; the wrench has 3")
+            if monitor.size != m:
+                raise ValueError(f"the monitor checks {monitor.size} wrench entries; the wrench has {m}")
             self._monitor_state = self.DeclareDiscreteState(monitor.initial_state())
         self._limit = None
         if torque_limit is not None:
@@ -330,7 +261,7 @@ class AdaptiveArmController(LeafSystem):
         )
         self.DeclareVectorOutputPort("actuation", BasicVector(n), self._output("tau"),
                                      prerequisites_of_calc={self._terms.ticket()})
-        self.DeclareVectorOutputPort("residual", BasicVector(3), self._output("s"),
+        self.DeclareVectorOutputPort("residual", BasicVector(m), self._output("s"),
                                      prerequisites_of_calc={self._terms.ticket()})
         self.DeclareStateOutputPort("parameter_estimate", self._sigma)
         self.DeclareStateOutputPort("force_integral", self._eta)
@@ -363,6 +294,10 @@ class AdaptiveArmController(LeafSystem):
         """The arm model (Y_q and its true parameters) this controller uses."""
         return self._regressor
 
+    def task_space(self):
+        """The task space (PLANAR or SPATIAL) of the ports."""
+        return self._task_space
+
     def gains(self):
         """The AdaptiveArmGains (K_i, rho, Omega_i, Psi_i, Gamma_i, tau_f) this
         controller runs with: what a report (V of K 35) must use."""
@@ -394,13 +329,23 @@ class AdaptiveArmController(LeafSystem):
             # The force correction held at its value (eta_i paused), with
             # no term of the faulty reading: no step in r'_ir at the switch.
             force_term = g.Psi * state.get_value(self._eta)
-            force_term_rate = np.zeros(3)
-        ref = arm_reference(
-            x_o[:3], x_o[3:], x_d[:3], x_d[3:], self._desired_acceleration.Eval(context), self._p_object,
-            rho=g.rho, force_term=force_term, force_term_rate=force_term_rate,
-        )
-        law = adaptive_law(self._kin, self._regressor, q, v, ref, F_d,
-                           state.get_value(self._sigma), K=g.K, Gamma=g.Gamma, torque_limit=self._limit)
+            force_term_rate = np.zeros(self._m)
+        if self._task_space is PLANAR:
+            ref = arm_reference(
+                x_o[:3], x_o[3:], x_d[:3], x_d[3:], self._desired_acceleration.Eval(context), self._p_object,
+                rho=g.rho, force_term=force_term, force_term_rate=force_term_rate,
+            )
+            law = adaptive_law(self._kin, self._regressor, q, v, ref, F_d,
+                               state.get_value(self._sigma), K=g.K, Gamma=g.Gamma, torque_limit=self._limit)
+        else:
+            ts = self._task_space
+            ref = arm_reference_terms(
+                ts, split_object_state(ts, x_o), split_object_state(ts, x_d),
+                self._desired_acceleration.Eval(context), self._p_object,
+                rho=g.rho, force_term=force_term, force_term_rate=force_term_rate,
+            )
+            law = adaptive_law_terms(self._kin, self._regressor, q, v, ref, F_d, state.get_value(self._sigma),
+                                     K=g.K, Gamma=g.Gamma, torque_limit=self._limit)
         saturated = law.undelivered is not None
         # K 24 integrates the force error the delivered torque answers.
         force_error = dF - law.undelivered if saturated else dF

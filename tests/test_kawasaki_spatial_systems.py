@@ -15,18 +15,28 @@ import math
 import numpy as np
 import pytest
 from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.math import RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.tree import MultibodyForces
 
 from coopmanip.diagrams.scenario import Scenario
 from coopmanip.diagrams.station import MakeArmPlant
 from coopmanip.systems import kawasaki_terms as kt
-from coopmanip.systems.adaptive_arm_controller import ArmReference, adaptive_law, arm_reference
+from coopmanip.systems import ur5_model
+from coopmanip.systems.adaptive_arm_controller import (
+    AdaptiveArmController,
+    AdaptiveArmGains,
+    ArmReference,
+    adaptive_law,
+    arm_reference,
+)
 from coopmanip.systems.arm_regressor import ArmRegressor
 from coopmanip.systems.desired_trajectory import DesiredObjectTrajectory, SpatialCircleReference
 from coopmanip.systems.force_distributor import ForceDistributor, ObjectFrameDistribution
 from coopmanip.systems.grasp import distribute_wrench
 from coopmanip.systems.lyapunov import kawasaki_lyapunov, object_inertias, quadratic, task_space_inertias
 from coopmanip.systems.object_reference_model import ObjectReferenceModel, object_reference
+from coopmanip.systems.pinocchio_kinematics import PinocchioArmKinematics
+from coopmanip.systems.pinocchio_regressor import PinocchioArmRegressor
 from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
 from coopmanip.systems.task_space import PLANAR, SPATIAL
 
@@ -249,6 +259,169 @@ def test_spatial_object_model_on_target_is_newton_euler():
                                newton_euler(SIGMA_O, R, w, x_o[6:], a_d), rtol=1e-13, atol=1e-15)
     update = system.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).CopyToVector()
     np.testing.assert_array_equal(update, SIGMA_O)
+
+
+# --- AdaptiveArmController, spatial (K 20-29), on a UR5 ---------------------------
+
+# Arm A of SPEC §7.2: base at (0, -0.55, 0) turned +90° about z, grasping the
+# box's -y face.
+X_WB_A = RigidTransform(RollPitchYaw(0, 0, math.pi / 2), [0, -0.55, 0])
+GRASP_A = np.array([0.0, -0.15, 0.0])
+# Elbow up (systems/spatial_ik.py's guess): smallest singular value of J 0.22.
+Q_ELBOW_UP = np.array([0.0, -1.0, 1.5, -0.5, math.pi / 2, 0.0])
+# Unlike the paper's round numbers, and Gamma large enough that one update
+# moves sigma^ visibly: a slip between two gains cannot hide.
+SPATIAL_GAINS = AdaptiveArmGains(
+    K=np.array([400.0, 300.0, 450.0, 6.0, 4.0, 5.0]), rho=20.0,
+    Omega=np.array([3e-3, 2e-3, 1e-3, 0.05, 0.04, 0.03]), Psi=np.array([1.5, 0.8, 1.2, 7.0, 6.0, 5.0]),
+    Gamma=0.37, filter_time_constant=0.004)
+
+
+class UR5:
+    def __init__(self):
+        text = ur5_model.ur5_urdf_text(visuals=False)
+        self.kinematics = PinocchioArmKinematics(text, X_WB=X_WB_A)
+        self.regressor = PinocchioArmRegressor(text, R_WB=X_WB_A.rotation().matrix())
+        self.plant = ur5_model.make_ur5_plant(X_WB=X_WB_A)
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return UR5()
+
+
+def make_arm_controller(ur5, **options):
+    kwargs = {"kinematics": ur5.kinematics, "regressor": ur5.regressor, "grasp_point": GRASP_A,
+              "gains": SPATIAL_GAINS, "period": H, "initial_estimate": np.zeros(ur5.regressor.num_parameters),
+              "task_space": SPATIAL}
+    return AdaptiveArmController(**{**kwargs, **options})
+
+
+def arm_by_hand(ur5, gains, *, x, F, x_o, x_d, a_d, F_d, sigma, eta, z, use_force=True, adapt=True):
+    """K 21-28 and one explicit Euler step, in plain numpy."""
+    q, v = x[:6], x[6:]
+    R = drake_R(x_o[3:6])
+    w_o = x_o[9:]
+    obj = object_by_hand(x_o, x_d, a_d, gains.rho, SIGMA_HAT)  # r'_or and r''_or of K 13
+    rd_or, rdd_or = obj["rd_or"], obj["rdd_or"]
+    p = R @ GRASP_A  # p_oci = R_o p_oci^O
+    W_T = np.block([[np.eye(3), -hat(p)], [np.zeros((3, 3)), np.eye(3)]])  # W_iᵀ (K 4, K 20)
+    # d/dt(v + ω × p) with ṗ = ω_o × p: the extra ω × (ω_o × p).
+    W_T_dot_rd_or = np.concatenate([np.cross(rd_or[3:], np.cross(w_o, p)), np.zeros(3)])
+    dF = F_d - F  # K 23
+    dF_rate = (dF - z) / gains.filter_time_constant
+    rd_r = W_T @ rd_or  # K 21, K 23
+    rdd_r = W_T @ rdd_or + W_T_dot_rd_or
+    if use_force:
+        rd_r = rd_r + gains.Omega * dF + gains.Psi * eta
+        rdd_r = rdd_r + gains.Omega * dF_rate + gains.Psi * dF
+    J, J_dot = ur5.kinematics.jacobian(q), ur5.kinematics.jacobian_dot(q, v)
+    s = J @ v - rd_r  # K 26
+    qd_r = np.linalg.solve(J, rd_r)
+    qdd_r = np.linalg.solve(J, rdd_r - J_dot @ qd_r)
+    Y = np.linalg.solve(J.T, ur5.regressor.joint_regressor(q, v, qd_r, qdd_r))  # Y_i = J⁻ᵀ Y_q
+    u = Y @ sigma + F_d - gains.K * s  # K 26
+    return {
+        "s": s, "tau": J.T @ u,  # K 29
+        "sigma": sigma - H * gains.Gamma * (Y.T @ s) if adapt else sigma,  # K 28
+        "eta": eta + H * dF if use_force else eta,  # K 24
+        "z": z + H * dF_rate,
+    }
+
+
+def random_arm_inputs(ur5, rng):
+    x = np.concatenate([Q_ELBOW_UP + rng.uniform(-0.1, 0.1, 6), rng.normal(0.0, 0.3, 6)])
+    assert np.linalg.svd(ur5.kinematics.jacobian(x[:6]), compute_uv=False)[-1] > 0.1
+    x_o, x_d, a_d = random_spatial_motion(rng)
+    return {
+        "x": x, "F": rng.normal(0.0, 3.0, 6), "x_o": x_o, "x_d": x_d, "a_d": a_d,
+        "F_d": rng.normal(0.0, 3.0, 6),
+        "sigma": ur5.regressor.true_parameters() * rng.uniform(0.5, 1.5, ur5.regressor.num_parameters)
+        + rng.normal(0.0, 0.01, ur5.regressor.num_parameters),
+        "eta": rng.normal(0.0, 0.01, 6), "z": rng.normal(0.0, 3.0, 6),
+    }
+
+
+def fix_arm(controller, context, inputs):
+    for port, key in [("estimated_state", "x"), ("wrench_measured", "F"), ("object_state", "x_o"),
+                      ("desired_state", "x_d"), ("desired_acceleration", "a_d"), ("wrench_desired", "F_d")]:
+        controller.GetInputPort(port).FixValue(context, inputs[key])
+    state = context.get_mutable_discrete_state()
+    for group, key in enumerate(["sigma", "eta", "z"]):
+        state.get_mutable_vector(group).SetFromVector(inputs[key])
+
+
+def test_spatial_arm_controller_ports(ur5):
+    controller = make_arm_controller(ur5)
+    p = ur5.regressor.num_parameters
+    assert [(controller.get_input_port(i).get_name(), controller.get_input_port(i).size())
+            for i in range(controller.num_input_ports())] == [
+        ("estimated_state", 12), ("wrench_measured", 6), ("object_state", 12), ("desired_state", 12),
+        ("desired_acceleration", 6), ("wrench_desired", 6)]
+    assert [(controller.get_output_port(i).get_name(), controller.get_output_port(i).size())
+            for i in range(controller.num_output_ports())] == [
+        ("actuation", 6), ("residual", 6), ("parameter_estimate", p), ("force_integral", 6)]
+    context = controller.CreateDefaultContext()
+    assert [context.get_discrete_state(i).size() for i in range(3)] == [p, 6, 6]
+    assert controller.task_space() is SPATIAL
+    timing = controller.GetUniquePeriodicDiscreteUpdateAttribute()
+    assert (timing.period_sec(), timing.offset_sec()) == (H, 0.0)
+
+
+def test_spatial_arm_controller_refuses_what_it_cannot_control(ur5):
+    planar_gains = AdaptiveArmGains(K=[500.0, 500.0, 5.0], rho=100.0, Omega=[1e-3, 1e-3, 0.1], Psi=[1, 1, 10],
+                                    Gamma=1e-3, filter_time_constant=5e-3)
+    for options, match in [({"gains": planar_gains}, "3 entries per diagonal"),
+                           ({"grasp_point": [0.0, -0.15]}, "3 entries"),
+                           ({"task_space": PLANAR}, "3-joint"),
+                           ({"kinematics": PlanarArm((0.0, 0.0), (0.1, 0.1, 0.1))}, "6-joint")]:
+        with pytest.raises(ValueError, match=match):
+            make_arm_controller(ur5, **options)
+    with pytest.raises(ValueError, match="K has"):
+        AdaptiveArmGains(K=[1.0] * 6, rho=1.0, Omega=[0.0] * 3, Psi=[0.0] * 6, Gamma=1.0, filter_time_constant=1.0)
+
+
+@pytest.mark.parametrize("seed, adapt, use_force", [(0, True, True), (1, True, True), (2, True, False),
+                                                    (3, False, True)])
+def test_spatial_arm_controller_is_K_21_to_28(ur5, seed, adapt, use_force):
+    inputs = random_arm_inputs(ur5, np.random.default_rng(seed))
+    expected = arm_by_hand(ur5, SPATIAL_GAINS, **inputs, adapt=adapt, use_force=use_force)
+    controller = make_arm_controller(ur5, adapt=adapt, use_force=use_force)
+    context = controller.CreateDefaultContext()
+    fix_arm(controller, context, inputs)
+    # Torques ~100 N m through J⁻¹ (condition ~10): a few ulps of those.
+    exact = {"rtol": 1e-9, "atol": 1e-10}
+    np.testing.assert_allclose(controller.GetOutputPort("actuation").Eval(context), expected["tau"], **exact)
+    np.testing.assert_allclose(controller.GetOutputPort("residual").Eval(context), expected["s"], **exact)
+    update = controller.EvalUniquePeriodicDiscreteUpdate(context)
+    for group, key in enumerate(["sigma", "eta", "z"]):
+        # The increments, not the states: a 10 % slip in a gain is 1e-6 of a state.
+        np.testing.assert_allclose(update.get_vector(group).CopyToVector() - inputs[key],
+                                   expected[key] - inputs[key], rtol=1e-9, atol=1e-13, err_msg=key)
+    np.testing.assert_array_equal(update.get_vector(0).CopyToVector() == inputs["sigma"], not adapt)
+    np.testing.assert_array_equal(update.get_vector(1).CopyToVector() == inputs["eta"], not use_force)
+
+
+def test_spatial_adaptive_law_at_the_actual_motion_is_the_ur5_dynamics(ur5):
+    """With ṙ_ir = J q̇, r̈_ir = J q̈ + J̇ q̇ (so s_i = 0, q̇_r = q̇, q̈_r = q̈),
+    F_i^d = 0 and σ̂ the UR5's true parameters, τ is Drake's inverse dynamics
+    of the same URDF, H q̈ + C q̇ − τ_g (no damping in the URDF)."""
+    rng = np.random.default_rng(12)
+    plant, context = ur5.plant, ur5.plant.CreateDefaultContext()
+    sigma = ur5.regressor.true_parameters()
+    for _ in range(5):
+        q, v, a = Q_ELBOW_UP + rng.uniform(-0.3, 0.3, 6), rng.normal(0, 1, 6), rng.normal(0, 3, 6)
+        J, J_dot = ur5.kinematics.jacobian(q), ur5.kinematics.jacobian_dot(q, v)
+        law = kt.adaptive_law_terms(ur5.kinematics, ur5.regressor, q, v, ArmReference(J @ v, J @ a + J_dot @ v),
+                                    np.zeros(6), sigma, K=SPATIAL_GAINS.K, Gamma=SPATIAL_GAINS.Gamma)
+        plant.SetPositions(context, q)
+        plant.SetVelocities(context, v)
+        expected = plant.CalcInverseDynamics(context, a, MultibodyForces(plant)) - plant.CalcGravityGeneralizedForces(
+            context)
+        np.testing.assert_allclose(law.s, 0.0, atol=1e-13)
+        # Torques ~30 N m; J⁻¹ amplifies rounding by cond(J) ~ 10.
+        np.testing.assert_allclose(law.tau, expected, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(law.adaptation_rate, 0.0, atol=1e-10)
 
 
 # --- ForceDistributor, spatial (K 17-18) ------------------------------------------
