@@ -14,8 +14,8 @@ import math
 import numpy as np
 
 from coopmanip.diagrams.errors import ScenarioError
-from coopmanip.systems.fault_handling import FALLBACKS
 from coopmanip.systems.choi_controller import DECOUPLINGS
+from coopmanip.systems.fault_handling import FALLBACKS
 from coopmanip.systems.robust_adaptation import TYPES as ROBUST_ADAPTATION_TYPES
 from coopmanip.systems.sensor_monitor import CHECK_NAMES
 

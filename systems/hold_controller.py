@@ -2,12 +2,16 @@
 
 tau = -tau_g(q) + J^T F_i^d + K_p (q_0 - q) - K_d q'
 
--tau_g = Y_q(q, 0, 0, 0) sigma from the arm's own regressor and true
-parameters (systems/arm_regressor.py, the same model the Kawasaki "known"
-variant uses), F_i^d the arm's
-share of the object weight plus the internal force (K 17) computed once from
-the start pose. No adaptation; the joint-space spring-damper about the start
-only removes the neutral drift of a pure feedforward hold.
+in either task space (m = 3 planar, m = 6 spatial; n joints): -tau_g =
+Y_q(q, 0, 0, 0) sigma from the arm's own regressor and true parameters
+(systems/arm_regressor.py for the planar arms, the same model the Kawasaki
+"known" variant uses; systems/pinocchio_regressor.py for the UR5), J the
+m x n Jacobian of the grasp frame (twist linear first, world frame) from the
+arm's kinematics (planar_arm.PlanarArm, spatial_ik.SpatialArm), F_i^d the
+arm's share of the object weight plus the internal force (K 17) computed once
+from the start pose, an m-vector (f, n) in the world. No adaptation; the
+joint-space spring-damper about the start only removes the neutral drift of
+a pure feedforward hold.
 """
 
 import numpy as np
