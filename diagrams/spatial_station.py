@@ -28,7 +28,7 @@ from pydrake.multibody.tree import FixedOffsetFrame, RpyFloatingJoint
 
 from coopmanip.diagrams.errors import ScenarioError
 from coopmanip.systems import ur5_model
-from coopmanip.systems.planar_arm import KinematicsError
+from coopmanip.systems.errors import KinematicsError, ModelNotFoundError
 from coopmanip.systems.spatial_ik import UR5_ELBOW_UP_GUESS, UR5_MODEL_URL, SpatialArm, X_from_vector
 
 OBJECT_JOINT = "object_free"
@@ -82,7 +82,7 @@ def add_scene(plant, parser, scenario, object_sdf, *, object_body, sensor_body):
         try:
             arm_instances[arm.name] = ur5_model.add_ur5(
                 plant, name=arm.name, X_WB=base_pose(arm), parser=parser, sensor_mass=SENSOR_MASS)
-        except (RuntimeError, ur5_model.ModelNotFoundError) as e:
+        except (RuntimeError, ModelNotFoundError) as e:
             raise ScenarioError(f"arms[{i}].model", arm.model, str(e).splitlines()[0]) from None
     (object_instance,) = parser.AddModelsFromString(object_sdf, "sdf")
     box = plant.GetBodyByName(object_body, object_instance)

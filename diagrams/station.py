@@ -61,9 +61,10 @@ from coopmanip.diagrams import spatial_station
 from coopmanip.diagrams.errors import ScenarioError
 from coopmanip.systems import ur5_model
 from coopmanip.systems.arm_regressor import ArmRegressor
+from coopmanip.systems.errors import KinematicsError
 from coopmanip.systems.grasp import rotate_planar
 from coopmanip.systems.pinocchio_regressor import PinocchioArmRegressor
-from coopmanip.systems.planar_arm import KinematicsError, PlanarArm, link_lengths_from_plant
+from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
 from coopmanip.systems.spatial_ik import UR5_MODEL_URL, rotation_matrices
 from coopmanip.systems.task_space import PLANAR, SPATIAL, rotation_vector
 from coopmanip.systems.wrist_sensor import WristWrenchSensor

@@ -31,8 +31,8 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from coopmanip.systems import ur5_model
+from coopmanip.systems.errors import KinematicsError
 from coopmanip.systems.pinocchio_kinematics import PinocchioArmKinematics
-from coopmanip.systems.planar_arm import KinematicsError
 from coopmanip.systems.task_space import SPATIAL
 
 # The scenario's URL of the one spatial arm model (diagrams/scenario.py).

@@ -24,8 +24,8 @@ from coopmanip.diagrams.station import (
     grasp_errors,
     task_space_of,
 )
+from coopmanip.systems.errors import KinematicsError
 from coopmanip.systems.hold_controller import HoldController
-from coopmanip.systems.planar_arm import KinematicsError
 from coopmanip.systems.spatial_ik import UR5_ELBOW_UP_GUESS, rotation_matrices
 from coopmanip.systems.task_space import SPATIAL, rotation_vector
 
