@@ -39,6 +39,7 @@ from coopmanip.diagrams.guard import DivergenceGuard
 from coopmanip.diagrams.log_store import LogSpool
 from coopmanip.diagrams.replay import animate_wrench_arrows, draw_paths
 from coopmanip.diagrams.results import collect_log, finite_or_null, write_incomplete_results, write_results
+from coopmanip.diagrams.station import position_size, task_space_of
 from coopmanip.diagrams.viewer import StartMeshcat
 
 # Simulated time advanced between progress checks.
@@ -146,7 +147,8 @@ def _run(scenario, built, simulator, guard, spool, *, meshcat, record, progress,
     if record and built.visualizer is not None:
         built.visualizer.StopRecording()
         desired = log.get("object.position_desired")
-        draw_paths(meshcat, log, None if desired is None else desired[:, :2])
+        positions = position_size(task_space_of(scenario))
+        draw_paths(meshcat, log, None if desired is None else desired[:, :positions])
         animate_wrench_arrows(meshcat, built.visualizer.get_mutable_recording(), log, scenario,
                               scenario.visualization.publish_period)
         built.visualizer.PublishRecording()
