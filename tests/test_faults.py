@@ -14,21 +14,22 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput
 
-from coopmanip.diagrams.errors import DivergenceError, ScenarioError
-from coopmanip.diagrams.faults import make_fault
+# The contract tests' arm (Drake's model of arm_a) and inputs; pytest puts
+# tests/ on the path.
+from test_adaptive_arm_controller import GAINS, Arm, fix, random_inputs
+
 from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.scenario import FaultRecord, Scenario, load_scenario, named_scenarios
+from coopmanip.diagrams.errors import DivergenceError, ScenarioError
+from coopmanip.diagrams.fault_config import FaultRecord
+from coopmanip.diagrams.faults import make_fault
+from coopmanip.diagrams.scenario import Scenario, load_scenario, named_scenarios
 from coopmanip.diagrams.simulate import run
 from coopmanip.diagrams.trajectory import make_reference
 from coopmanip.systems.adaptive_arm_controller import AdaptiveArmController
 from coopmanip.systems.fault_injector import DELAY, HOLD, OFFSET, RAMP, SCALE, ZERO, Fault, FaultInjector
 from coopmanip.systems.sensor_monitor import FROZEN, JUMP, RANGE, WristSensorMonitor
-
-# The contract tests' arm (Drake's model of arm_a) and inputs; pytest puts
-# tests/ on the path.
-from test_adaptive_arm_controller import GAINS, Arm, fix, random_inputs  # noqa: E402
 
 H = 5e-4
 
