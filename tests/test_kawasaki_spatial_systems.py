@@ -10,6 +10,7 @@ the planar fast path on planar inputs to 1e-12 (so the planar experiment's
 numbers cannot move).
 """
 
+import dataclasses as dc
 import math
 
 import numpy as np
@@ -17,9 +18,12 @@ import pytest
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import MultibodyForces
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from coopmanip.diagrams.scenario import Scenario
-from coopmanip.diagrams.station import MakeArmPlant
+from coopmanip.diagrams.scenario import Scenario, load_scenario
+from coopmanip.diagrams.station import MakeArmPlant, MakeStation, arm_regressor
 from coopmanip.systems import kawasaki_terms as kt
 from coopmanip.systems import ur5_model
 from coopmanip.systems.adaptive_arm_controller import (
@@ -686,3 +690,105 @@ def test_checked_inverse():
         kt.checked_inverse(np.diag([1.0, np.inf, 1.0]))
     with pytest.raises(ValueError, match="square"):
         kt.checked_inverse(np.ones((6, 3)))
+
+
+# --- the spatial loop closes on the spatial station ----------------------------------
+
+# Gains for the UR5s (not the planar ones): the force terms of K 23 enter u_i
+# through K_i Omega_i dF and, via r''_ir, through M_i (Omega_i dF'_filtered +
+# Psi_i dF); with a stiff grasp the wrench follows u_i within a tick, so the
+# loop gain on dF is about K Omega + M (Omega / tau_f + Psi), which must stay
+# below 1. The UR5's task-space inertia at the start is up to 10.3 kg
+# (translation) and 0.4 kg m^2 (rotation about x): Omega = 1e-4, Psi = 0.02
+# give 0.05 + 10 (0.02 + 0.02) = 0.45 (translation), Omega = 3e-3, Psi = 0.5
+# give 0.015 + 0.4 (0.6 + 0.5) = 0.45 (rotation). The planar force gains
+# (Omega = 1e-3, Psi = 1: ~12 along the squeeze) diverge within 5 ticks.
+UR5_GAINS = AdaptiveArmGains(K=np.array([500.0] * 3 + [5.0] * 3), rho=100.0,
+                             Omega=np.array([1e-4] * 3 + [3e-3] * 3), Psi=np.array([0.02] * 3 + [0.5] * 3),
+                             Gamma=1e-3, filter_time_constant=0.005)
+
+
+def spatial_loop(arm_gains, duration):
+    """The known variant (K §5, K 40) on the spatial station of SPEC §7.2,
+    wired as diagrams/kawasaki.py wires the planar one; returns the logs."""
+    scenario = load_scenario(name="spatial_hold")
+    builder = DiagramBuilder()
+    station_diagram, model = MakeStation(scenario)
+    station = builder.AddNamedSystem("station", station_diagram)
+    box = scenario.object
+    sigma_o = np.array([box.mass, *box.box_inertia(), 0.0, 0.0, 0.0])
+    reference = SpatialCircleReference(start_position=tuple(box.initial_pose[:3]), radius=0.05, period=4.0,
+                                       revolutions=3, start_rpy=tuple(box.initial_pose[3:]))
+    trajectory = builder.AddSystem(DesiredObjectTrajectory(reference, task_space=SPATIAL))
+    object_model = builder.AddSystem(ObjectReferenceModel(
+        period=H, rho=arm_gains.rho, object_gain=K_O, adaptation_gain=GAMMA_O, initial_estimate=sigma_o,
+        adapt=False, feedback=False, task_space=SPATIAL))
+    names = scenario.arm_names()
+    distributor = builder.AddSystem(ForceDistributor(arm_names=names, task_space=SPATIAL,
+                                                     grasp_points=[a.grasp.position for a in scenario.arms]))
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(6 * len(names))))
+    x_o = station.GetOutputPort("object.state_estimated")
+    desired = [trajectory.GetOutputPort("desired_state"), trajectory.GetOutputPort("desired_acceleration")]
+    connect = builder.Connect
+    connect(zero.get_output_port(), distributor.GetInputPort("internal_force"))
+    connect(object_model.GetOutputPort("wrench_desired"), distributor.GetInputPort("wrench_desired"))
+    consumers = [object_model]
+    sinks = {}
+
+    def log(name, port):
+        sinks[name] = builder.AddSystem(VectorLogSink(port.size(), publish_period=H))
+        connect(port, sinks[name].get_input_port())
+
+    for arm in scenario.arms:
+        regressor = arm_regressor(arm)
+        controller = builder.AddSystem(AdaptiveArmController(
+            kinematics=model.arm_kinematics[arm.name], regressor=regressor, grasp_point=arm.grasp.position,
+            gains=arm_gains, period=H, initial_estimate=regressor.true_parameters(), adapt=False,
+            task_space=SPATIAL))
+        consumers.append(controller)
+        connect(station.GetOutputPort(f"{arm.name}.state_estimated"), controller.GetInputPort("estimated_state"))
+        connect(station.GetOutputPort(f"{arm.name}.wrench_measured"), controller.GetInputPort("wrench_measured"))
+        connect(distributor.GetOutputPort(f"{arm.name}.wrench_desired"), controller.GetInputPort("wrench_desired"))
+        connect(controller.GetOutputPort("actuation"), station.GetInputPort(f"{arm.name}.actuation"))
+        log(f"{arm.name}.F", station.GetOutputPort(f"{arm.name}.wrench_measured"))
+        log(f"{arm.name}.F_d", distributor.GetOutputPort(f"{arm.name}.wrench_desired"))
+    connect(x_o, distributor.GetInputPort("object_state"))
+    for system in consumers:
+        connect(x_o, system.GetInputPort("object_state"))
+        connect(desired[0], system.GetInputPort("desired_state"))
+        connect(desired[1], system.GetInputPort("desired_acceleration"))
+    log("x_o", x_o)
+    log("x_d", desired[0])
+    simulator = Simulator(builder.Build())
+    try:
+        simulator.AdvanceTo(duration)
+    except RuntimeError:  # a diverging loop may stop the plant's solver
+        pass
+    context = simulator.get_context()
+    logs = {name: sink.FindLog(context).data().T for name, sink in sinks.items()}
+    logs["names"] = names
+    return logs
+
+
+def test_the_spatial_loop_closes_on_the_spatial_station():
+    """K 13-29 with the true parameters on the UR5 station: the box follows
+    SPEC §7.2's circle and yaw to micrometres and microradians, and each arm
+    applies its F_i^d; with the planar force gains the internal force runs
+    away within a few ticks (the loop-gain bound above UR5_GAINS: measured
+    210 N by the fifth)."""
+    logs = spatial_loop(UR5_GAINS, 0.5)
+    x_o, x_d = logs["x_o"], logs["x_d"]
+    assert len(x_o) == 501
+    position = np.linalg.norm(x_o[:, :3] - x_d[:, :3], axis=1)
+    angle = [np.linalg.norm(log_R(drake_R(d[3:6]) @ drake_R(o[3:6]).T)) for o, d in zip(x_o, x_d)]
+    # Measured: 1.4 um and 0.011 mrad at most while the box moves 5.0 mm and
+    # turns 0.020 rad in 0.5 s; ten times that as the bound.
+    assert position.max() < 1.5e-5 and max(angle) < 1.1e-4
+    assert np.linalg.norm(x_d[-1, :3] - x_d[0, :3]) > 4.5e-3 and abs(x_d[-1, 5]) > 0.018
+    # After the first 50 ms (the wrist readings start at zero, K 23 kicks):
+    # measured 0.009 N at most.
+    for arm in logs["names"]:
+        assert np.abs(logs[f"{arm}.F"][50:] - logs[f"{arm}.F_d"][50:]).max() < 0.1
+    planar = spatial_loop(dc.replace(UR5_GAINS, Omega=np.array([1e-3] * 3 + [0.1] * 3),
+                                     Psi=np.array([1.0] * 3 + [10.0] * 3)), 0.05)
+    assert max(np.abs(planar[f"{arm}.F"]).max() for arm in planar["names"]) > 100.0
