@@ -64,9 +64,10 @@ class FaultDetectionConfig:
     # force down without the sensor.
     max_wrench: list[float] = dc.field(default_factory=lambda: [20.0, 20.0, 2.0])
     # Rate: a change between two samples above this (N, N, N m) is a fault
-    # (the reference run's largest is 0.24 N, at the grasp's first load; the
-    # reliability_noise sensor's is about 0.15 N).
-    max_jump: list[float] = dc.field(default_factory=lambda: [0.5, 0.5, 0.05])
+    # (the reference run's largest is 0.24 N, at the grasp's first load;
+    # reliability_noise's 0.42 N and 0.34 N m, real: its tracker's pose
+    # noise through K_i rho W^T e_o).
+    max_jump: list[float] = dc.field(default_factory=lambda: [1.0, 1.0, 1.0])
     # Frozen: no entry changing by more than `frozen_tolerance` for
     # `frozen_time` (s) is a fault (a stuck or dead sensor; a live one moves
     # every sample).

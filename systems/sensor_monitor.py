@@ -15,7 +15,7 @@ arm's signal, no model) and calls the sensor faulty when
 Every failed check is reported; only those in ``fallback_checks`` make the
 sensor unhealthy (the arm's fallback), by default range and frozen. A jump
 alone does not: a single-sample spike has gone through the loop by the time
-it is seen (one tick of Omega dF, 0.5 mm/s for a 1 N spike), and a real
+it is seen (one tick of Omega dF, 2 mm/s for a 2 N spike), and a real
 force transient (a late object pose, a dropped tracker sample) jumps as
 much; falling back on it opens the force loop just when the squeeze needs
 it (a 20 ms pose dropout: 32 N of squeeze with the fallback, 18 N and

@@ -143,7 +143,7 @@ def test_a_fault_that_cannot_be_injected_is_refused_before_the_run(text, field):
 
 
 def make_monitor(**kw):
-    values = dict(size=3, max_wrench=[20.0, 20.0, 2.0], max_jump=[0.5, 0.5, 0.05], frozen_time=0.01,
+    values = dict(size=3, max_wrench=[20.0, 20.0, 2.0], max_jump=[1.0, 1.0, 1.0], frozen_time=0.01,
                   frozen_tolerance=1e-9, hold_off=0.1, period=H)
     values.update(kw)
     return WristSensorMonitor.from_times(**values)
@@ -166,7 +166,7 @@ def live(k):
 
 def test_the_monitor_flags_each_check_at_once_and_releases_after_its_hold_off():
     readings = [live(k) for k in range(100)]
-    readings[50] = [live(50)[0] + 0.8, live(50)[1], 0.0]  # one spike
+    readings[50] = [live(50)[0] + 1.5, live(50)[1], 0.0]  # one spike
     readings += [live(k) for k in range(100, 400)]
     # By default a jump is reported, and the sensor stays healthy.
     out = feed(make_monitor(), readings)
@@ -302,7 +302,7 @@ def test_a_wrist_sensor_that_dies_is_seen_by_its_own_arm_alone_and_the_fallback_
 def test_a_spike_is_seen_on_its_tick(healthy_run):
     scenario, log, summary, report = one_fault(
         f"{{signal: wrench, kind: spike, arm: arm_a, start: {START}, duration: {LENGTH}, "
-        f"size: [1.0, 1.0, 0.0], count: 3}}")
+        f"size: [2.0, 2.0, 0.0], count: 3}}")
     assert report["detected"] is True and list(report["flagged_by"]) == ["arm_a"]
     flagged = report["flagged_by"]["arm_a"]
     assert flagged["checks"] == ["jump"]
@@ -314,9 +314,9 @@ def test_a_spike_is_seen_on_its_tick(healthy_run):
     # Each spike fails the jump check twice (up, and back down).
     counts = log["arm_a.controller.sensor_check_counts"]
     assert counts[-1].tolist() == [0.0, 6.0, 0.0]
-    # 1 N spikes: 0.11 N of squeeze (0.03 N with the fallback the jump
-    # check no longer triggers).
-    assert_grasp_and_tracking_recover(scenario, log, report, healthy_run, internal_force_N=0.15)
+    # 2 N spikes (twice the jump limit): one tick of Omega dF each, a few
+    # tenths of a newton of squeeze (0.11 N measured for 1 N spikes).
+    assert_grasp_and_tracking_recover(scenario, log, report, healthy_run, internal_force_N=0.3)
 
 
 @pytest.mark.slow

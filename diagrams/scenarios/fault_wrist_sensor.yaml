@@ -19,6 +19,6 @@ sensors:
 faults:
   inject:
     - {signal: wrench, kind: dropout, arm: arm_a, start: 1.0, duration: 0.3}
-    # Spikes of 1 N on both forces, at three seeded ticks in [2.5, 3.0) s.
-    - {signal: wrench, kind: spike, arm: arm_a, start: 2.5, duration: 0.5, size: [1.0, 1.0, 0.0], count: 3}
+    # Spikes of 2 N on both forces, at three seeded ticks in [2.5, 3.0) s.
+    - {signal: wrench, kind: spike, arm: arm_a, start: 2.5, duration: 0.5, size: [2.0, 2.0, 0.0], count: 3}
     - {signal: wrench, kind: stuck, arm: arm_a, start: 4.0, duration: 0.3}
