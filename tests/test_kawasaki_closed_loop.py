@@ -22,7 +22,7 @@ from coopmanip.diagrams.build import MakeCooperativeDiagram
 from coopmanip.diagrams.kawasaki_report import task_space_inertia, true_object_parameters
 from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS, load_scenario
 from coopmanip.diagrams.simulate import run
-from coopmanip.diagrams.station import arm_regressor
+from coopmanip.diagrams.station import MakeArmPlant, arm_regressor
 from coopmanip.systems.adaptive_arm_controller import AdaptiveArmGains
 from coopmanip.systems.lyapunov import kawasaki_lyapunov, quadratic
 from coopmanip.systems.object_model import STANDARD_GRAVITY, object_mass_matrix
@@ -50,7 +50,7 @@ def scenario_lyapunov(log, scenario, built):
         sigma_i = arm_regressor(arm).true_parameters()
         arms.append({
             "s": log[f"{arm.name}.controller.residual"],
-            "M": task_space_inertia(arm, built.model.arm_kinematics[arm.name], q),
+            "M": task_space_inertia(MakeArmPlant(arm), built.model.arm_kinematics[arm.name], q),
             "dsigma": log[f"{arm.name}.controller.parameter_estimate"] - sigma_i if variant.adapt_arms else None,
             "Gamma": k.arm_adaptation_gain,
             "eta": log[f"{arm.name}.controller.force_integral"] if variant.use_force else None,
