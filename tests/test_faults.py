@@ -547,3 +547,27 @@ def test_dropping_the_force_integral_at_the_switch_kicks_the_arm():
     assert peaks["hold_integral"] < 0.4
     # Dropping: several N m at once, ten times the arms' whole range.
     assert peaks["sensorless"] > 10 * peaks["hold_integral"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fault, signal, reason", [
+    # The tracker's last pose held 0.1 s while the block moves: e_o grows,
+    # rho e_o (rho = 100) drives the arms after a pose the block has left,
+    # 16 mm off the path 88 ms in.
+    ("{signal: object_pose, kind: dropout, start: 1.0, duration: 0.1}", "object.position",
+     r"object 1[0-9.]+ mm from its desired position exceeds guard.max_position_error = 15 mm"),
+    # arm_b's second motor gives nothing: the arm's other joints and arm_a
+    # fight the block's weight through the grasp, 105 N m asked 88 ms in.
+    ("{signal: actuator, kind: dead, arm: arm_b, joint: 2, start: 1.0, duration: 0.5}", "arm_b.actuation",
+     r"commanded torque 1[0-9.]+ N m on joint 2 exceeds guard.max_torque = 100 N m"),
+])
+def test_faults_no_arm_can_ride_out_end_in_a_guard_stop(fault, signal, reason):
+    scenario = load_scenario(text=f"{{duration: 2.0, visualization: {{record: false}}, faults: {{inject: [{fault}]}}}}")
+    with pytest.raises(DivergenceError) as caught:
+        run(scenario)
+    assert caught.value.signal == signal
+    assert re.search(reason, str(caught.value)), str(caught.value)
+    assert caught.value.time == pytest.approx(1.0885, abs=0.011)
+    # The log is kept, and the summary says which fault was on.
+    (report,) = caught.value.summary["faults"]["faults"]
+    assert report["start_s"] == 1.0 and report["kind"] in ("dropout", "dead")
