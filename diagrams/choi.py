@@ -28,9 +28,10 @@ from coopmanip.diagrams.choi_report import choi_figure, choi_metrics
 from coopmanip.diagrams.choi_schedule import REFERENCE_NAME, ChoiReference, make_schedule
 from coopmanip.diagrams.controller_base import Controller, RunHooks
 from coopmanip.diagrams.errors import ScenarioError
-from coopmanip.diagrams.station import OBJECT_NAME, AddPlantWithArmsAndObject
+from coopmanip.diagrams.station import OBJECT_NAME, AddPlantWithArmsAndObject, task_space_of
 from coopmanip.systems import closed_chain as cc
 from coopmanip.systems.choi_controller import ChoiDecouplingController, ChoiGains
+from coopmanip.systems.task_space import PLANAR
 
 CONTROLLER_NAME = "choi.controller"
 
@@ -44,8 +45,11 @@ def choi_gains(scenario):
 
 
 def grasps_of(scenario):
-    """{arm: (p_oci^O, angle)} of the scenario."""
-    return {a.name: (list(a.grasp.position), float(a.grasp.angle)) for a in scenario.arms}
+    """{arm: (p_oci^O, orientation)} of the scenario: planar the angle,
+    spatial the grasp frame's roll-pitch-yaw in the object frame."""
+    if task_space_of(scenario) is PLANAR:
+        return {a.name: (list(a.grasp.position), float(a.grasp.angle)) for a in scenario.arms}
+    return {a.name: (list(a.grasp.position), list(a.grasp.orientation)) for a in scenario.arms}
 
 
 def chain_layout_of(scenario, model):
@@ -57,6 +61,7 @@ def chain_layout_of(scenario, model):
         object_instance=model.object_instance,
         kinematics=model.arm_kinematics,
         grasps=grasps_of(scenario),
+        task_space=model.task_space,
     )
 
 

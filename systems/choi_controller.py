@@ -10,17 +10,21 @@ closed loop (C 9, with the corrected x'' = P (u - C) - R x' of docs/choi.md)
 
 The gains are recomputed from P and R at every evaluation.
 
-Blocks (n x n, n = 3):
+Blocks, their sizes from the chain (systems/closed_chain.py: n joints per
+arm, m task dimensions, n = m: planar 3, spatial 6), x and x' in velocity
+coordinates (spatial: the object's twist (v, w); its pose error
+(p - p_d, log(R R_d^T)), world frame):
 
-- Diagonal blocks, the user's ``arm_damping`` and ``arm_stiffness``:
-  k_11 = k_22 = diag(arm_damping), g_11 = g_22 = diag(arm_stiffness).
+- Diagonal blocks, the user's ``arm_damping`` and ``arm_stiffness``, one
+  per joint: k_11 = k_22 = diag(arm_damping), g_11 = g_22 = diag(arm_stiffness).
 - Object-column blocks, from the user's ``object_damping`` D_o and
-  ``object_stiffness`` K_o, read as a task-space spring-damper on the object
-  pose error (N/m, N/m, N m/rad and N s/m, N s/m, N m s/rad): the object
-  wrench -K_o e_o - D_o e_o' is distributed to the grasps by W^+ (K 17-18)
-  and mapped to joint torques by J_i^T, i.e.
+  ``object_stiffness`` K_o (m each), read as a task-space spring-damper on
+  the object pose error (planar N/m, N/m, N m/rad and N s/m, N s/m,
+  N m s/rad; spatial N/m three times and N m/rad three times, likewise the
+  damping): the object wrench -K_o e_o - D_o e_o' is distributed to the
+  grasps by W^+ (K 17-18) and mapped to joint torques by J_i^T, i.e.
   g_i3 = J_i^T (W^+)_i K_o and k_i3 = J_i^T (W^+)_i D_o
-  ((W^+)_i the 3 x 3 block row of arm i).
+  ((W^+)_i the m x m block row of arm i).
 - ``decoupling: arm_arm`` (C 10), off-diagonal arm blocks from C 11 as
   corrected by docs/choi.md:
   k_12 = -p_11^{-1}(p_12 k_22 + r_12), k_21 = -p_22^{-1}(p_21 k_11 + r_21),
@@ -59,10 +63,17 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from coopmanip.systems import chain_kinematics as ck
 from coopmanip.systems import closed_chain as cc
+from coopmanip.systems.spatial_chain_kinematics import rotation_log, rpy_matrix
+from coopmanip.systems.task_space import PLANAR
 
 DECOUPLINGS = ("arm_arm", "arm_object")
 # A @ B for float, AutoDiffXd (in C++) and stacks of matrices.
 mm = ck.matmul
+
+
+# Lengths a gain may have: one entry per joint (= per task dimension) of a
+# planar or a spatial chain.
+GAIN_LENGTHS = (3, 6)
 
 
 @dc.dataclass(frozen=True)
@@ -72,16 +83,18 @@ class ChoiGains:
     Attributes:
         arm_damping: diagonal of k_11 = k_22 (N m s/rad), one per joint.
         arm_stiffness: diagonal of g_11 = g_22 (N m/rad).
-        object_damping: D_o (N s/m, N s/m, N m s/rad).
-        object_stiffness: K_o (N/m, N/m, N m/rad).
+        object_damping: D_o, m entries (planar N s/m, N s/m, N m s/rad;
+            spatial force rows first).
+        object_stiffness: K_o, m entries (planar N/m, N/m, N m/rad).
         decoupling: "arm_arm" (C 10-11) or "arm_object" (C 12).
 
     Any finite values are accepted, negative ones too: the stability
     analysis crosses the boundary on purpose.
 
     Raises:
-        ValueError: a gain is not three finite numbers, or the decoupling is
-            not one of ``DECOUPLINGS``.
+        ValueError: a gain is not 3 (planar) or 6 (spatial) finite numbers,
+            the four are not of one length, or the decoupling is not one of
+            ``DECOUPLINGS``.
     """
 
     arm_damping: tuple = (0.3, 0.3, 0.3)
@@ -91,32 +104,48 @@ class ChoiGains:
     decoupling: str = "arm_arm"
 
     def __post_init__(self):
-        for name in ("arm_damping", "arm_stiffness", "object_damping", "object_stiffness"):
+        names = ("arm_damping", "arm_stiffness", "object_damping", "object_stiffness")
+        for name in names:
             value = getattr(self, name)
             try:
                 value = tuple(float(v) for v in value)
             except (TypeError, ValueError):
-                raise ValueError(f"{name} must be three numbers, not {value!r}") from None
-            if len(value) != 3 or not all(math.isfinite(v) for v in value):
-                raise ValueError(f"{name} must be three finite numbers, not {value!r}")
+                raise ValueError(f"{name} must be {GAIN_LENGTHS} numbers, not {value!r}") from None
+            if len(value) not in GAIN_LENGTHS or not all(math.isfinite(v) for v in value):
+                raise ValueError(f"{name} must be 3 (planar) or 6 (spatial) finite numbers, not {value!r}")
             # Frozen: store the checked tuple of floats.
             object.__setattr__(self, name, value)
+        if len({len(getattr(self, name)) for name in names}) != 1:
+            raise ValueError(f"{', '.join(names)} must have one length (n = m), not "
+                             f"{[len(getattr(self, name)) for name in names]}")
         if self.decoupling not in DECOUPLINGS:
             raise ValueError(f"decoupling must be one of {DECOUPLINGS}, not {self.decoupling!r}")
 
+    @property
+    def size(self):
+        """The number of joints per arm (= task dimensions) the gains are for."""
+        return len(self.arm_damping)
 
-def _block(A, i, j, n=3):
-    return A[..., i * n : (i + 1) * n, j * n : (j + 1) * n]
+
+def _offsets(terms):
+    """Start of each block of x: arm 1, arm 2, object, end (n, n, m)."""
+    n, m = terms.sizes
+    return (0, n, 2 * n, 2 * n + m)
 
 
-def _set_block(A, i, j, value, n=3):
-    A[..., i * n : (i + 1) * n, j * n : (j + 1) * n] = value
+def _block(A, i, j, offsets):
+    return A[..., offsets[i] : offsets[i + 1], offsets[j] : offsets[j + 1]]
+
+
+def _set_block(A, i, j, value, offsets):
+    A[..., offsets[i] : offsets[i + 1], offsets[j] : offsets[j + 1]] = value
 
 
 def _grasp_pinv_rows(terms):
-    """(W^+)_i, i = 1, 2: the 3 x 3 block rows of W^+ = W^T (W W^T)^{-1} (K 18),
+    """(W^+)_i, i = 1, 2: the m x m block rows of W^+ = W^T (W W^T)^{-1} (K 18),
     W = [W_1 W_2] with the grasp vectors the chain terms use."""
-    return [terms.W_pinv[..., :3, :], terms.W_pinv[..., 3:, :]]
+    m = terms.sizes[1]
+    return [terms.W_pinv[..., :m, :], terms.W_pinv[..., m:, :]]
 
 
 def object_column(terms, task_gain):
@@ -126,51 +155,61 @@ def object_column(terms, task_gain):
     return [mm(mm(ck.matrix_transpose(J), Wp), D) for J, Wp in zip(terms.J, _grasp_pinv_rows(terms))]
 
 
+def _check_size(terms, gains):
+    n, m = terms.sizes
+    if gains.size != n or n != m:
+        raise ValueError(f"the gains are for {gains.size} joints per arm; the chain has n = {n}, m = {m}")
+
+
 def gain_matrices(terms, gains):
-    """K_1, K_2 of C 8 at the state of ``terms`` (3n x 3n closed, 2n x 2n open;
-    stacks of states give stacks).
+    """K_1, K_2 of C 8 at the state of ``terms`` ((2n + m) squared closed,
+    2n open; stacks of states give stacks).
 
     Returns:
         (K_1, K_2), the last block row zero on the closed chain.
+
+    Raises:
+        ValueError: the gains are not of the chain's size.
     """
-    n = 3
+    _check_size(terms, gains)
+    o = _offsets(terms)
     kd = np.diag(np.asarray(gains.arm_damping, dtype=float))
     kp = np.diag(np.asarray(gains.arm_stiffness, dtype=float))
-    size = 3 * n if terms.closed else 2 * n
+    size = o[3] if terms.closed else o[2]
     shape = terms.P.shape[:-2] + (size, size)
     K1 = np.zeros(shape, dtype=terms.P.dtype)
     K2 = np.zeros(shape, dtype=terms.P.dtype)
     for i in range(2):
-        _set_block(K1, i, i, kd)
-        _set_block(K2, i, i, kp)
+        _set_block(K1, i, i, kd, o)
+        _set_block(K2, i, i, kp, o)
     if not terms.closed:
         return K1, K2
     P, R = terms.P, terms.R
-    p = lambda i, j: _block(P, i - 1, j - 1)
-    r = lambda i, j: _block(R, i - 1, j - 1)
+    p = lambda i, j: _block(P, i - 1, j - 1, o)
+    r = lambda i, j: _block(R, i - 1, j - 1, o)
     k_obj = object_column(terms, gains.object_damping)
     g_obj = object_column(terms, gains.object_stiffness)
     if gains.decoupling == "arm_arm":
         # C 11 (corrected, docs/choi.md).
         p11_inv, p22_inv = ck.matrix_inverse(p(1, 1)), ck.matrix_inverse(p(2, 2))
-        _set_block(K1, 0, 1, -mm(p11_inv, mm(p(1, 2), kd) + r(1, 2)))
-        _set_block(K1, 1, 0, -mm(p22_inv, mm(p(2, 1), kd) + r(2, 1)))
-        _set_block(K2, 0, 1, -mm(mm(p11_inv, p(1, 2)), kp))
-        _set_block(K2, 1, 0, -mm(mm(p22_inv, p(2, 1)), kp))
+        _set_block(K1, 0, 1, -mm(p11_inv, mm(p(1, 2), kd) + r(1, 2)), o)
+        _set_block(K1, 1, 0, -mm(p22_inv, mm(p(2, 1), kd) + r(2, 1)), o)
+        _set_block(K2, 0, 1, -mm(mm(p11_inv, p(1, 2)), kp), o)
+        _set_block(K2, 1, 0, -mm(mm(p22_inv, p(2, 1)), kp), o)
         for i in range(2):
-            _set_block(K1, i, 2, k_obj[i])
-            _set_block(K2, i, 2, g_obj[i])
+            _set_block(K1, i, 2, k_obj[i], o)
+            _set_block(K2, i, 2, g_obj[i], o)
     else:
         # C 12: zero the 13 blocks through arm 1's object column ...
         p11_inv = ck.matrix_inverse(p(1, 1))
-        _set_block(K1, 1, 2, k_obj[1])
-        _set_block(K2, 1, 2, g_obj[1])
-        _set_block(K1, 0, 2, -mm(p11_inv, mm(p(1, 2), k_obj[1]) + r(1, 3)))
-        _set_block(K2, 0, 2, -mm(mm(p11_inv, p(1, 2)), g_obj[1]))
+        _set_block(K1, 1, 2, k_obj[1], o)
+        _set_block(K2, 1, 2, g_obj[1], o)
+        _set_block(K1, 0, 2, -mm(p11_inv, mm(p(1, 2), k_obj[1]) + r(1, 3)), o)
+        _set_block(K2, 0, 2, -mm(mm(p11_inv, p(1, 2)), g_obj[1]), o)
         # ... and the 31 blocks through k_21, g_21.
         p32_inv = ck.matrix_inverse(p(3, 2))
-        _set_block(K1, 1, 0, -mm(p32_inv, mm(p(3, 1), kd) + r(3, 1)))
-        _set_block(K2, 1, 0, -mm(mm(p32_inv, p(3, 1)), kp))
+        _set_block(K1, 1, 0, -mm(p32_inv, mm(p(3, 1), kd) + r(3, 1)), o)
+        _set_block(K2, 1, 0, -mm(mm(p32_inv, p(3, 1)), kp), o)
     return K1, K2
 
 
@@ -178,15 +217,15 @@ def feedforward(terms):
     """C_hat (module docstring) at one state: the arms' bias plus, on the
     closed chain, the torques J_i^T F'_i that carry the object's bias C_0
     through the grasp."""
-    n = 3
+    o = _offsets(terms)
     C = terms.C
     if not terms.closed:
         return C.copy()
-    C0 = C[2 * n :]
+    C0 = C[o[2] :]
     rows = _grasp_pinv_rows(terms)
     out = np.zeros_like(C)
     for i in range(2):
-        out[i * n : (i + 1) * n] = C[i * n : (i + 1) * n] + mm(terms.J[i].T, mm(rows[i], C0))
+        out[o[i] : o[i + 1]] = C[o[i] : o[i + 1]] + mm(terms.J[i].T, mm(rows[i], C0))
     return out
 
 
@@ -205,11 +244,12 @@ def decoupling_residuals(terms, K1, K2):
         closed chain).
     """
     A1, A2 = closed_loop_matrices(terms, K1, K2)
+    o = _offsets(terms)
     pairs = [(0, 1), (1, 0)] + ([(0, 2), (2, 0)] if terms.closed else [])
     out = {}
     for name, A in (("K1", A1), ("K2", A2)):
         for i, j in pairs:
-            out[f"{name}_{i + 1}{j + 1}"] = np.linalg.norm(_block(A, i, j), axis=(-2, -1))
+            out[f"{name}_{i + 1}{j + 1}"] = np.linalg.norm(_block(A, i, j, o), axis=(-2, -1))
     out["scale"] = np.linalg.norm(A1, axis=(-2, -1)) + np.linalg.norm(A2, axis=(-2, -1))
     if A1.ndim == 2:
         out = {k: float(v) for k, v in out.items()}
@@ -225,6 +265,25 @@ def wrap_angle_error(e):
     return e - 2 * np.pi * k
 
 
+def configuration_error(terms, x_desired):
+    """e = x - x_d in velocity coordinates (C 8): joint angles wrapped into
+    [-pi, pi]; the object's planar angle wrapped, its spatial orientation
+    error log(R R_d^T) (world frame, the twist's angular part)."""
+    n, m = terms.sizes
+    e = terms.x - x_desired
+    if terms.closed and terms.task_space is not PLANAR:
+        a = 2 * n + 3
+        R, R_d = rpy_matrix(terms.x[a : a + 3]), rpy_matrix(np.asarray(x_desired)[a : a + 3])
+        e_R = rotation_log(mm(R, R_d.T))
+        arms = wrap_angle_error(e[: 2 * n]) if e.dtype != object else _wrap_some(e[: 2 * n], slice(None))
+        return np.concatenate([arms, e[2 * n : a], e_R])
+    # Every coordinate but the object's (x, z) is an angle.
+    angles = np.ones(len(e), dtype=bool)
+    if terms.closed:
+        angles[2 * n : 2 * n + 2] = False
+    return np.where(angles, wrap_angle_error(e), e) if e.dtype != object else _wrap_some(e, angles)
+
+
 def control(terms, gains, x_desired, xdot_desired):
     """u of C 8 for the arms (2n torques) at the state of ``terms``.
 
@@ -235,15 +294,10 @@ def control(terms, gains, x_desired, xdot_desired):
             Choi's order, of the same length as terms.x.
     """
     K1, K2 = gain_matrices(terms, gains)
-    e = terms.x - x_desired
-    # Every coordinate but the object's (x, z) is an angle.
-    angles = np.ones(len(e), dtype=bool)
-    if terms.closed:
-        angles[6:8] = False
-    e = np.where(angles, wrap_angle_error(e), e) if e.dtype != object else _wrap_some(e, angles)
+    e = configuration_error(terms, x_desired)
     edot = terms.xdot - xdot_desired
     u = -mm(K1, edot) - mm(K2, e) + feedforward(terms)
-    return u[:6]
+    return u[: 2 * terms.sizes[0]]
 
 
 def _wrap_some(e, mask):
@@ -271,9 +325,11 @@ def ChoiDecouplingController_(T):
             - {arm_1}.actuation
             - {arm_2}.actuation
 
-        ``{arm}.estimated_state`` is (q_i, q_i'), ``object.estimated_state``
-        (x_0, x_0'), ``desired_state`` (x_d, x_d') in Choi's order (18
-        entries; the object part is ignored on the open chain). The numeric
+        ``{arm}.estimated_state`` is (q_i, q_i') (2n), ``object.estimated_state``
+        (x_0, x_0') (2m: planar (x, z, theta) and its rates; spatial the
+        station's (p, rpy, v, w)), ``desired_state`` (x_d, x_d') in Choi's
+        order (2 (2n + m): 18 planar, 36 spatial; the object part is ignored
+        on the open chain). The numeric
         parameter ``closed_chain`` (1: grasped, closed-chain gains; 0: free
         arms, open-chain gains) is what a grasp switches. No state: the
         system is feed-through, so a diagram with it and a SAP plant built
@@ -295,12 +351,14 @@ def ChoiDecouplingController_(T):
             self._layout = layout
             self._gains = gains
             self._closed_default = bool(closed)
-            n = layout.n
+            if gains.size != layout.n:
+                raise ValueError(f"the gains are for {gains.size} joints per arm, the chain's arms have {layout.n}")
+            n, m = layout.n, layout.m
             self._arm_ports = [
                 self.DeclareVectorInputPort(f"{name}.estimated_state", 2 * n) for name in layout.arm_names
             ]
-            self._object_port = self.DeclareVectorInputPort("object.estimated_state", 2 * n)
-            self._desired_port = self.DeclareVectorInputPort("desired_state", 6 * n)
+            self._object_port = self.DeclareVectorInputPort("object.estimated_state", 2 * m)
+            self._desired_port = self.DeclareVectorInputPort("desired_state", 2 * layout.size())
             self._closed_index = self.DeclareNumericParameter(
                 BasicVector_[T]([1.0 if closed else 0.0])
             )
@@ -358,14 +416,15 @@ def ChoiDecouplingController_(T):
 
         def _calc_plant_context(self, context, abstract_value):
             layout, plant = self._layout, self._plant
+            n, m = layout.n, layout.m
             plant_context = abstract_value.get_mutable_value()
             q = np.array(plant.GetPositions(plant_context))
             v = np.array(plant.GetVelocities(plant_context))
             for port, qi, vi in zip(self._arm_ports, layout.arm_q, layout.arm_v):
                 s = port.Eval(context)
-                q[qi], v[vi] = s[:3], s[3:]
+                q[qi], v[vi] = s[:n], s[n:]
             s = self._object_port.Eval(context)
-            q[layout.object_q], v[layout.object_v] = s[:3], s[3:]
+            q[layout.object_q], v[layout.object_v] = s[:m], s[m:]
             plant.SetPositions(plant_context, q)
             plant.SetVelocities(plant_context, v)
 
@@ -381,8 +440,8 @@ def ChoiDecouplingController_(T):
         def _calc_u(self, context, abstract_value):
             terms = self.chain_terms(context)
             d = self._desired_port.Eval(context)
-            m = len(terms.x)
-            u = control(terms, self._gains, d[:m], d[9 : 9 + m])
+            size, k = self._layout.size(), len(terms.x)
+            u = control(terms, self._gains, d[:k], d[size : size + k])
             # A new array each time: cache values of cloned contexts may share
             # the holder object, never the array.
             abstract_value.set_value(np.array(u))

@@ -1,11 +1,17 @@
-"""Two planar arms and one object as a closed kinematic chain (C 1-7, docs/choi.md).
+"""Two arms and one object as a closed kinematic chain, planar or spatial (C 1-7, docs/choi.md).
 
 Pure functions over a ``MultibodyPlant`` at a context (double or AutoDiffXd)
 and over Choi's coordinates
 
-    x = (q_1, q_2, x_0)  (3n = 9),  x' = (q_1', q_2', x_0'),
+    x = (q_1, q_2, x_0)  (2n + m),  x' = (q_1', q_2', x_0'),
 
-x_0 = (x, z, theta) the object pose (docs/conventions.md). They give the terms of C 2
+n joints per arm, m the task dimension (systems/task_space.py: planar 3,
+spatial 6; the arms non-redundant, n = m): planar x_0 = (x, z, theta);
+spatial x_0 = (p, roll, pitch, yaw), its velocity coordinates the twist
+x_0' = (v, w) in the world, linear first (docs/conventions.md; the object's
+``RpyFloatingJoint`` stores (rpy, p) and (w, v): ``choi_state`` permutes).
+Wherever x is differentiated or multiplied (alpha_x, M, P, R, the gains) it
+is in velocity coordinates. They give the terms of C 2
 
     M(x) x'' = u - C(x, x') + G(x) F,
 
@@ -30,9 +36,9 @@ R = 0 (docs/choi.md).
 
 Every function here accepts float or AutoDiffXd arrays (numpy ``object``
 arrays); ``chain_terms_from`` also stacks of states (float, x of shape
-(..., 3n)): the stability analysis evaluates a grid of configurations in one
-pass. Nothing is cached and nothing is mutated except the context given to
-``set_choi_state`` or ``mass_matrices``.
+(..., 2n + m)): the stability analysis evaluates a grid of configurations in
+one pass. Nothing is cached and nothing is mutated except the context given
+to ``set_choi_state`` or ``mass_matrices``.
 """
 
 import dataclasses as dc
@@ -40,6 +46,8 @@ import dataclasses as dc
 import numpy as np
 
 from coopmanip.systems import chain_kinematics as ck
+from coopmanip.systems.spatial_chain_kinematics import ProductOfExponentials, rpy_matrix
+from coopmanip.systems.task_space import PLANAR
 
 
 @dc.dataclass(frozen=True)
@@ -50,14 +58,24 @@ class ChainLayout:
         arm_names: the arms, in Choi's order (arm 1, arm 2).
         arm_q: per arm, the plant position indices of its joints.
         arm_v: per arm, the plant velocity indices of its joints.
-        object_q: plant position indices of the object's (x, z, theta).
-        object_v: plant velocity indices of the object's (x', z', theta').
-        kinematics: per arm, its ``PlanarArm`` (closed-form kinematics).
-        grasp_positions: per arm, p_oci^O (x, z) in the object frame (m).
-        grasp_angles: per arm, the wrist frame's angle in the object frame.
+        object_q: plant position indices of x_0: planar (x, z, theta),
+            spatial (x, y, z, roll, pitch, yaw).
+        object_v: plant velocity indices of x_0': planar (x', z', theta'),
+            spatial (v, w).
+        kinematics: per arm, the station's kinematics object (``PlanarArm``,
+            closed forms; ``SpatialArm``, Pinocchio).
+        grasp_positions: per arm, p_oci^O in the object frame (m): planar
+            (x, z), spatial (x, y, z).
+        grasp_angles: per arm, planar: the wrist frame's angle in the object
+            frame; spatial: 0.
         joint_damping: per arm, the viscous damping of its joints (N m s/rad).
         num_positions: the plant's number of positions.
         num_velocities: the plant's number of velocities.
+        task_space: systems/task_space.py's PLANAR or SPATIAL.
+        grasp_rotations: spatial, per arm, R_OC (3 x 3), the grasp frame's
+            orientation in the object frame; planar ().
+        chains: spatial, per arm, its ``ProductOfExponentials`` (the
+            kinematics for AutoDiffXd); planar ().
     """
 
     arm_names: tuple
@@ -71,30 +89,46 @@ class ChainLayout:
     joint_damping: tuple
     num_positions: int
     num_velocities: int
+    task_space: object = PLANAR
+    grasp_rotations: tuple = ()
+    chains: tuple = ()
 
     @property
     def n(self):
-        """Task dimension n (3 in the plane) = joints per arm."""
-        return 3
+        """Joints per arm (3 planar, 6 spatial)."""
+        return len(self.arm_q[0])
+
+    @property
+    def m(self):
+        """Task dimension m (3 planar, 6 spatial) = n (non-redundant arms)."""
+        return self.task_space.m
 
     def size(self, closed=True):
-        """Length of x: 3n closed, 2n open."""
-        return 3 * self.n if closed else 2 * self.n
+        """Length of x: 2n + m closed, 2n open."""
+        return 2 * self.n + self.m if closed else 2 * self.n
 
 
-def chain_layout(plant, *, arm_names, arm_instances, object_instance, kinematics, grasps):
+def chain_layout(plant, *, arm_names, arm_instances, object_instance, kinematics, grasps, task_space=PLANAR):
     """Builds the ChainLayout of two arms and an object in ``plant``.
 
     Args:
         plant: a finalized MultibodyPlant (any scalar type).
         arm_names: the two arms' names, in Choi's order.
         arm_instances: {name: ModelInstanceIndex}.
-        object_instance: the object's ModelInstanceIndex (a planar joint).
-        kinematics: {name: PlanarArm}.
-        grasps: {name: (p_oci^O, angle)}.
+        object_instance: the object's ModelInstanceIndex (a planar joint;
+            spatial an ``RpyFloatingJoint``).
+        kinematics: {name: PlanarArm or SpatialArm}.
+        grasps: {name: (p_oci^O, orientation)}: planar the angle, spatial
+            the roll-pitch-yaw of the grasp frame in the object frame.
+        task_space: PLANAR or SPATIAL.
+
+    Raises:
+        ValueError: not two arms, or an arm without m joints (Choi's arms
+            are non-redundant).
     """
     if len(arm_names) != 2:
         raise ValueError(f"Choi's closed chain has two arms, not {len(arm_names)}")
+    m = task_space.m
     arm_q, arm_v, damping = [], [], []
     for name in arm_names:
         joints = [plant.get_joint(j) for j in plant.GetJointIndices(arm_instances[name])]
@@ -102,23 +136,33 @@ def chain_layout(plant, *, arm_names, arm_instances, object_instance, kinematics
         arm_q.append(np.array([j.position_start() for j in joints]))
         arm_v.append(np.array([j.velocity_start() for j in joints]))
         damping.append(np.array([float(j.default_damping()) for j in joints]))
-        if len(joints) != 3:
-            raise ValueError(f"arm {name} has {len(joints)} joints; the planar chain needs 3")
+        if len(joints) != m:
+            raise ValueError(f"arm {name} has {len(joints)} joints; the {task_space.name} chain needs {m}")
     (obj,) = [plant.get_joint(j) for j in plant.GetJointIndices(object_instance)
-              if plant.get_joint(j).num_velocities() == 3]
+              if plant.get_joint(j).num_velocities() == m]
     start_q, start_v = obj.position_start(), obj.velocity_start()
+    # The RpyFloatingJoint's (rpy, p) and (w, v) into (p, rpy) and (v, w).
+    order = np.arange(m) if task_space is PLANAR else np.array([3, 4, 5, 0, 1, 2])
+    spatial = {}
+    if task_space is not PLANAR:
+        spatial = {
+            "task_space": task_space,
+            "grasp_rotations": tuple(rpy_matrix(np.asarray(grasps[name][1], dtype=float)) for name in arm_names),
+            "chains": tuple(ProductOfExponentials.from_kinematics(kinematics[name]) for name in arm_names),
+        }
     return ChainLayout(
         arm_names=tuple(arm_names),
         arm_q=tuple(arm_q),
         arm_v=tuple(arm_v),
-        object_q=np.arange(start_q, start_q + 3),
-        object_v=np.arange(start_v, start_v + 3),
+        object_q=start_q + order,
+        object_v=start_v + order,
         kinematics=tuple(kinematics[name] for name in arm_names),
         grasp_positions=tuple(np.asarray(grasps[name][0], dtype=float) for name in arm_names),
-        grasp_angles=tuple(float(grasps[name][1]) for name in arm_names),
+        grasp_angles=tuple(float(grasps[name][1]) if task_space is PLANAR else 0.0 for name in arm_names),
         joint_damping=tuple(damping),
         num_positions=plant.num_positions(),
         num_velocities=plant.num_velocities(),
+        **spatial,
     )
 
 
@@ -157,8 +201,8 @@ def mass_matrix(plant, context, layout, *, closed=True):
 
 
 def mass_matrices(plant, context, layout, X, *, closed=True):
-    """M (C 2) at every configuration of the stack X (..., 3n) (float): the
-    positions are written into ``context`` one after the other."""
+    """M (C 2) at every configuration of the stack X (..., 2n + m) (float):
+    the positions are written into ``context`` one after the other."""
     X = np.asarray(X, dtype=float)
     idx_q, idx_v = _indices(layout, closed, "q"), _indices(layout, closed, "v")
     q = np.array(plant.GetPositions(context))
@@ -208,10 +252,17 @@ class ChainTerms:
     P: np.ndarray
     R: np.ndarray
     W_pinv: np.ndarray = None
+    task_space: object = PLANAR
+
+    @property
+    def sizes(self):
+        """(n, m): joints per arm and task dimension."""
+        return self.J[0].shape[-1], self.J[0].shape[-2]
 
     def accelerations(self, u):
-        """x'' = P (u - C) - R x' (C 7) at one state; ``u`` has 3n (closed)
-        or 2n entries, or 2n for the arms only (the object row is then zero)."""
+        """x'' = P (u - C) - R x' (C 7) at one state; ``u`` has 2n + m
+        (closed) or 2n entries, or 2n for the arms only (the object row is
+        then zero)."""
         u = np.asarray(u)
         if u.shape[0] < self.C.shape[0]:
             u = np.concatenate([u, np.zeros(self.C.shape[0] - u.shape[0])])
@@ -220,17 +271,17 @@ class ChainTerms:
 
 def chain_terms_from(layout, x, xdot, M, C=None, *, closed=True):
     """C 1-7 from the state (x, x') and the plant's M and C in Choi's order
-    (one state, or stacks with M of shape (..., 3n, 3n)); returns ChainTerms."""
-    J, Jdot = zip(*[ck.arm_jacobian(kin, q, v) for kin, q, v in
-                    zip(layout.kinematics, ck.split_arms(layout, x), ck.split_arms(layout, xdot))])
-    J, Jdot = list(J), list(Jdot)
+    (one state, or stacks with M of shape (..., 2n + m, 2n + m)); returns
+    ChainTerms."""
+    J, Jdot = ck.arm_jacobians_and_dots(layout, x, xdot)
     Minv = ck.matrix_inverse(M)
     if not closed:
-        return ChainTerms(False, x, xdot, M, C, J, Jdot, None, None, None, None, Minv, np.zeros_like(Minv))
+        return ChainTerms(False, x, xdot, M, C, J, Jdot, None, None, None, None, Minv, np.zeros_like(Minv),
+                          task_space=layout.task_space)
     p = ck.grasp_vectors(layout, x)
     G = ck.grasp_map(layout, x, J=J, p=p)
     Ax = ck.constraint_jacobian(layout, x, J=J, p=p)
-    Axd = ck.constraint_jacobian_dot(layout, x, xdot, Jdot=Jdot, p=p)
+    Axd = ck.constraint_jacobian_dot(layout, x, xdot, Jdot=Jdot, p=p, J=J)
     # C 7, corrected (docs/choi.md), with the shared factors computed once:
     # P = M^{-1} [I - G S alpha_x M^{-1}], R = M^{-1} G S alpha_x',
     # S = (alpha_x M^{-1} G)^{-1}.
@@ -243,7 +294,7 @@ def chain_terms_from(layout, x, xdot, M, C=None, *, closed=True):
     W = -G[..., 2 * layout.n :, :]
     W_T = ck.matrix_transpose(W)
     W_pinv = mm(W_T, ck.matrix_inverse(mm(W, W_T)))
-    return ChainTerms(True, x, xdot, M, C, J, Jdot, p, G, Ax, Axd, P, R, W_pinv)
+    return ChainTerms(True, x, xdot, M, C, J, Jdot, p, G, Ax, Axd, P, R, W_pinv, task_space=layout.task_space)
 
 
 def chain_terms(plant, context, layout, *, closed=True):
