@@ -10,8 +10,9 @@
   needs. "closed" is the station as built (the grasp welded). "open" and
   "switch" change the plant context before the run: the arm welds are
   switched off (``SetConstraintActiveStatus``) and the block sits in its
-  fixture, a locked planar joint (``Joint.Lock``; no geometry, the block
-  simply stays where it was put). In "switch" the arms move free
+  fixture, its locked joint (``Joint.Lock``: the planar joint, or the
+  spatial box's free joint; no geometry, the block simply stays where it
+  was put). In "switch" the arms move free
   (open-chain gains) from an offset start to their grasp configuration,
   then at ``schedule.grasp_time`` the welds are switched on, the fixture
   released and the controller's ``closed_chain`` parameter set
@@ -24,6 +25,7 @@ import dataclasses as dc
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
+from coopmanip.diagrams import spatial_station
 from coopmanip.diagrams.choi_report import choi_figure, choi_metrics
 from coopmanip.diagrams.choi_schedule import REFERENCE_NAME, ChoiReference, make_schedule
 from coopmanip.diagrams.controller_base import Controller, RunHooks
@@ -87,18 +89,24 @@ def MakeChainModel(scenario):
     return ChainModel(diagram=diagram, model=model, layout=chain_layout_of(scenario, model))
 
 
+def object_joint(plant, model):
+    """The object's joint: planar ``object_planar``, spatial the free joint."""
+    name = "object_planar" if model.task_space is PLANAR else spatial_station.OBJECT_JOINT
+    return plant.GetJointByName(name, model.object_instance)
+
+
 def release_grasp(plant, plant_context, model):
     """Open chain: arm welds off, the block held by its fixture (locked)."""
     for constraint in model.weld_constraints.values():
         plant.SetConstraintActiveStatus(plant_context, constraint, False)
-    plant.GetJointByName("object_planar", model.object_instance).Lock(plant_context)
+    object_joint(plant, model).Lock(plant_context)
 
 
 def close_grasp(plant, plant_context, model):
     """The grasp closes: arm welds on, fixture released."""
     for constraint in model.weld_constraints.values():
         plant.SetConstraintActiveStatus(plant_context, constraint, True)
-    plant.GetJointByName("object_planar", model.object_instance).Unlock(plant_context)
+    object_joint(plant, model).Unlock(plant_context)
 
 
 def AddChoiController(builder, scenario, station, model):
@@ -133,7 +141,7 @@ def prepare_context(built, root_context):
     plant_context = plant.GetMyMutableContextFromRoot(root_context)
     release_grasp(plant, plant_context, built.model)
     schedule = built.controllers[REFERENCE_NAME].schedule
-    cc.set_choi_state(plant, plant_context, schedule.layout, schedule.arm_start(), np.zeros(9))
+    cc.set_choi_state(plant, plant_context, schedule.layout, schedule.arm_start(), np.zeros(schedule.layout.size()))
     controller = built.controllers[CONTROLLER_NAME]
     controller.set_closed(controller.GetMyMutableContextFromRoot(root_context), False)
 

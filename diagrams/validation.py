@@ -30,7 +30,7 @@ _SIZES = {
     "spatial": {"m": 6, "n": 6, "base": 6, "grasp": 3, "orientation": 3, "pose": 6},
 }
 # Controllers that run the spatial station so far.
-SPATIAL_CONTROLLERS = ("hold", "none")
+SPATIAL_CONTROLLERS = ("hold", "none", "choi")
 
 
 def sizes(scenario):
@@ -163,19 +163,41 @@ def _validate_kawasaki(k, variants):
     _validate_robust(k.robust)
 
 
-def _validate_choi(c, names, modes):
+def _validate_choi(c, names, modes, size=None):
+    """``controller.choi``. ``size``: the task space's ``_SIZES`` entry when
+    Choi is the scenario's controller: the arm gains and the approach offsets
+    have n entries (one per joint), the object gains m, the goal a pose; the
+    offsets are checked where the mode uses them ("open", "switch"), the goal
+    in "switch". None (another controller runs): the section's values are
+    checked, their lengths only to be those of some task space."""
     field = "controller.choi"
-    for name in ("arm_damping", "arm_stiffness", "object_damping", "object_stiffness"):
-        _vector(f"{field}.{name}", getattr(c, name), 3)
+
+    def length(name, value, key):
+        if size is not None:
+            return size[key]
+        lengths = sorted({s[key] for s in _SIZES.values()})
+        return len(value) if isinstance(value, (list, tuple)) and len(value) in lengths else lengths[0]
+
+    for name, key in (("arm_damping", "n"), ("arm_stiffness", "n"), ("object_damping", "m"),
+                      ("object_stiffness", "m")):
+        value = getattr(c, name)
+        _vector(f"{field}.{name}", value, length(name, value, key),
+                why="(one per joint)" if key == "n" else "(one per task-space direction)")
     _require(c.decoupling in DECOUPLINGS, f"{field}.decoupling", c.decoupling, f"must be one of {DECOUPLINGS}")
     _require(c.mode in modes, f"{field}.mode", c.mode, f"must be one of {modes}")
     w = c.schedule
-    _per_arm_map(f"{field}.schedule.approach_offset", w.approach_offset, names, 3)
+    # The offsets and the goal are read only by the modes that move free arms
+    # or carry (their defaults are planar: a spatial "closed" needs neither).
+    if c.mode != "closed":
+        for key, value in w.approach_offset.items():
+            _per_arm_map(f"{field}.schedule.approach_offset", {key: value}, names,
+                         length("approach_offset", value, "n"), why="(one per joint)")
     _finite_positive(f"{field}.schedule.approach_time", w.approach_time)
     _finite_positive(f"{field}.schedule.grasp_time", w.grasp_time)
     _require(w.grasp_time >= w.approach_time, f"{field}.schedule.grasp_time", w.grasp_time,
              "must not come before the approach ends (schedule.approach_time)")
-    _vector(f"{field}.schedule.goal_pose", w.goal_pose, 3)
+    if c.mode == "switch":
+        _vector(f"{field}.schedule.goal_pose", w.goal_pose, length("goal_pose", w.goal_pose, "pose"))
     _require(math.isfinite(w.carry_start) and w.carry_start >= w.grasp_time,
              f"{field}.schedule.carry_start", w.carry_start, "must be >= schedule.grasp_time")
     _finite_positive(f"{field}.schedule.carry_time", w.carry_time)
@@ -194,7 +216,7 @@ def _validate_controller(s, variants, modes):
     _finite_nonnegative("controller.hold.arm_damping", c.hold.arm_damping)
     _finite_nonnegative("controller.hold.arm_stiffness", c.hold.arm_stiffness)
     _validate_kawasaki(c.kawasaki, variants)
-    _validate_choi(c.choi, s.arm_names(), modes)
+    _validate_choi(c.choi, s.arm_names(), modes, sizes(s) if c.type == "choi" else None)
 
 
 def _validate_reliability(s):
