@@ -4,7 +4,11 @@
 ``Linearize`` can take: the discrete SAP plant built with
 ``use_sampled_output_ports = False``, the feed-through controller
 (``ChoiDecouplingController``) and a constant desired configuration (a
-``ConstantVectorSource``, its value a parameter), single-rate. It is built
+``ConstantVectorSource``, its value a parameter), single-rate; spatially the
+box's state goes to the controller through the station's permutation of the
+free joint's (rpy, p, w, v) into (p, rpy, v, w) (a ``MatrixGain``), and the
+plant's state has 36 entries (SPEC §7.2's probe, with a quaternion joint,
+had 37). It is built
 once; every configuration is a new state in the same context
 (``linearize_at``), and the Jacobian of the discrete update,
 A = d x[n+1] / d x[n], comes from one AutoDiffXd copy of the diagram made
@@ -40,7 +44,7 @@ import numpy as np
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from coopmanip.diagrams.choi import (
     CONTROLLER_NAME,
@@ -50,10 +54,12 @@ from coopmanip.diagrams.choi import (
     close_grasp,
     release_grasp,
 )
+from coopmanip.diagrams import spatial_station
 from coopmanip.diagrams.station import AddPlantWithArmsAndObject
 from coopmanip.systems import closed_chain as cc
 from coopmanip.systems.choi_controller import ChoiDecouplingController
 from coopmanip.systems.choi_stability import MARGINAL_FLOOR
+from coopmanip.systems.task_space import PLANAR
 
 # Angle (rad) by which the object is turned off the arms' grasp: with a
 # weld's rotation error exactly zero, the AutoDiffXd gradient of the SAP weld
@@ -139,9 +145,14 @@ def MakeLinearizationDiagram(scenario, *, chain_model=None):
         instance = model.arm_instances[name]
         builder.Connect(plant.get_state_output_port(instance), controller.GetInputPort(f"{name}.estimated_state"))
         builder.Connect(controller.GetOutputPort(f"{name}.actuation"), plant.get_actuation_input_port(instance))
-    builder.Connect(plant.get_state_output_port(model.object_instance),
-                    controller.GetInputPort("object.estimated_state"))
-    desired = builder.AddNamedSystem("desired", ConstantVectorSource(np.zeros(18)))
+    object_state = plant.get_state_output_port(model.object_instance)
+    if model.task_space is not PLANAR:
+        reorder = builder.AddNamedSystem("object.state_layout",
+                                         MatrixGain(spatial_station.OBJECT_STATE_PERMUTATION))
+        builder.Connect(object_state, reorder.get_input_port())
+        object_state = reorder.get_output_port()
+    builder.Connect(object_state, controller.GetInputPort("object.estimated_state"))
+    desired = builder.AddNamedSystem("desired", ConstantVectorSource(np.zeros(2 * layout.size())))
     builder.Connect(desired.get_output_port(), controller.GetInputPort("desired_state"))
     diagram = builder.Build()
     return LinearizationDiagram(scenario=s, diagram=diagram, context=diagram.CreateDefaultContext(), plant=plant,
@@ -157,15 +168,17 @@ def set_configuration(lin, x, *, closed):
     context.SetTime(0.0)
     plant_context = lin.plant.GetMyMutableContextFromRoot(context)
     x_plant = np.array(x, dtype=float)
-    x_plant[8] += WELD_ANGLE_OFFSET
-    cc.set_choi_state(lin.plant, plant_context, lin.layout, x_plant, np.zeros(9))
+    size = lin.layout.size()
+    # The object's last angle: planar theta, spatial the yaw.
+    x_plant[size - 1] += WELD_ANGLE_OFFSET
+    cc.set_choi_state(lin.plant, plant_context, lin.layout, x_plant, np.zeros(size))
     if closed:
         close_grasp(lin.plant, plant_context, lin.model)
     else:
         release_grasp(lin.plant, plant_context, lin.model)
     lin.controller.set_closed(lin.controller.GetMyMutableContextFromRoot(context), closed)
     lin.desired.get_mutable_source_value(lin.desired.GetMyMutableContextFromRoot(context)).SetFromVector(
-        np.concatenate([x, np.zeros(9)]))
+        np.concatenate([x, np.zeros(size)]))
 
 
 def _state(lin):

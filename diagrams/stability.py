@@ -51,26 +51,29 @@ def table(report):
                          f"{_fmt_range(s.get('max_real_part_range'))}")
         lines.append(f"(analysis took {report['elapsed_s']:.2f} s)")
         return "\n".join(lines)
-    head = (f"{'chain':6} {'x':>7} {'z':>7} {'theta':>6}  {'max Re (C)':>10} {'max Re (D)':>10} "
+    spatial = any(len(r["pose"]) == 6 for r in report["results"])
+    names = ("x", "y", "z", "roll", "pitch", "yaw") if spatial else ("x", "z", "theta")
+    pose_head = " ".join(f"{n:>7}" for n in names)
+    head = (f"{'chain':6} {pose_head}  {'max Re (C)':>10} {'max Re (D)':>10} "
             f"{'rel.err':>8} {'resid':>8} {'lam_2':>8} {'Lam_2':>8} {'cert':>5}  verdict")
     lines.append(head)
     for r in report["results"]:
-        x, z, th = r["pose"]
+        pose = " ".join(f"{v:7.4f}" for v in r["pose"])
         if not r["reachable"]:
-            lines.append(f"{r['chain']:6} {x:7.4f} {z:7.4f} {th:6.3f}  unreachable")
+            lines.append(f"{r['chain']:6} {pose}  unreachable")
             continue
         d = r.get("eigenvalues_drake")
         res = r["max_relative_residual"]
         ly = r["lyapunov"]
         lines.append(
-            f"{r['chain']:6} {x:7.4f} {z:7.4f} {th:6.3f}  {r['max_real_part']:10.4f} "
+            f"{r['chain']:6} {pose}  {r['max_real_part']:10.4f} "
             f"{(d['max_real_part'] if d else float('nan')):10.4f} "
             f"{(d['max_relative_error'] if d else float('nan')):8.1e} {res:8.1e} "
             f"{ly['lambda_2']:8.3g} {ly['Lambda_2']:8.3g} {str(ly['certified'])[0]:>5}  {r['verdict']}"
         )
     lines.append(f"(analysis took {report['elapsed_s']:.2f} s)")
     lines += [
-        "columns: the object pose (m, m, rad); max Re (C): the largest real part of the reduced",
+        "columns: the object pose (m and rad); max Re (C): the largest real part of the reduced",
         "closed-loop eigenvalues, analytic (1/s); max Re (D): the same from Drake's Linearize of the",
         "simulated discrete diagram; rel.err: their largest relative difference; resid: the largest",
         "norm of a block the decoupling imposes to vanish (C 10-12), relative to ||P K_1 + R|| +",
@@ -198,8 +201,9 @@ def register(subparsers):
     )
     add_scenario_options(p, out_default="out/<scenario name>_stability")  # default scenario: choi_closed
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--pose", type=float, nargs=3, metavar=("X", "Z", "THETA"),
-                       help="one object pose (default: the scenario's start)")
+    where.add_argument("--pose", type=float, nargs="+", metavar="V",
+                       help="one object pose, X Z THETA (planar) or X Y Z ROLL PITCH YAW (spatial) "
+                            "(default: the scenario's start)")
     where.add_argument("--trajectory", type=positive_int, nargs="?", const=DEFAULT_SAMPLES, metavar="N",
                        help=f"N poses along the desired path (default {DEFAULT_SAMPLES})")
     where.add_argument("--grid", type=positive_int, nargs=2, metavar=("NX", "NZ"),

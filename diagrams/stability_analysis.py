@@ -39,7 +39,12 @@ import time
 import numpy as np
 
 from coopmanip.diagrams.choi import CHOI, MakeChainModel, choi_gains
-from coopmanip.diagrams.choi_schedule import choi_configuration, choi_configurations
+from coopmanip.diagrams.choi_schedule import (
+    SPATIAL_YAW_AMPLITUDE,
+    choi_configuration,
+    choi_configurations,
+    spatial_carry_pose,
+)
 from coopmanip.diagrams.errors import ScenarioError
 from coopmanip.diagrams.linearization import MakeLinearizationDiagram, drake_eigenvalues, linearize_at
 from coopmanip.systems import choi_stability as cs
@@ -91,14 +96,14 @@ class Analyzer:
         """(a), (b), (d), (e) at every pose; a list of dicts (numpy values),
         ``reachable`` False (with ``why``) where the arms cannot take it."""
         chain = "closed" if closed else "open"
-        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        poses = np.asarray(poses, dtype=float).reshape(-1, self.layout.m)
         X, errors = choi_configurations(self.scenario, self.layout, poses)
         ok = np.flatnonzero([e is None for e in errors])
         results = [{"chain": chain, "pose": p.tolist(), "reachable": False, "why": str(e)}
                    for p, e in zip(poses, errors)]
         if not len(ok):
             return results
-        x = X[ok] if closed else X[ok][:, :6]
+        x = X[ok] if closed else X[ok][:, : 2 * self.layout.n]
         M = cc.mass_matrices(self.chain.plant, self.context, self.layout, x, closed=closed)
         terms = cc.chain_terms_from(self.layout, x, np.zeros_like(x), M, closed=closed)
         K1, K2 = gain_matrices(terms, self.gains)
@@ -168,27 +173,42 @@ class Analyzer:
 
 
 def trajectory_poses(scenario, samples=DEFAULT_SAMPLES):
-    """Object poses along the desired path: one revolution of the circle,
-    the carry of the mode switch, or the start alone (hold)."""
+    """Object poses along the desired path: one revolution of the circle
+    (spatial: SPEC §7.2's, with its yaw), the carry of the mode switch, or
+    the start alone (hold)."""
     r0 = np.asarray(scenario.object.initial_pose, dtype=float)
     c = scenario.controller.choi
+    spatial = scenario.task_space != "planar"
     if c.mode == "switch":
         goal = np.asarray(c.schedule.goal_pose, dtype=float)
+        if spatial:
+            return [spatial_carry_pose(r0, goal, s)[0] for s in np.linspace(0.0, 1.0, samples)]
         return [r0 + s * (goal - r0) for s in np.linspace(0.0, 1.0, samples)]
     t = scenario.trajectory
     if t.type == "circle" and t.radius > 0:
-        return [r0 + t.radius * np.array([math.cos(phi) - 1.0, math.sin(phi), 0.0])
-                for phi in np.linspace(0.0, 2 * math.pi, samples, endpoint=False)]
+        phis = np.linspace(0.0, 2 * math.pi, samples, endpoint=False)
+        if spatial:
+            # R^d = R_z(psi) R_0 has the angles (r_0, p_0, y_0 + psi).
+            return [r0 + np.array([t.radius * (math.cos(phi) - 1.0), 0.0, t.radius * math.sin(phi),
+                                   0.0, 0.0, SPATIAL_YAW_AMPLITUDE * math.sin(phi)]) for phi in phis]
+        return [r0 + t.radius * np.array([math.cos(phi) - 1.0, math.sin(phi), 0.0]) for phi in phis]
     return [r0]
 
 
 def grid_poses(scenario, shape=DEFAULT_GRID, extent=DEFAULT_EXTENT):
     """(xs, zs, poses) of an nx x nz grid of object positions about the start
-    (theta at the start's), poses in row-major order over (z, x)."""
+    (the orientation, and spatially y, at the start's), poses in row-major
+    order over (z, x)."""
     r0 = np.asarray(scenario.object.initial_pose, dtype=float)
+    z_index = 1 if scenario.task_space == "planar" else 2
     xs = r0[0] + np.linspace(-extent[0], extent[0], shape[0])
-    zs = r0[1] + np.linspace(-extent[1], extent[1], shape[1])
-    poses = [np.array([x, z, r0[2]]) for z in zs for x in xs]
+    zs = r0[z_index] + np.linspace(-extent[1], extent[1], shape[1])
+    poses = []
+    for z in zs:
+        for x in xs:
+            pose = r0.copy()
+            pose[0], pose[z_index] = x, z
+            poses.append(pose)
     return xs, zs, poses
 
 
@@ -220,8 +240,9 @@ def analyze(scenario, *, at="pose", pose=None, samples=DEFAULT_SAMPLES, grid=DEF
     grid_axes = None
     if at == "pose":
         poses = [np.asarray(scenario.object.initial_pose if pose is None else pose, dtype=float)]
-        if poses[0].shape != (3,):
-            raise ScenarioError("pose", poses[0].tolist(), "must be (x, z, theta)")
+        if poses[0].shape != (analyzer.layout.m,):
+            raise ScenarioError("pose", poses[0].tolist(), "must be (x, z, theta)" if analyzer.layout.m == 3
+                                else "must be (x, y, z, roll, pitch, yaw)")
         # A single pose must be reachable: that is bad input, not a finding.
         choi_configuration(scenario, analyzer.layout, poses[0])
     elif at == "trajectory":

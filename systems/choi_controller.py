@@ -20,9 +20,10 @@ coordinates (spatial: the object's twist (v, w); its pose error
 - Object-column blocks, from the user's ``object_damping`` D_o and
   ``object_stiffness`` K_o (m each), read as a task-space spring-damper on
   the object pose error (planar N/m, N/m, N m/rad and N s/m, N s/m,
-  N m s/rad; spatial N/m three times and N m/rad three times, likewise the
-  damping): the object wrench -K_o e_o - D_o e_o' is distributed to the
-  grasps by W^+ (K 17-18) and mapped to joint torques by J_i^T, i.e.
+  N m s/rad; spatial N/m along the world's x, y, z and N m/rad about the
+  object's own x, y, z axes, likewise the damping: ``object_gain``): the
+  object wrench -K_o e_o - D_o e_o' is distributed to the grasps by W^+
+  (K 17-18) and mapped to joint torques by J_i^T, i.e.
   g_i3 = J_i^T (W^+)_i K_o and k_i3 = J_i^T (W^+)_i D_o
   ((W^+)_i the m x m block row of arm i).
 - ``decoupling: arm_arm`` (C 10), off-diagonal arm blocks from C 11 as
@@ -148,10 +149,31 @@ def _grasp_pinv_rows(terms):
     return [terms.W_pinv[..., :m, :], terms.W_pinv[..., m:, :]]
 
 
+def object_gain(terms, task_gain):
+    """The task-space gain matrix of ``task_gain`` (m entries) at the state
+    of ``terms``: planar diag(task_gain); spatial
+    blockdiag(diag(force rows), R_o diag(moment rows) R_o^T), the rotational
+    gains about the object's own axes (R_o its measured orientation), so that
+    a stiff axis stays with the box as it turns (the box's inertia about its
+    grasp axis, the wrists' last joints, is 25 times less than about the
+    others: world-axis gains put the stiffness meant for one axis on it)."""
+    k = np.asarray(task_gain, dtype=float)
+    if terms.task_space is PLANAR:
+        return np.diag(k)
+    n = terms.sizes[0]
+    R = rpy_matrix(terms.x[..., 2 * n + 3 : 2 * n + 6])
+    rotational = mm(R * k[3:][..., None, :], ck.matrix_transpose(R))
+    zero = np.zeros(rotational.shape, dtype=rotational.dtype)
+    translational = np.broadcast_to(np.diag(k[:3]), rotational.shape) + zero
+    return np.concatenate([np.concatenate([translational, zero], axis=-1),
+                           np.concatenate([zero, rotational], axis=-1)], axis=-2)
+
+
 def object_column(terms, task_gain):
-    """[J_i^T (W^+)_i diag(task_gain)] for both arms: a task-space gain on
-    the object pose error made into object-column joint blocks."""
-    D = np.diag(np.asarray(task_gain, dtype=float))
+    """[J_i^T (W^+)_i K] for both arms, K = ``object_gain(terms, task_gain)``:
+    a task-space gain on the object pose error made into object-column joint
+    blocks."""
+    D = object_gain(terms, task_gain)
     return [mm(mm(ck.matrix_transpose(J), Wp), D) for J, Wp in zip(terms.J, _grasp_pinv_rows(terms))]
 
 

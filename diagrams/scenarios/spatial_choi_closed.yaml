@@ -27,7 +27,7 @@ controller:
   choi:
     mode: closed
     decoupling: arm_arm
-    arm_damping: [9.0, 19.0, 7.0, 2.0, 2.0, 0.15]
+    arm_damping: [6.0, 13.0, 5.0, 1.5, 1.5, 0.1]
     arm_stiffness: [40.0, 80.0, 30.0, 9.0, 9.0, 0.6]
     object_damping: [150.0, 150.0, 150.0, 12.0, 0.5, 12.0]
     object_stiffness: [1000.0, 1000.0, 1000.0, 60.0, 2.5, 60.0]
