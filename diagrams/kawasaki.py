@@ -1,4 +1,4 @@
-"""Wires Kawasaki, Ramli & Ito's decentralized adaptive scheme (K §3-§5).
+"""Wires Kawasaki, Ramli & Ito's decentralized adaptive scheme (K §3-§5), planar or spatial.
 
 desired trajectory -> object reference model (F_o^d, sigma_o^) -> force
 distributor (F_i^d) -> one adaptive arm controller per arm, each reading
@@ -7,6 +7,14 @@ desired motion, which K A2 makes available to every arm). Each arm checks its
 own wrist sensor (``faults.detection``, systems/sensor_monitor.py) and knows
 its own torque limits (``actuators.torque_limit``), for the fallback and the
 anti-windup rule of systems/adaptive_arm_controller.py.
+
+One wiring for both task spaces (``scenario.task_space``, the station's
+``model.task_space``): planar (m = 3, sigma_o = (m, I), the 3-link arms'
+ArmRegressor) or spatial (m = 6, sigma_o = (m, Ixx, Iyy, Izz, Ixy, Ixz, Iyz),
+SPEC §7.2's circle with a yaw, each UR5 with its own Pinocchio kinematics
+and regressor from the station, ``station.arm_regressor``). Every gain
+diagonal of ``controller.kawasaki`` then has m entries and Gamma_o one per
+entry of sigma_o (``Kawasaki.check``).
 
 ``KAWASAKI`` is the controller's registry object.
 """
@@ -19,7 +27,7 @@ from coopmanip.diagrams.errors import ScenarioError
 from coopmanip.diagrams.fault_report import fault_report
 from coopmanip.diagrams.kawasaki_report import kawasaki_metrics, true_object_parameters, write_kawasaki_figure
 from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS, per_arm, stacked_per_arm
-from coopmanip.diagrams.station import MIN_JACOBIAN_SINGULAR_VALUE, OBJECT_NAME, arm_regressor
+from coopmanip.diagrams.station import MIN_JACOBIAN_SINGULAR_VALUE, OBJECT_NAME, arm_regressor, task_space_of
 from coopmanip.diagrams.trajectory import make_reference, sample_times
 from coopmanip.systems.adaptive_arm_controller import AdaptiveArmController, AdaptiveArmGains
 from coopmanip.systems.desired_trajectory import DesiredObjectTrajectory
@@ -30,6 +38,8 @@ from coopmanip.systems.object_reference_model import ObjectReferenceModel
 from coopmanip.systems.robust_adaptation import NONE as NO_ROBUST_ADAPTATION
 from coopmanip.systems.robust_adaptation import RobustAdaptation
 from coopmanip.systems.sensor_monitor import WristSensorMonitor
+from coopmanip.systems.spatial_ik import X_from_vector
+from coopmanip.systems.task_space import PLANAR
 
 # Spacing (s) of the samples of the desired path checked before a run.
 PATH_CHECK_STEP_S = 0.01
@@ -43,7 +53,7 @@ def object_initial_estimate(scenario):
     if gains.object_initial_estimate:
         return np.asarray(gains.object_initial_estimate, dtype=float)
     if KAWASAKI_VARIANTS[gains.variant].adapt_object:
-        return np.zeros(2)
+        return np.zeros(task_space_of(scenario).sigma_o_size)
     return true_object_parameters(scenario)
 
 
@@ -62,13 +72,17 @@ def check_desired_path(scenario, model, *, step=PATH_CHECK_STEP_S):
 
     At every ``step`` of the desired motion over the run, each arm's wrist
     pose follows from the object pose and the grasp; its inverse kinematics
-    (on the arm's elbow branch) must exist and its Jacobian's smallest
-    singular value must stay above ``MIN_JACOBIAN_SINGULAR_VALUE``, as at the
-    start pose.
+    (planar: on the arm's elbow branch; spatial: from the previous sample's
+    solution, so the branch of the start is followed) must exist, within the
+    joint limits, and its Jacobian's smallest singular value must stay above
+    ``MIN_JACOBIAN_SINGULAR_VALUE``, as at the start pose.
 
     Raises:
         ScenarioError: naming the arm, the time and the pose.
     """
+    if model.task_space is not PLANAR:
+        _check_spatial_path(scenario, model, step)
+        return
     reference = make_reference(scenario)
     for t in sample_times(scenario, step):
         r_d = reference(float(t))[0]
@@ -89,6 +103,50 @@ def check_desired_path(scenario, model, *, step=PATH_CHECK_STEP_S):
                     f"comes too close to a singular configuration on {where}: smallest singular value "
                     f"of the Jacobian {sigma_min:.4f} < {MIN_JACOBIAN_SINGULAR_VALUE}",
                 )
+
+
+def _check_spatial_path(scenario, model, step):
+    """``check_desired_path`` for 6-DOF arms (SpatialArm.inverse_kinematics
+    checks the limits and the conditioning itself)."""
+    reference = make_reference(scenario)
+    q = dict(model.initial_positions)
+    for t in sample_times(scenario, step):
+        r_d = reference(float(t))[0]
+        X_WO = X_from_vector(r_d)
+        for i, arm in enumerate(scenario.arms):
+            X_WC = X_WO @ model.grasp_frames[arm.name]
+            try:
+                q[arm.name] = model.arm_kinematics[arm.name].inverse_kinematics(
+                    X_WC, guess=q[arm.name], min_singular_value=MIN_JACOBIAN_SINGULAR_VALUE)
+            except KinematicsError as e:
+                raise ScenarioError(f"arms[{i}] ({arm.name})", X_WC.translation().round(4).tolist(),
+                                    f"cannot follow the desired path at t = {t:.3f} s (object at "
+                                    f"{np.round(r_d, 4).tolist()}): {e}") from None
+
+
+def check_spatial_gains(scenario):
+    """Raises ScenarioError unless every diagonal of ``controller.kawasaki``
+    has the task space's size (m; Gamma_o and sigma_o^(0) one per entry of
+    sigma_o) and the robust modification is off outside the plane (its
+    bounds are sized for the planar (m, I))."""
+    task_space = task_space_of(scenario)
+    if task_space is PLANAR:
+        return
+    k = scenario.controller.kawasaki
+    field = "controller.kawasaki"
+    sizes = {"arm_gain": task_space.m, "object_gain": task_space.m, "force_gain": task_space.m,
+             "force_integral_gain": task_space.m, "object_adaptation_gain": task_space.sigma_o_size}
+    if k.object_initial_estimate:
+        sizes["object_initial_estimate"] = task_space.sigma_o_size
+    for name, size in sizes.items():
+        value = getattr(k, name)
+        if len(value) != size:
+            raise ScenarioError(f"{field}.{name}", value, f"must have {size} entries in the {task_space.name} "
+                                f"task space")
+    if k.robust.type != NO_ROBUST_ADAPTATION:
+        raise ScenarioError(f"{field}.robust.type", k.robust.type,
+                            f"must be '{NO_ROBUST_ADAPTATION}' in the {task_space.name} task space (its bounds "
+                            "are those of the planar sigma_o)")
 
 
 def wrist_monitor(scenario, size):
@@ -112,11 +170,13 @@ def AddKawasakiControllers(builder, scenario, station, model):
     c = scenario.controller
     gains = c.kawasaki
     variant = KAWASAKI_VARIANTS[gains.variant]
+    task_space = model.task_space
     h = c.control_period
     gravity = -model.plant.gravity_field().gravity_vector()[2]
     object_state = station.GetOutputPort(f"{OBJECT_NAME}.state_estimated")
 
-    trajectory = builder.AddNamedSystem("trajectory", DesiredObjectTrajectory(make_reference(scenario)))
+    trajectory = builder.AddNamedSystem("trajectory",
+                                        DesiredObjectTrajectory(make_reference(scenario), task_space))
     sigma_o_0 = object_initial_estimate(scenario)
     robust = gains.robust
     Gamma_o = np.asarray(gains.object_adaptation_gain, dtype=float)
@@ -128,6 +188,7 @@ def AddKawasakiControllers(builder, scenario, station, model):
             adapt=variant.adapt_object, feedback=variant.object_feedback, gravity=gravity,
             robust=robust_adaptation(robust, Gamma=Gamma_o, sigma_0=sigma_o_0, sigma_gain=robust.object_sigma_gain,
                                      lower=robust.object_lower, upper=robust.object_upper),
+            task_space=task_space,
         ),
     )
     builder.Connect(trajectory.GetOutputPort("desired_state"), reference_model.GetInputPort("desired_state"))
@@ -138,10 +199,11 @@ def AddKawasakiControllers(builder, scenario, station, model):
     names = scenario.arm_names()
     distributor = builder.AddNamedSystem(
         "force_distributor",
-        ForceDistributor(arm_names=names, grasp_points=[a.grasp.position for a in scenario.arms]),
+        ForceDistributor(arm_names=names, grasp_points=[a.grasp.position for a in scenario.arms],
+                         task_space=task_space),
     )
     internal_force = builder.AddNamedSystem(
-        "internal_force", ConstantVectorSource(stacked_per_arm(c.internal_force, names, 3)))
+        "internal_force", ConstantVectorSource(stacked_per_arm(c.internal_force, names, task_space.m)))
     builder.Connect(internal_force.get_output_port(), distributor.GetInputPort("internal_force"))
     builder.Connect(reference_model.GetOutputPort("wrench_desired"), distributor.GetInputPort("wrench_desired"))
     builder.Connect(object_state, distributor.GetInputPort("object_state"))
@@ -174,6 +236,7 @@ def AddKawasakiControllers(builder, scenario, station, model):
                 monitor=wrist_monitor(scenario, station.GetOutputPort(f"{arm.name}.wrench_measured").size()),
                 fallback=scenario.faults.detection.fallback,
                 torque_limit=limits[arm.name],
+                task_space=task_space,
             ),
         )
         connect = builder.Connect
@@ -191,6 +254,9 @@ def AddKawasakiControllers(builder, scenario, station, model):
 class Kawasaki(Controller):
     """The registry object of the Kawasaki et al. controllers."""
 
+    def check(self, scenario):
+        check_spatial_gains(scenario)
+
     def label(self, scenario):
         return f"kawasaki/{scenario.controller.kawasaki.variant}"
 
@@ -202,7 +268,7 @@ class Kawasaki(Controller):
 
     def metrics(self, scenario, built, log):
         metrics = kawasaki_metrics(log, scenario, built)
-        if scenario.faults.inject or wrist_monitor(scenario, 3) is not None:
+        if scenario.faults.inject or wrist_monitor(scenario, task_space_of(scenario).m) is not None:
             metrics["faults"] = fault_report(log, scenario, built)
         return metrics
 

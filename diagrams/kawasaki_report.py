@@ -1,17 +1,52 @@
-"""Metrics, Theorem 1 monitor and figures of a Kawasaki et al. run (K §6)."""
+"""Metrics, Theorem 1 monitor and figures of a Kawasaki et al. run (K §6), planar or spatial.
+
+Tracking errors: the position error is the distance of the object centre
+from its desired position (planar (x, z), spatial (x, y, z)); the
+orientation error is the angle |theta^d - theta| (wrapped) in the plane and
+the norm of the rotation vector of R^d R_o^T spatially (the e_R of K 13).
+The internal force is (I - W^+ W) F of the measured wrenches (K 18), its norm
+over the 3k or 6k entries (newtons and newton-metres together).
+
+The Theorem 1 monitor V of K 35 (K 39, K 41) takes the true object inertia
+M_o (planar diag(m, m, I), spatial blockdiag(m I, R I_b R^T) at every sample)
+and each arm's task-space inertia M_i = J^-T H J^-1 from the arm's own model
+plant (``arm_model_plant``).
+"""
 
 import numpy as np
 
-from coopmanip.diagrams.analysis import external_and_internal_forces, per_cycle, rms
+from coopmanip.diagrams.analysis import external_and_internal_forces, measured_wrenches, per_cycle, rms
 from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS
+from coopmanip.diagrams.station import MakeArmPlant, position_size, task_space_of
 from coopmanip.diagrams.trajectory import make_reference
-from coopmanip.systems.lyapunov import kawasaki_lyapunov
+from coopmanip.systems.force_distributor import ObjectFrameDistribution
+from coopmanip.systems.lyapunov import kawasaki_lyapunov, object_inertias
 from coopmanip.systems.object_model import object_mass_matrix
+from coopmanip.systems.spatial_ik import rotation_matrices
+from coopmanip.systems.task_space import PLANAR, SPATIAL, rotation_vector
+
+# The spatial arms' model plants (``MakeArmPlant``), per model file and base
+# pose: built once per process, as the regressors are (station.arm_regressor).
+_ARM_PLANTS = {}
+# sigma_o's names, in order, for the summary.
+_SPATIAL_PARAMETER_NAMES = ("mass_kg", "Ixx_kg_m2", "Iyy_kg_m2", "Izz_kg_m2", "Ixy_kg_m2", "Ixz_kg_m2",
+                            "Iyz_kg_m2")
 
 
 def true_object_parameters(scenario):
-    """sigma_o = (m, I) of the simulated object."""
+    """sigma_o of the simulated object: planar (m, I); spatial
+    (m, Ixx, Iyy, Izz, Ixy, Ixz, Iyz) of the solid box about its centre, in
+    its own frame (the products are zero)."""
+    if task_space_of(scenario) is SPATIAL:
+        return np.array([scenario.object.mass, *scenario.object.box_inertia(), 0.0, 0.0, 0.0])
     return np.array([scenario.object.mass, scenario.object.rotational_inertia()])
+
+
+def object_parameter_entries(scenario, sigma_o):
+    """sigma_o as the summary's named entries."""
+    if task_space_of(scenario) is SPATIAL:
+        return {name: float(v) for name, v in zip(_SPATIAL_PARAMETER_NAMES, sigma_o)}
+    return {"mass_kg": float(sigma_o[0]), "inertia_kg_m2": float(sigma_o[1])}
 
 
 def desired_object_motion(log, scenario):
@@ -21,11 +56,60 @@ def desired_object_motion(log, scenario):
     return np.array([s[0] for s in samples]), np.array([s[1] for s in samples])
 
 
+def tracking_errors(log, scenario, r_d):
+    """(position error (N) in m, orientation error (N) in rad) of the logged
+    object against the desired poses ``r_d`` (module docstring)."""
+    r_o = log["object.state_estimated"]
+    if task_space_of(scenario) is PLANAR:
+        position = np.linalg.norm(r_d[:, :2] - r_o[:, :2], axis=1)
+        # The angle difference wrapped to (-pi, pi], as PLANAR.pose_error does.
+        return position, np.abs(np.pi - np.mod(np.pi - (r_d[:, 2] - r_o[:, 2]), 2 * np.pi))
+    position = np.linalg.norm(r_d[:, :3] - r_o[:, :3], axis=1)
+    R_d, R_o = rotation_matrices(r_d[:, 3:6]), rotation_matrices(r_o[:, 3:6])
+    angle = np.array([np.linalg.norm(rotation_vector(a @ b.T)) for a, b in zip(R_d, R_o)])
+    return position, angle
+
+
+def object_forces(log, scenario):
+    """F_o = W F (K 5) and the internal part (I - W^+ W) F (K 18) of the
+    measured wrenches: (N, m) and (N, m k)."""
+    task_space = task_space_of(scenario)
+    if task_space is PLANAR:
+        return external_and_internal_forces(log, scenario)
+    F = measured_wrenches(log, scenario)
+    N, k, m = F.shape
+    grasp_points = [arm.grasp.position for arm in scenario.arms]
+    distribution = ObjectFrameDistribution(grasp_points, task_space)
+    R = rotation_matrices(log["object.state_estimated"][:, 3:6])
+    F_o = np.empty((N, m))
+    F_int = np.empty((N, m * k))
+    for j in range(N):
+        W = task_space.grasp_matrix([task_space.grasp_vector(R[j], p) for p in grasp_points])
+        F_o[j] = W @ F[j].ravel()
+        # The distribution of no external wrench and f_int = F: its null-space part.
+        F_int[j] = distribution(R[j], np.zeros(m), F[j].ravel()).ravel()
+    return F_o, F_int
+
+
+def arm_model_plant(arm, regressor):
+    """The continuous plant of the arm's own model: the one its regressor
+    was derived from (planar ArmRegressor), else ``MakeArmPlant`` (the UR5,
+    whose Pinocchio regressor reads the same URDF text), built once."""
+    plant = getattr(regressor, "plant", None)
+    if plant is not None:
+        return plant
+    key = (arm.model, tuple(float(v) for v in arm.base))
+    if key not in _ARM_PLANTS:
+        _ARM_PLANTS[key] = MakeArmPlant(arm)
+    return _ARM_PLANTS[key]
+
+
 def task_space_inertia(plant, kinematics, q):
     """M_i = J^-T H J^-1 (K 8) at every sample of q (N, n), from ``plant``
     (the arm's true model: the one its regressor was derived from)."""
     context = plant.CreateDefaultContext()
-    M = np.empty((len(q), 3, 3))
+    m = np.shape(kinematics.jacobian(q[0]))[0]
+    M = np.empty((len(q), m, m))
     for j, qj in enumerate(q):
         plant.SetPositions(context, qj)
         J = kinematics.jacobian(qj)
@@ -33,6 +117,14 @@ def task_space_inertia(plant, kinematics, q):
         J_inv_H = np.linalg.solve(J.T, H)
         M[j] = np.linalg.solve(J.T, J_inv_H.T).T
     return M
+
+
+def object_inertia_samples(log, scenario, sigma_o):
+    """M_o of the true sigma_o: planar the constant (3, 3); spatial at every
+    sample's orientation, (N, 6, 6)."""
+    if task_space_of(scenario) is PLANAR:
+        return object_mass_matrix(sigma_o)
+    return object_inertias(SPATIAL, sigma_o, rotation_matrices(log["object.state_estimated"][:, 3:6]))
 
 
 def lyapunov_from_log(log, scenario, built):
@@ -49,7 +141,8 @@ def lyapunov_from_log(log, scenario, built):
         sigma_i = controller.regressor().true_parameters()
         arms.append({
             "s": log[f"{arm.name}.controller.residual"],
-            "M": task_space_inertia(controller.regressor().plant, built.model.arm_kinematics[arm.name], q),
+            "M": task_space_inertia(arm_model_plant(arm, controller.regressor()),
+                                    built.model.arm_kinematics[arm.name], q),
             "dsigma": log[f"{arm.name}.controller.parameter_estimate"] - sigma_i if variant.adapt_arms else None,
             "Gamma": controller.gains().Gamma,
             "eta": log[f"{arm.name}.controller.force_integral"] if variant.use_force else None,
@@ -57,11 +150,17 @@ def lyapunov_from_log(log, scenario, built):
         })
     return kawasaki_lyapunov(
         s_o=log["object.reference_model.residual"],
-        M_o=object_mass_matrix(sigma_o),
+        M_o=object_inertia_samples(log, scenario, sigma_o),
         dsigma_o=(log["object.reference_model.parameter_estimate"] - sigma_o) if variant.adapt_object else None,
         Gamma_o=built.controllers["object.reference_model"].adaptation_gain(),
         arms=arms,
     )
+
+
+def cycle_count(scenario, t):
+    """How many revolutions the per-revolution entries cover at most."""
+    traj = scenario.trajectory
+    return max(1, traj.revolutions) if traj.type == "circle" else max(1, int(t[-1] // traj.period))
 
 
 def kawasaki_metrics(log, scenario, built):
@@ -69,11 +168,10 @@ def kawasaki_metrics(log, scenario, built):
     and the derived force signals to ``log``."""
     t = log["time"]
     traj = scenario.trajectory
-    cycles = max(1, traj.revolutions) if traj.type == "circle" else max(1, int(t[-1] // traj.period))
+    cycles = cycle_count(scenario, t)
     r_d, _ = desired_object_motion(log, scenario)
-    r_o = log["object.state_estimated"][:, :3]
-    position_error = np.linalg.norm(r_d[:, :2] - r_o[:, :2], axis=1)
-    F_o, F_int = external_and_internal_forces(log, scenario)
+    position_error, orientation_error = tracking_errors(log, scenario, r_d)
+    F_o, F_int = object_forces(log, scenario)
     F_o_desired = log["object.reference_model.wrench_desired"]
     V = lyapunov_from_log(log, scenario, built)
     log["lyapunov.V"] = V
@@ -84,14 +182,15 @@ def kawasaki_metrics(log, scenario, built):
     increases = np.diff(V)
     return {
         "object_position_error_rms_per_cycle_m": per_cycle(t, position_error, traj.period, cycles),
+        "object_orientation_error_rms_per_cycle_rad": per_cycle(t, orientation_error, traj.period, cycles),
         "internal_force_rms_per_cycle_N": per_cycle(t, np.linalg.norm(F_int, axis=1), traj.period, cycles),
         "external_force_error_rms_per_cycle_N": per_cycle(
             t, np.linalg.norm(F_o - F_o_desired, axis=1), traj.period, cycles),
         "object_position_error_rms_m": float(rms(position_error)),
+        "object_orientation_error_rms_rad": float(rms(orientation_error)),
         "object_mass_estimate_kg": float(sigma_hat_o[0]),
-        "object_parameter_estimates": {"mass_kg": float(sigma_hat_o[0]), "inertia_kg_m2": float(sigma_hat_o[1])},
-        "object_true_parameters": {"mass_kg": scenario.object.mass,
-                                   "inertia_kg_m2": scenario.object.rotational_inertia()},
+        "object_parameter_estimates": object_parameter_entries(scenario, sigma_hat_o),
+        "object_true_parameters": object_parameter_entries(scenario, true_object_parameters(scenario)),
         "arm_parameter_estimates": {
             arm: log[f"{arm}.controller.parameter_estimate"][-1].tolist() for arm in scenario.arm_names()
         },
@@ -123,8 +222,7 @@ def revolutions(scenario, t):
     """(period, number of complete revolutions the log covers), as
     ``kawasaki_metrics`` counts them for its per-revolution entries."""
     traj = scenario.trajectory
-    cycles = max(1, traj.revolutions) if traj.type == "circle" else max(1, int(t[-1] // traj.period))
-    return traj.period, len(per_cycle(t, t, traj.period, cycles))
+    return traj.period, len(per_cycle(t, t, traj.period, cycle_count(scenario, t)))
 
 
 def draw_revolution_rms(ax, t, values, period, count, **style):
@@ -184,11 +282,14 @@ def kawasaki_figure(log, scenario):
     from matplotlib.figure import Figure
 
     t = log["time"]
-    r_o = log["object.state_estimated"][:, :3]
-    r_d = log["object.position_desired"]
-    e = (r_d[:, :2] - r_o[:, :2]) * 1e3
-    F_o = log["object.wrench_external"]
-    F_o_desired = log["object.reference_model.wrench_desired"]
+    # The x and z entries of positions and forces: planar (x, z, theta),
+    # spatial (x, y, z, ...): the spatial figure is the x-z view of the path.
+    xz = [0, 1] if task_space_of(scenario) is PLANAR else [0, 2]
+    r_o = log["object.state_estimated"][:, xz]
+    r_d = log["object.position_desired"][:, xz]
+    e = (r_d - r_o) * 1e3
+    F_o = log["object.wrench_external"][:, xz]
+    F_o_desired = log["object.reference_model.wrench_desired"][:, xz]
     dF = F_o - F_o_desired
     F_int = np.linalg.norm(log["object.wrench_internal"], axis=1)
     sigma_o = log["object.reference_model.parameter_estimate"]
@@ -210,7 +311,10 @@ def kawasaki_figure(log, scenario):
     ax = axes[0, 1]
     for k, name in enumerate("xz"):
         ax.plot(t, np.abs(e[:, k]), color=AXIS_COLOURS[name], lw=0.7, label=f"$|e_{name}|$")
-    draw_revolution_rms(ax, t, np.linalg.norm(e, axis=1), period, count, **rms_style)
+    # The band is the summary's: the distance in the plane or in space.
+    p = position_size(task_space_of(scenario))
+    e_norm = np.linalg.norm(log["object.position_desired"][:, :p] - log["object.state_estimated"][:, :p], axis=1)
+    draw_revolution_rms(ax, t, e_norm * 1e3, period, count, **rms_style)
     log_limits(ax, e[:, 0], e[:, 1])
     ax.set_ylabel("$|e_x|$, $|e_z|$ [mm] (log)")
     title_and_legend(ax, "(b) object position error $e = r^d - r_o$, x and z [mm]")
@@ -218,7 +322,9 @@ def kawasaki_figure(log, scenario):
     ax = axes[1, 0]
     for k, name in ((0, "x"), (1, "z")):
         ax.plot(t, np.abs(dF[:, k]), color=AXIS_COLOURS[name], lw=0.7, label=f"$|\\Delta f_{name}|$")
-    draw_revolution_rms(ax, t, np.linalg.norm(dF, axis=1), period, count, **rms_style)
+    # The band is the summary's: the norm of the whole wrench error.
+    dF_norm = np.linalg.norm(log["object.wrench_external"] - log["object.reference_model.wrench_desired"], axis=1)
+    draw_revolution_rms(ax, t, dF_norm, period, count, **rms_style)
     log_limits(ax, dF[:, 0], dF[:, 1])
     ax.set_ylabel(r"$|\Delta f_x|$, $|\Delta f_z|$ [N] (log)")
     title_and_legend(ax, r"(c) external force error $\Delta F = W F - F_o^d$, x and z [N]")
