@@ -34,8 +34,8 @@ from coopmanip.systems import chain_kinematics as ck
 from coopmanip.systems import closed_chain as cc
 from coopmanip.systems.desired_trajectory import CircleReference, SpatialCircleReference, minimum_jerk
 from coopmanip.systems.errors import KinematicsError
-from coopmanip.systems.spatial_ik import UR5_ELBOW_UP_GUESS, X_from_vector, pose_vector
 from coopmanip.systems.spatial_chain_kinematics import rotation_log
+from coopmanip.systems.spatial_ik import UR5_ELBOW_UP_GUESS, X_from_vector, pose_vector
 from coopmanip.systems.task_space import PLANAR
 
 REFERENCE_NAME = "choi.reference"

@@ -46,6 +46,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
+from coopmanip.diagrams import spatial_station
 from coopmanip.diagrams.choi import (
     CONTROLLER_NAME,
     MakeChainModel,
@@ -54,7 +55,6 @@ from coopmanip.diagrams.choi import (
     close_grasp,
     release_grasp,
 )
-from coopmanip.diagrams import spatial_station
 from coopmanip.diagrams.station import AddPlantWithArmsAndObject
 from coopmanip.systems import closed_chain as cc
 from coopmanip.systems.choi_controller import ChoiDecouplingController

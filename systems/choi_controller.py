@@ -291,7 +291,7 @@ def configuration_error(terms, x_desired):
     """e = x - x_d in velocity coordinates (C 8): joint angles wrapped into
     [-pi, pi]; the object's planar angle wrapped, its spatial orientation
     error log(R R_d^T) (world frame, the twist's angular part)."""
-    n, m = terms.sizes
+    n = terms.sizes[0]
     e = terms.x - x_desired
     if terms.closed and terms.task_space is not PLANAR:
         a = 2 * n + 3
