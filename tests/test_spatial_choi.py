@@ -254,11 +254,12 @@ def test_feedforward_carries_the_box(scenario, chain):
         assert T.C[14] == pytest.approx(scenario.object.mass * 9.81, rel=1e-12)
 
 
-def effective_object_inertia(scenario, x):
-    """M_eff = M_0 + sum_i T_i^T J_i^{-T} H_i J_i^{-1} T_i made without the chain
-    code: M_0 = blockdiag(m I, R I_b R^T) from the scenario's box, H_i and J_i
-    (the wrist sensor frame, rows reordered linear first) from Drake's plant,
-    T_i = [[I, -p^], [0, I]] the grasp's twist map, p = R p_oci^O."""
+def effective_object_inertia(scenario, x, *, maps=False):
+    """M_eff = M_0 + sum_i G_i^T H_i G_i, G_i = J_i^{-1} T_i (q_i' = G_i r_o'),
+    made without the chain code: M_0 = blockdiag(m I, R I_b R^T) from the
+    scenario's box, H_i and J_i (the wrist sensor frame, rows reordered
+    linear first) from Drake's plant, T_i = [[I, -p^], [0, I]] the grasp's
+    twist map, p = R p_oci^O. With ``maps``, (M_eff, [G_1, G_2])."""
     builder = DiagramBuilder()
     model = AddPlantWithArmsAndObject(builder, scenario)
     plant = model.plant
@@ -271,6 +272,7 @@ def effective_object_inertia(scenario, x):
     M_eff = np.zeros((6, 6))
     M_eff[:3, :3] = o.mass * np.eye(3)
     M_eff[3:, 3:] = R @ np.diag(o.box_inertia()) @ R.T
+    Gs = []
     for arm in scenario.arms:
         instance = model.arm_instances[arm.name]
         frame = plant.GetFrameByName("wrist_sensor", instance)
@@ -283,7 +285,8 @@ def effective_object_inertia(scenario, x):
         T = np.block([[np.eye(3), -S], [np.zeros((3, 3)), np.eye(3)]])
         G = np.linalg.solve(J, T)
         M_eff += G.T @ M[np.ix_(v, v)] @ G
-    return M_eff
+        Gs.append(G)
+    return (M_eff, Gs) if maps else M_eff
 
 
 def test_arm_gains_cancel_on_the_spatial_manifold(scenario):
@@ -325,6 +328,37 @@ def test_arm_gains_cancel_on_the_spatial_manifold(scenario):
             assert r["manifold_leak"] < 1e-12
         eigenvalues.append(np.array([r["eigenvalues_analytic"] for r in a.analytic_batch(poses, True)]))
     np.testing.assert_allclose(eigenvalues[1], eigenvalues[0], rtol=1e-10)
+
+
+def test_arm_object_decoupling_leaves_arm_2_s_gains(scenario):
+    """C 12 on the spatial chain, as in the plane: the object's row keeps its
+    arm 2 column only, so K_r = M_eff^{-1} G_2^T g_22 G_2 (arm 2's joint
+    stiffness seen through its grasp), D_r likewise; the object gains drop
+    out, and the 21 block of C 10 vanishes without being imposed (the
+    block-row structure, docs/choi.md). Measured at the start: slowest mode
+    -0.193 +- 1.54j 1/s, Drake within 0.4 %."""
+    text = "{controller: {choi: {decoupling: arm_object, object_stiffness: %s}}}"
+    results = []
+    for K_o in ("[1000, 1000, 1000, 60, 2.5, 60]", "[300, 2000, 700, 5, 1, 90]"):
+        s = load_scenario(name="spatial_choi_closed", text=text % K_o)
+        a = Analyzer(s)
+        r = a.analytic(s.object.initial_pose, True)
+        if not results:
+            d = a.add_drake(r)["eigenvalues_drake"]
+            assert d["max_relative_error"] < 0.01 and r["verdict_drake"] == r["verdict"] == "asymptotically_stable"
+        x = np.asarray(r["configuration"])
+        M_eff, (_, G_2) = effective_object_inertia(s, x, maps=True)
+        g = choi_gains(s)
+        np.testing.assert_allclose(r["K_r"], np.linalg.solve(M_eff, G_2.T @ np.diag(g.arm_stiffness) @ G_2),
+                                   rtol=0, atol=1e-10 * np.abs(r["K_r"]).max())
+        np.testing.assert_allclose(r["D_r"], np.linalg.solve(M_eff, G_2.T @ np.diag(g.arm_damping) @ G_2),
+                                   rtol=0, atol=1e-10 * np.abs(r["D_r"]).max())
+        assert r["residuals"]["K2_21"] < 1e-13 * r["residuals"]["scale"]
+        assert r["residuals"]["K2_12"] > 0.1 * r["residuals"]["scale"]
+        results.append(r["eigenvalues_analytic"])
+    np.testing.assert_allclose(results[1], results[0], rtol=1e-10)
+    slowest = results[0][np.argmax(results[0].real)]
+    assert slowest.real == pytest.approx(-0.193, abs=1e-3) and abs(slowest.imag) == pytest.approx(1.540, abs=1e-3)
 
 
 def test_drake_linearize_agrees_with_the_analysis(analyzer):
