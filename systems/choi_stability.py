@@ -1,4 +1,4 @@
-"""Stability of Choi's closed loop at rest (C 9, C 13-23, docs/choi.md): pure algebra.
+"""Stability of Choi's closed loop at rest, planar or spatial (C 9, C 13-23, docs/choi.md): pure algebra.
 
 At a configuration on the constraint manifold, at rest (x' = 0), R = 0 and
 the r_ij terms of k_12, k_21 vanish, and P (C_hat - C) = 0 at every state
@@ -7,12 +7,14 @@ the r_ij terms of k_12, k_21 vanish, and P (C_hat - C) = 0 at every state
     x'' = -P K_1 x' - P K_2 x.
 
 With x = N z, N = [A_1^{-1}; A_2^{-1}; I] (alpha_x N = 0, z the object pose
-error) and range(P) in range(N) (``systems.closed_chain``):
+error in velocity coordinates: spatially (dp, the rotation vector)) and
+range(P) in range(N) (``systems.closed_chain``):
 
     z'' + D_r z' + K_r z = 0,   K_r = N^+ P K_2 N,   D_r = N^+ P K_1 N,
 
-whose eigenvalues are those of [[0, I], [-K_r, -D_r]] (2n). Open chain:
-x = (q_1, q_2), K_r = M^{-1} K_2, D_r = M^{-1} K_1 (4n).
+whose eigenvalues are those of [[0, I], [-K_r, -D_r]] (2m: 6 planar, 12
+spatial). Open chain: x = (q_1, q_2), K_r = M^{-1} K_2, D_r = M^{-1} K_1
+(4n: 12 planar, 24 spatial).
 
 The Lyapunov condition is C 13-23 as corrected by docs/choi.md, on that reduced
 loop: K_d = diag(D_r), K_p = diag(K_r) (the diagonal entries), Q the rest,

@@ -44,8 +44,6 @@ _SMALL_ANGLE = 1e-6
 def cross(a, b):
     """a x b along the last axis (float or AutoDiffXd, stacks broadcast)."""
     a, b = np.asarray(a), np.asarray(b)
-    if a.dtype != object and b.dtype != object:
-        return np.cross(a, b)
     return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
                      a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
                      a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
@@ -199,8 +197,8 @@ class ProductOfExponentials:
 
 
 def _columns_cross(p, A):
-    """p x (each column of A): (..., 3) and (..., 3, n) -> (..., 3, n)."""
-    return np.swapaxes(cross(np.asarray(p)[..., None, :], np.swapaxes(A, -1, -2)), -1, -2)
+    """p x (each column of A) = p^ A: (..., 3) and (..., 3, n) -> (..., 3, n)."""
+    return hat(p) @ A
 
 
 def grasp_block(p):
