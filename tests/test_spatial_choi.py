@@ -391,6 +391,26 @@ def test_drake_linearize_agrees_with_the_analysis(analyzer):
         np.testing.assert_allclose(A, reference, rtol=1e-14, atol=1e-14 * np.abs(reference).max())
 
 
+@pytest.mark.parametrize("object_stiffness, object_damping, verdict, max_real", [
+    ("[0, 0, 0, 0, 0, 0]", "[0, 0, 0, 0, 0, 0]", "marginally_stable", 0.0),
+    ("[-200, 1000, 1000, 60, 2.5, 60]", "[150, 150, 150, 12, 0.5, 12]", "unstable", 1.171),
+])
+def test_object_gains_decide_the_closed_chain(object_stiffness, object_damping, verdict, max_real):
+    """The arm gains cancel on the manifold, so the object gains alone decide:
+    none leave every reduced mode at zero (Drake's within 1e-3 1/s: the
+    settled compliant welds), a negative stiffness along x a real mode at
+    +1.171 1/s; Drake's verdict the same."""
+    s = load_scenario(name="spatial_choi_closed", text=(
+        f"{{controller: {{choi: {{object_stiffness: {object_stiffness}, object_damping: {object_damping}}}}}}}"))
+    r = Analyzer(s).analyze_pose(s.object.initial_pose, True, drake=True)
+    assert r["verdict"] == r["verdict_drake"] == verdict
+    assert r["max_real_part"] == pytest.approx(max_real, abs=1e-3)
+    assert r["eigenvalues_drake"]["max_real_part"] == pytest.approx(max_real, abs=0.01)
+    if verdict == "marginally_stable":
+        assert np.abs(r["eigenvalues_analytic"]).max() < 1e-4
+        assert np.abs(r["eigenvalues_drake"]["slow"]).max() < 1e-3
+
+
 def test_open_chain_with_positive_gains_is_asymptotically_stable():
     """P = M^{-1}: the arms' PD loops about the grasp configuration, stable
     for positive gains whatever their sizes; zero stiffness on one joint
