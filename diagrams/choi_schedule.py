@@ -30,9 +30,10 @@ from coopmanip.diagrams import spatial_station
 from coopmanip.diagrams.errors import ScenarioError
 from coopmanip.diagrams.scenario import per_arm
 from coopmanip.diagrams.station import MIN_JACOBIAN_SINGULAR_VALUE
+from coopmanip.diagrams.trajectory import make_reference
 from coopmanip.systems import chain_kinematics as ck
 from coopmanip.systems import closed_chain as cc
-from coopmanip.systems.desired_trajectory import CircleReference, SpatialCircleReference, minimum_jerk
+from coopmanip.systems.desired_trajectory import CircleReference, minimum_jerk
 from coopmanip.systems.errors import KinematicsError
 from coopmanip.systems.spatial_chain_kinematics import rotation_log
 from coopmanip.systems.spatial_ik import UR5_ELBOW_UP_GUESS, X_from_vector, pose_vector
@@ -41,10 +42,6 @@ from coopmanip.systems.task_space import PLANAR
 REFERENCE_NAME = "choi.reference"
 # Poses checked along the circle before a run (one every 15 degrees).
 _CIRCLE_CHECKS = 25
-# SPEC §7.2: the yaw psi = 0.2 sin(phi) rad about the world z axis while the
-# box goes round (the scenario has no field for it; diagrams/trajectory.py's
-# spatial circle turns by the same).
-SPATIAL_YAW_AMPLITUDE = 0.2
 
 
 def _grasp_poses(scenario, r_o):
@@ -229,15 +226,12 @@ class ChoiSchedule:
         return x, np.concatenate(qd + [rd])
 
 
-def _spatial_path(scenario, r0):
+def _spatial_path(scenario):
     """(reference, poses to check) of a spatial closed chain: SPEC §7.2's
-    circle with the yaw, or the hold."""
+    circle with the yaw (diagrams/trajectory.py), or the hold."""
     t = scenario.trajectory
+    reference = make_reference(scenario)
     circle = t.type == "circle"
-    reference = SpatialCircleReference(
-        start_position=tuple(r0[:3]), radius=t.radius if circle else 0.0, period=t.period,
-        revolutions=t.revolutions, yaw_amplitude=SPATIAL_YAW_AMPLITUDE if circle else 0.0,
-        start_rpy=tuple(r0[3:6]))
     check = [reference(t.period * k / (_CIRCLE_CHECKS - 1))[0] for k in range(_CIRCLE_CHECKS)] if circle else []
     return reference, check
 
@@ -265,7 +259,7 @@ def make_schedule(scenario, layout):
 
         check = [w.goal_pose]
     elif spatial:
-        reference, check = _spatial_path(scenario, r0)
+        reference, check = _spatial_path(scenario)
     elif scenario.trajectory.type == "circle":
         t = scenario.trajectory
         reference = CircleReference(start=tuple(r0), radius=t.radius, period=t.period,

@@ -39,14 +39,10 @@ import time
 import numpy as np
 
 from coopmanip.diagrams.choi import CHOI, MakeChainModel, choi_gains
-from coopmanip.diagrams.choi_schedule import (
-    SPATIAL_YAW_AMPLITUDE,
-    choi_configuration,
-    choi_configurations,
-    spatial_carry_pose,
-)
+from coopmanip.diagrams.choi_schedule import choi_configuration, choi_configurations, spatial_carry_pose
 from coopmanip.diagrams.errors import ScenarioError
 from coopmanip.diagrams.linearization import MakeLinearizationDiagram, drake_eigenvalues, linearize_at
+from coopmanip.diagrams.trajectory import SPATIAL_YAW_AMPLITUDE
 from coopmanip.systems import choi_stability as cs
 from coopmanip.systems import closed_chain as cc
 from coopmanip.systems.choi_controller import closed_loop_matrices, decoupling_residuals, gain_matrices
