@@ -59,9 +59,12 @@ class Recorder:
     """A progress stream that records (t, CPU s, wall s, RSS MB, load) at
     each progress line the run prints."""
 
-    def __init__(self, echo=None):
+    def __init__(self, echo=None, exclude=None):
         self.rows = []
         self._echo = echo
+        # CPU seconds spent meanwhile on something else (the paired short
+        # runs), left out of "cpu".
+        self._exclude = exclude or (lambda: 0.0)
         self._cpu0 = time.process_time()
         self._wall0 = time.perf_counter()
 
@@ -69,7 +72,7 @@ class Recorder:
         for match in _PROGRESS.finditer(text):
             self.rows.append({
                 "t": float(match.group(1)),
-                "cpu": time.process_time() - self._cpu0,
+                "cpu": time.process_time() - self._cpu0 - self._exclude(),
                 "wall": time.perf_counter() - self._wall0,
                 "rss_mb": status_mb("VmRSS"),
                 "load": os.getloadavg()[0],
@@ -149,6 +152,9 @@ class Pairing:
         self.pairs = {"start": [], "end": []}
         self._short = None
         self._mark = None
+        # CPU seconds spent in the hooks (building and advancing the short
+        # runs), for the recorder to leave out of the long run's.
+        self.cpu_spent = 0.0
 
     def events(self, duration):
         end = int(duration)
@@ -160,6 +166,7 @@ class Pairing:
 
     def _begin(self, window):
         def begin(root):
+            start = time.process_time()
             if self._short is not None:
                 self._short[2].close()
             built = MakeCooperativeDiagram(self._scenario)
@@ -167,11 +174,13 @@ class Pairing:
             simulator.Initialize()
             self._short = (built, simulator, LogSpool(built.loggers, folder=self._spool_dir))
             self._mark = time.process_time()
+            self.cpu_spent += self._mark - start
         return begin
 
     def _pair(self, window):
         def pair(root):
-            long_cpu = time.process_time() - self._mark
+            entered = time.process_time()
+            long_cpu = entered - self._mark
             _, simulator, spool = self._short
             t = simulator.get_context().get_time()
             start = time.process_time()
@@ -183,6 +192,7 @@ class Pairing:
                                        "long_cpu": long_cpu, "short_cpu": short_cpu,
                                        "load": os.getloadavg()[0]})
             self._mark = time.process_time()
+            self.cpu_spent += self._mark - entered
         return pair
 
     def report(self):
@@ -225,10 +235,11 @@ def main(argv=None):
     period = scenario.log_period or scenario.controller.control_period
     out_dir = (args.out or Path("out") / f"long_run_{args.duration:g}").resolve()
 
-    recorder = Recorder(echo=sys.stderr if args.echo else None)
     pairing = None
     if args.pair_window > 0:
         pairing = Pairing(scenario, args.pair_window, out_dir.parent)
+    recorder = Recorder(echo=sys.stderr if args.echo else None,
+                        exclude=None if pairing is None else lambda: pairing.cpu_spent)
     rss_start = status_mb("VmRSS")
     wall0, cpu0 = time.perf_counter(), time.process_time()
     summary = simulate(scenario, out_dir=out_dir, progress=recorder,
@@ -256,8 +267,11 @@ def main(argv=None):
             "early (2-15 s)": cpu_per_simulated_second(rows, 2.0, 15.0),
             "late (last 60 s)": cpu_per_simulated_second(rows, d - 60.0, d) if d > 120 else None,
             "whole loop": cpu_per_simulated_second(rows, 0.0, d),
-        },
-        "after_loop_cpu_s": cpu - loop_end["cpu"],
+        },  # the short runs left out
+        # CPU time after the loop (the log mapped back, summary, metrics,
+        # figure, log.npz), without the short runs paired with it.
+        "after_loop_cpu_s": cpu - (pairing.cpu_spent if pairing else 0.0) - loop_end["cpu"],
+        "paired_short_runs_cpu_s": pairing.cpu_spent if pairing else 0.0,
         "log_npz_bytes": (out_dir / "log.npz").stat().st_size,
         "log_npz_bytes_per_sim_s": (out_dir / "log.npz").stat().st_size / d,
         "log": check_log(out_dir / "log.npz", d, period),

@@ -1,11 +1,12 @@
 """The run's signal log with bounded memory: Drake's VectorLogs streamed to disk.
 
-A ``VectorLogSink`` keeps every sample of the run in memory (880 B a control
-tick for kawasaki_experiment: 1.76 MB per simulated second at 0.5 ms), and
-reading it back out copied all of it once more. ``LogSpool.drain``, called by
-the run loop after every chunk, appends each logger's new samples to a raw
-float64 file per signal and ``Clear()``s the log (which keeps its capacity),
-so the process holds at most a chunk of samples whatever the duration.
+A ``VectorLogSink`` keeps every sample of the run in memory (over 900 B a
+control tick for kawasaki_experiment: 1.8 MB per simulated second at 0.5 ms),
+and reading it back out copied all of it once more. ``LogSpool.drain``,
+called by the run loop after every chunk, appends each logger's new samples
+to a raw float64 file per signal and ``Clear()``s the log (which keeps its
+capacity), so the process holds at most a chunk of samples whatever the
+duration.
 ``LogSpool.collect`` drains the rest and maps the files back as the log
 dict ``{"time": (N,), name: (N, size)}``: the same arrays, bit for bit, as
 reading the loggers at the end of an undrained run.

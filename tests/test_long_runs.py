@@ -146,14 +146,15 @@ def status_kb(field):
 @pytest.mark.slow
 def test_memory_stays_flat_over_a_long_run(tmp_path):
     """20 s of kawasaki_experiment with every control tick logged: unstreamed,
-    the loggers alone would grow by 1.7 MB per simulated second (measured
-    2.5 MB/s of resident memory, their buffers doubling). Streamed, the loggers never hold more than a chunk and the
+    the loggers alone would grow by about 1.8 MB per simulated second
+    (measured 2.5 MB/s of resident memory, their buffers doubling). Streamed, the loggers never hold more than a chunk and the
     resident memory does not grow with the simulated time."""
     scenario = kawasaki(20.0)
     built = MakeCooperativeDiagram(scenario)
     period = scenario.controller.control_period
     doubles = 1 + sum(logger.get_input_port().size() for logger in built.loggers.values())
-    # 110 doubles (880 B) a sample at 2 kHz: 1.7 MB per simulated second.
+    # Some 115 doubles (over 900 B) a sample at 2 kHz: 1.8 MB per simulated
+    # second (the count grows with the signals the controllers export).
     unstreamed_growth_kb_per_s = doubles * 8 / period / 1024
     assert unstreamed_growth_kb_per_s > 1000.0
     probes = []
