@@ -71,7 +71,7 @@ class ArmControlTerms(NamedTuple):
     """What the outputs and the update of one tick share (the cache entry)."""
 
     s: np.ndarray  # s_i (K 26)
-    dF: np.ndarray  # F_i^d - F_i, less the undelivered wrench when clipped (what K 24 integrates)
+    dF: np.ndarray  # F_i^d - F_i (what K 24 integrates)
     dF_rate: np.ndarray  # filtered dF_i'
     tau: np.ndarray  # tau_i (K 29)
     adaptation_rate: np.ndarray  # -Gamma_i Y_i^T s_i (K 28)
@@ -347,9 +347,11 @@ class AdaptiveArmController(LeafSystem):
             law = adaptive_law_terms(self._kin, self._regressor, q, v, ref, F_d, state.get_value(self._sigma),
                                      K=g.K, Gamma=g.Gamma, torque_limit=self._limit)
         saturated = law.undelivered is not None
-        # K 24 integrates the force error the delivered torque answers.
-        force_error = dF - law.undelivered if saturated else dF
-        value.set_value(ArmControlTerms(s=law.s, dF=force_error, dF_rate=dF_rate, tau=law.tau,
+        # K 24 integrates the measured force error as it is: the wrist sensor
+        # already measures what the clipped torque delivered (systems/
+        # fault_handling.py: taking the undelivered wrench off it again
+        # counted the clip twice).
+        value.set_value(ArmControlTerms(s=law.s, dF=dF, dF_rate=dF_rate, tau=law.tau,
                                         adaptation_rate=law.adaptation_rate, monitor=monitor,
                                         force_terms=force_terms, saturated=saturated))
 

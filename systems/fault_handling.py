@@ -23,20 +23,21 @@ there when the sensor is back. sigma_i^ is paused because the fallback's s_i
 is a different error (it carries the internal force the force loop
 removed), which K 28 would learn as a parameter error.
 
-Saturation without windup (back-calculation). With the arm's own actuator
-limits, when tau_i is clipped the arm receives u_a = u_i - w_i,
-w_i = J^-T (tau_i - sat(tau_i)) the task-space wrench not delivered. u_a is
-exactly what K 26 gives for the error s~_i = s_i + K_i^-1 w_i, so K 28 adapts
-on s~_i, and K 24 integrates dF~_i = dF_i - w_i (in the grasp's stiff
-directions F_i ~ u_a, so w_i is the part of dF_i the clip caused). Why:
-s_i and dF_i then carry the error the actuator cannot act on, and K 28 / K 24
-would integrate it into sigma_i^ and eta_i, which raise tau_i further (the
-windup that ran to 1e21 N m); s~_i is the error the delivered torque
-answers, bounded by the limits. Pausing both instead (conditional
-integration) stops the integrators that carry the arm's weight at the start
-(sigma_i^ from zero, eta_i holding it): reliability_saturation (0.4 N m)
-then sags into a stop (commands 4.1 N m at 0.05 s, against 0.41 N m with
-back-calculation).
+Saturation without windup (back-calculation of the adaptation). With the
+arm's own actuator limits, when tau_i is clipped the arm receives
+u_a = u_i - w_i, w_i = J^-T (tau_i - sat(tau_i)) the task-space wrench not
+delivered. u_a is exactly what K 26 gives for the error s~_i = s_i + K_i^-1 w_i,
+so K 28 adapts on s~_i: sigma_i^ does not integrate the part of s_i the
+actuator cannot act on (the windup that ran to 1e21 N m). K 24 integrates the
+measured force error dF_i as it is: the wrist sensor measures what the
+clipped torque delivered, so dF_i already is the error of the delivered
+wrench. Taking w_i off it too counted the clip twice: reliability_saturation
+(0.4 N m, clipped only in the start-up kick) then drifted off its path and
+the guard stopped it at 1.66 s, where with this rule it tracks as the
+unlimited run does (largest command 0.86 N m). Pausing both integrators
+instead (conditional integration) stops the ones that carry the arm's weight
+at the start (sigma_i^ from zero, eta_i holding it): the same run sags into a
+stop at 0.05 s (commands 4.1 N m).
 
 Where the Lyapunov argument breaks: with u_a, V' of K 36 becomes
 -s^T K s - dF^T Omega dF - s^T w - dsigma^T Y^T K^-1 w (the last from

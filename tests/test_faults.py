@@ -362,17 +362,22 @@ def test_a_weak_motor_or_an_encoder_glitch_is_ridden_out(fault, internal_force_N
 WEAK_ACTUATORS = "{actuators: {torque_limit: {all: [0.3, 0.3, 0.3]}}, visualization: {record: false}}"
 
 
-@pytest.mark.parametrize("guard, signal, reason", [
+@pytest.mark.parametrize("guard, signal, reason, window, command_bound", [
     # The default: holding the block needs 0.39 N m of arm_b's second joint;
-    # at 0.3 N m it sags off its path (15 mm at 0.28 s), the commands
-    # bounded by then (2.9 N m: K_i s_i on the sag, no windup).
-    ("{}", r"object\.position",
-     r"object [0-9.]+ mm from its desired position exceeds guard.max_position_error = 15 mm"),
-    # Without the tracking check the commands pass ten times the limit.
-    ("{guard: {max_position_error: 0}}", r"arm_[ab]\.actuation",
-     r"commanded torque [0-9.]+ N m on joint \d is beyond guard.max_torque_over_limit = 10 times its limit 0.3 N m"),
+    # at 0.3 N m the start-up kick asks more than ten times the limit at
+    # 0.05 s (4.4 and 4.8 N m measured), and the command check stops it.
+    ("{}", r"arm_[ab]\.actuation",
+     r"commanded torque [0-9.]+ N m on joint \d is beyond guard.max_torque_over_limit = 10 times its limit 0.3 N m",
+     (0.03, 0.1), 20 * 0.3),
+    # Without the command check the block sags off its path (15.7 mm at
+    # 0.22 s measured) and the tracking check stops it, the commands then
+    # at 150 N m (K_i s_i on the sag), the estimates still at their start-up
+    # size: no windup.
+    ("{guard: {max_torque_over_limit: 0}}", r"object\.position",
+     r"object [0-9.]+ mm from its desired position exceeds guard.max_position_error = 15 mm",
+     (0.15, 0.4), 200.0),
 ])
-def test_actuators_too_weak_end_in_a_clear_stop_with_bounded_estimates(guard, signal, reason):
+def test_actuators_too_weak_end_in_a_clear_stop_with_bounded_estimates(guard, signal, reason, window, command_bound):
     scenario = load_scenario(name="kawasaki_experiment", text=[WEAK_ACTUATORS, guard])
     with pytest.raises(DivergenceError) as caught:
         run(scenario)
@@ -380,25 +385,24 @@ def test_actuators_too_weak_end_in_a_clear_stop_with_bounded_estimates(guard, si
     assert re.fullmatch(signal, e.signal), e.signal
     assert re.search(reason, str(e)), str(e)
     assert "\n" not in str(e)
-    assert 0.2 < e.time < 0.4
+    assert window[0] < e.time < window[1]
     assert e.summary["complete"] is False and e.summary["stop_signal"] == e.signal
     log = e.log
-    # The arms clip on most ticks, and integrate only what the delivered
-    # torque answers: the estimates stay at their start-up size (5e-4
-    # against the paper's law's 1e21), the force integrals within 2 m/s /
-    # (m/s/(N s)) (1.6 measured, the sag's force error; 0.11 on the
-    # unclipped run), the commands within 12 times the limit.
+    # The arms clip on most ticks and adapt only on what the delivered
+    # torque answers: the estimates stay at their start-up size (7e-4 at
+    # most measured, against the paper's law's 1e21), the force integrals
+    # within 0.5 (0.2 measured).
     for arm in scenario.arm_names():
-        assert log[f"{arm}.controller.saturated"].mean() > 0.8
+        assert log[f"{arm}.controller.saturated"].mean() > 0.6
         assert np.abs(log[f"{arm}.controller.parameter_estimate"]).max() < 1e-3
-        assert np.abs(log[f"{arm}.controller.force_integral"]).max() < 2.0
-        assert np.abs(log[f"{arm}.actuation"]).max() < 12 * 0.3
+        assert np.abs(log[f"{arm}.controller.force_integral"]).max() < 0.5
+        assert np.abs(log[f"{arm}.actuation"]).max() < command_bound
 
 
 def test_on_a_clipped_tick_the_arm_integrates_the_error_of_the_delivered_torque():
     """Back-calculation on one controller: clipped, K 28 adapts on
-    s~ = s + K^-1 J^-T (tau - sat(tau)) and K 24 integrates dF - J^-T (tau -
-    sat(tau)), the errors of the torque the arm receives; unclipped, the
+    s~ = s + K^-1 J^-T (tau - sat(tau)), the error of the torque the arm
+    receives, and K 24 integrates the measured dF unchanged; unclipped, the
     paper's laws."""
     arm = Arm(Scenario().arms[0])
     inputs = random_inputs(arm, np.random.default_rng(0))
@@ -424,8 +428,10 @@ def test_on_a_clipped_tick_the_arm_integrates_the_error_of_the_delivered_torque(
     q, v = x[:3], x[3:]
     J = arm.kinematics.jacobian(q)
     w = np.linalg.solve(J.T, tau - np.clip(tau, -limit, limit))
-    # K 24: the force error less the undelivered wrench.
-    np.testing.assert_allclose(steps[True][1], steps[False][1] - w, rtol=1e-9, atol=1e-12)
+    # K 24: the measured force error as it is (the sensor already measures
+    # what the clipped torque delivers).
+    np.testing.assert_array_equal(steps[True][1], steps[False][1])
+    assert np.abs(w).max() > 1e-3  # the clip is there to be not counted twice
     # K 28 is linear in the error: adapting on s + K^-1 w adds the rate of
     # the error K^-1 w, -Gamma Y_q^T J^-1 K^-1 w, with Y_q read off the
     # command (tau is affine in sigma^: column j is tau(e_j) - tau(0)).
