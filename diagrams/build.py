@@ -8,6 +8,7 @@ run hooks.
 """
 
 import dataclasses as dc
+import math
 
 from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.framework import DiagramBuilder, PortDataType
@@ -49,11 +50,29 @@ def station_signals(scenario):
     return names
 
 
+# The most samples a run logs when ``log_period`` is 0 (automatic): a 60 s run
+# at 0.5 ms logs every tick, a 10-minute run every 10th (about 1 kB a
+# sample with the Kawasaki signals, so at most ~0.12 GB of log.npz).
+MAX_AUTOMATIC_LOG_SAMPLES = 120_000
+
+
+def logging_period(scenario):
+    """The loggers' period: ``scenario.log_period`` if set, else the control
+    period, or the smallest whole multiple of it that keeps a long run within
+    ``MAX_AUTOMATIC_LOG_SAMPLES`` samples."""
+    if scenario.log_period:
+        return scenario.log_period
+    h = scenario.controller.control_period
+    ticks = max(1, math.ceil(scenario.duration / (h * MAX_AUTOMATIC_LOG_SAMPLES) - 1e-9))
+    return ticks * h
+
+
 def MakeCooperativeDiagram(scenario, *, meshcat=None):
     """Builds the run's diagram; ``meshcat`` (optional) gets a visualizer.
 
     Every station output and every controller output port is logged (by a
-    ``VectorLogSink`` at ``scenario.log_period``, default the control period),
+    ``VectorLogSink`` at ``logging_period(scenario)``: by default the control
+    period, coarser for long runs),
     keyed "{system}.{port}" for controllers' outputs and by the station's
     exported name otherwise. The controllers read the station through the
     sensor layer (diagrams/sensors.py) when the scenario has one; what they
@@ -73,7 +92,7 @@ def MakeCooperativeDiagram(scenario, *, meshcat=None):
     AddPlantFriction(builder, scenario, station, model)
     interface = AddSensorLayer(builder, scenario, station, model)
     controllers = controller.add_systems(builder, scenario, interface if interface.active else station, model)
-    period = scenario.log_period or scenario.controller.control_period
+    period = logging_period(scenario)
     loggers = {}
     for name in station_signals(scenario):
         loggers[name] = _log(builder, station.GetOutputPort(name), name, period)

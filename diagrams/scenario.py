@@ -263,7 +263,11 @@ class Scenario:
     faults: FaultsConfig = dc.field(default_factory=FaultsConfig)
     # Replay and live view.
     visualization: VisualizationConfig = dc.field(default_factory=VisualizationConfig)
-    # Period (s) of the signal log; zero means every control period.
+    # Period (s) of the signal log; zero (automatic) means every control
+    # period, or for a long run the smallest multiple of it that keeps the
+    # log within 120,000 samples (a 10-minute run at 0.5 ms: every 5 ms;
+    # diagrams/build.py logging_period). The log streams to disk during the
+    # run, so memory stays flat; log.npz costs about 1 kB a sample.
     log_period: float = 0.0
 
     def arm_names(self):

@@ -12,7 +12,7 @@ from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from coopmanip.diagrams.build import MakeCooperativeDiagram, station_signals
+from coopmanip.diagrams.build import MakeCooperativeDiagram, logging_period, station_signals
 from coopmanip.diagrams.scenario import ArmConfig, GraspConfig, load_scenario, validate
 from coopmanip.diagrams.simulate import make_simulator as make_run_simulator
 from coopmanip.diagrams.station import MakeArmPlant, MakeStation
@@ -80,7 +80,7 @@ def build_inverse_dynamics_reference(scenario, *, kp=100.0, kd=20.0):
     builder = DiagramBuilder()
     station_diagram, model = MakeStation(scenario)
     station = builder.AddNamedSystem("station", station_diagram)
-    period = scenario.log_period or scenario.controller.control_period
+    period = logging_period(scenario)
     for arm in scenario.arms:
         arm_plant = MakeArmPlant(arm)
         n = arm_plant.num_positions()
