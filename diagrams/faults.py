@@ -68,8 +68,8 @@ def make_fault(record, index, *, size, num_joints, period, random_seed):
     """
     field = f"faults.inject[{index}]"
     h = period
-    start = int(round(record.start / h))
-    end = start + max(1, int(round(record.duration / h)))
+    start = round(record.start / h)
+    end = start + max(1, round(record.duration / h))
     rng = fault_rng(random_seed, index)
     every = (True,) * size
     kind = record.kind
@@ -87,7 +87,7 @@ def make_fault(record, index, *, size, num_joints, period, random_seed):
         value = _sized(f"{field}.size", record.size, size)
         return Fault(RAMP, start, end, tuple(value != 0), tuple(value))
     if kind == "jitter":
-        most = int(round(record.size[0] / h))
+        most = round(record.size[0] / h)
         delays = rng.integers(0, most + 1, size=end - start)
         return Fault(DELAY, start, end, every, delays=tuple(int(d) for d in delays))
     mask = _joint_mask(f"{field}.joint", record.joint, num_joints, size)

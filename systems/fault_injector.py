@@ -122,7 +122,7 @@ class FaultInjector(LeafSystem):
 
     def tick(self, t):
         """k = floor(t / h), robust to t = k h landing a rounding below."""
-        return int(math.floor(t / self._h + 1e-6))
+        return math.floor(t / self._h + 1e-6)
 
     def _calc_active(self, context, output):
         k = self.tick(context.get_time())

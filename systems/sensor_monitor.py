@@ -103,8 +103,8 @@ class WristSensorMonitor:
             return tuple(values)
 
         return cls(max_wrench=entries(max_wrench), max_jump=entries(max_jump),
-                   frozen_ticks=max(1, int(round(frozen_time / period))), frozen_tolerance=float(frozen_tolerance),
-                   hold_off_ticks=int(round(hold_off / period)), fallback_checks=bits_of(fallback_checks))
+                   frozen_ticks=max(1, round(frozen_time / period)), frozen_tolerance=float(frozen_tolerance),
+                   hold_off_ticks=round(hold_off / period), fallback_checks=bits_of(fallback_checks))
 
     @property
     def size(self):

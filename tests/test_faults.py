@@ -143,8 +143,8 @@ def test_a_fault_that_cannot_be_injected_is_refused_before_the_run(text, field):
 
 
 def make_monitor(**kw):
-    values = dict(size=3, max_wrench=[20.0, 20.0, 2.0], max_jump=[1.0, 1.0, 1.0], frozen_time=0.01,
-                  frozen_tolerance=1e-9, hold_off=0.1, period=H)
+    values = {"size": 3, "max_wrench": [20.0, 20.0, 2.0], "max_jump": [1.0, 1.0, 1.0], "frozen_time": 0.01,
+                  "frozen_tolerance": 1e-9, "hold_off": 0.1, "period": H}
     values.update(kw)
     return WristSensorMonitor.from_times(**values)
 
@@ -201,8 +201,8 @@ FAULT_START, FAULT_END = 1.0, 1.5
 
 def faulty_run(fault, *, fallback="hold_integral", duration=2.5, extra=""):
     scenario = load_scenario(text=[
-        f"{{duration: {duration}, visualization: {{record: false}}, "
-        f"faults: {{detection: {{fallback: {fallback}}}, inject: [{fault}]}}}}", extra])
+        (f"{{duration: {duration}, visualization: {{record: false}}, "
+        f"faults: {{detection: {{fallback: {fallback}}}, inject: [{fault}]}}}}"), extra])
     log, summary, built = run(scenario)
     return scenario, log, summary, built
 
@@ -220,8 +220,8 @@ def one_fault(fault, *, fallback="hold_integral", extra=""):
     experiment with ``fault`` from START for LENGTH, run to half a second
     past the fault (the span the report covers)."""
     scenario = load_scenario(text=[
-        f"{{duration: {DURATION}, visualization: {{record: false}}, "
-        f"faults: {{detection: {{fallback: {fallback}}}, inject: [{fault}]}}}}", extra])
+        (f"{{duration: {DURATION}, visualization: {{record: false}}, "
+        f"faults: {{detection: {{fallback: {fallback}}}, inject: [{fault}]}}}}"), extra])
     log, summary, _ = run(scenario)
     (report,) = summary["faults"]["faults"]
     return scenario, log, summary, report
@@ -231,7 +231,7 @@ def one_fault(fault, *, fallback="hold_integral", extra=""):
 def healthy_run():
     """The same run without a fault: its position error, sample by sample."""
     scenario = load_scenario(text=f"{{duration: {DURATION}, visualization: {{record: false}}}}")
-    log, summary, _ = run(scenario)
+    log, _summary, _ = run(scenario)
     return log, position_error(log, scenario)
 
 
@@ -300,7 +300,7 @@ def test_a_wrist_sensor_that_dies_is_seen_by_its_own_arm_alone_and_the_fallback_
 
 
 def test_a_spike_is_seen_on_its_tick(healthy_run):
-    scenario, log, summary, report = one_fault(
+    scenario, log, _summary, report = one_fault(
         f"{{signal: wrench, kind: spike, arm: arm_a, start: {START}, duration: {LENGTH}, "
         f"size: [2.0, 2.0, 0.0], count: 3}}")
     assert report["detected"] is True and list(report["flagged_by"]) == ["arm_a"]
@@ -325,7 +325,7 @@ def test_a_drifting_bias_is_not_seen_and_the_force_loop_turns_it_into_squeeze():
     passes them: the closed force loop makes the reading follow F_i^d, so
     the arm pushes the bias into the block."""
     rate = 1.0  # N/s on arm_a's f_x: 0.3 N by the fault's end
-    scenario, log, summary, report = one_fault(
+    _scenario, log, summary, report = one_fault(
         f"{{signal: wrench, kind: drift, arm: arm_a, start: {START}, duration: {LENGTH}, size: [{rate}, 0.0, 0.0]}}")
     assert report["detected"] is False and report["flagged_by"] == {}
     # The true f_x of arm_a is F^d_x - b(t); its internal part, with b on one
@@ -351,7 +351,7 @@ def test_a_drifting_bias_is_not_seen_and_the_force_loop_turns_it_into_squeeze():
     (f"{{signal: encoder, kind: glitch, arm: arm_a, joint: 2, start: {START}, size: [0.01]}}", 0.05),
 ], ids=["weak_actuator", "encoder_glitch"])
 def test_a_weak_motor_or_an_encoder_glitch_is_ridden_out(fault, internal_force_N, healthy_run):
-    scenario, log, summary, report = one_fault(fault)
+    scenario, log, _summary, report = one_fault(fault)
     # No wrist sensor is at fault, and none is flagged.
     assert report["flagged_by"] == {}
     assert_grasp_and_tracking_recover(scenario, log, report, healthy_run, internal_force_N=internal_force_N)
@@ -425,7 +425,7 @@ def test_on_a_clipped_tick_the_arm_integrates_the_error_of_the_delivered_torque(
     tau = taus[False]
     assert abs(tau[0]) > limit[0] and abs(tau[1]) > limit[1]
     x = inputs["x"]
-    q, v = x[:3], x[3:]
+    q, _v = x[:3], x[3:]
     J = arm.kinematics.jacobian(q)
     w = np.linalg.solve(J.T, tau - np.clip(tau, -limit, limit))
     # K 24: the measured force error as it is (the sensor already measures
@@ -513,8 +513,8 @@ def test_the_faults_keep_the_arms_decentralized(name):
 ])
 def test_the_light_block_bursts_come_from_the_force_loop_gain(force_gain, largest_N):
     scenario = load_scenario(text=[
-        "{object: {mass: 0.025}, duration: 2.7, visualization: {record: false}, "
-        "faults: {detection: {enabled: false}}}",
+        ("{object: {mass: 0.025}, duration: 2.7, visualization: {record: false}, "
+        "faults: {detection: {enabled: false}}}"),
         f"{{controller: {{kawasaki: {{force_gain: {force_gain}}}}}}}"])
     log, _, _ = run(scenario)
     t = log["time"]
