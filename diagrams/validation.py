@@ -30,7 +30,7 @@ _SIZES = {
     "spatial": {"m": 6, "n": 6, "base": 6, "grasp": 3, "orientation": 3, "pose": 6},
 }
 # Controllers that run the spatial station so far.
-SPATIAL_CONTROLLERS = ("hold", "none", "choi")
+SPATIAL_CONTROLLERS = ("hold", "none", "choi", "kawasaki")
 
 
 def sizes(scenario):
@@ -147,19 +147,36 @@ def _validate_robust(r):
     _finite_positive(f"{field}.arm_bound", r.arm_bound)
 
 
-def _validate_kawasaki(k, variants):
+def _validate_kawasaki(k, variants, size=None):
+    """``controller.kawasaki``. ``size``: the task space's ``_SIZES`` entry
+    when Kawasaki is the scenario's controller: the gain diagonals have m
+    entries, Gamma_o and sigma_o^(0) one per entry of sigma_o (2 planar, 7
+    spatial), and the robust modification (sized for the planar sigma_o) is
+    planar only. None: their lengths only those of some task space."""
     field = "controller.kawasaki"
+    planar = size is None or size["m"] == 3
+
+    def length(value, key):
+        lengths = {"m": (3, 6), "sigma_o": (2, 7)}[key]
+        if size is not None:
+            return lengths[0] if planar else lengths[1]
+        return len(value) if isinstance(value, (list, tuple)) and len(value) in lengths else lengths[0]
+
     _require(k.variant in variants, f"{field}.variant", k.variant, f"must be one of {tuple(variants)}")
-    _vector(f"{field}.arm_gain", k.arm_gain, 3, positive=True)
+    _vector(f"{field}.arm_gain", k.arm_gain, length(k.arm_gain, "m"), positive=True)
     _finite_positive(f"{field}.rho", k.rho)
-    _vector(f"{field}.object_gain", k.object_gain, 3, positive=True)
-    _vector(f"{field}.object_adaptation_gain", k.object_adaptation_gain, 2, positive=True)
+    _vector(f"{field}.object_gain", k.object_gain, length(k.object_gain, "m"), positive=True)
+    _vector(f"{field}.object_adaptation_gain", k.object_adaptation_gain, length(k.object_adaptation_gain, "sigma_o"),
+            positive=True)
     _finite_positive(f"{field}.arm_adaptation_gain", k.arm_adaptation_gain)
-    _vector(f"{field}.force_gain", k.force_gain, 3, positive=True)
-    _vector(f"{field}.force_integral_gain", k.force_integral_gain, 3, positive=True)
+    _vector(f"{field}.force_gain", k.force_gain, length(k.force_gain, "m"), positive=True)
+    _vector(f"{field}.force_integral_gain", k.force_integral_gain, length(k.force_integral_gain, "m"), positive=True)
     _finite_positive(f"{field}.force_filter_time_constant", k.force_filter_time_constant)
     if k.object_initial_estimate:
-        _vector(f"{field}.object_initial_estimate", k.object_initial_estimate, 2, nonnegative=True)
+        _vector(f"{field}.object_initial_estimate", k.object_initial_estimate,
+                length(k.object_initial_estimate, "sigma_o"), nonnegative=True)
+    _require(planar or k.robust.type == "none", f"{field}.robust.type", k.robust.type,
+             "must be 'none' in the spatial task space (its bounds are those of the planar sigma_o)")
     _validate_robust(k.robust)
 
 
@@ -215,7 +232,7 @@ def _validate_controller(s, variants, modes):
              f"the spatial station runs {' and '.join(SPATIAL_CONTROLLERS)} so far")
     _finite_nonnegative("controller.hold.arm_damping", c.hold.arm_damping)
     _finite_nonnegative("controller.hold.arm_stiffness", c.hold.arm_stiffness)
-    _validate_kawasaki(c.kawasaki, variants)
+    _validate_kawasaki(c.kawasaki, variants, sizes(s) if c.type == "kawasaki" else None)
     _validate_choi(c.choi, s.arm_names(), modes, sizes(s) if c.type == "choi" else None)
 
 

@@ -1,13 +1,10 @@
-"""Kawasaki et al.'s scheme in 3-D (SPEC §7, issue 11): two (and three) UR5s
-carry a 2 kg box around SPEC §7.2's circle with a yaw, through the same
-wiring as the planar experiment (diagrams/kawasaki.py).
+"""Kawasaki et al.'s scheme in 3-D (docs/scenarios.md, the spatial
+reference scenario): two (and three) UR5s carry a 2 kg box around a circle
+with a yaw, through the same wiring as the planar experiment
+(diagrams/kawasaki.py).
 
 The quick tests build the diagram, or run it for a second or less; the runs
 of the whole 12 s scenario are marked slow and shared (``spatial_runs``).
-
-The scenarios are loaded without diagrams/validation.py, which does not
-accept a spatial Kawasaki scenario yet (its gain sizes are the planar ones):
-``Kawasaki.check`` checks the spatial sizes when the diagram is built.
 """
 
 import itertools
@@ -26,10 +23,7 @@ from coopmanip.diagrams.kawasaki_report import (
 )
 from coopmanip.diagrams.scenario import (
     KAWASAKI_VARIANTS,
-    SCENARIO_DIR,
-    Scenario,
     load_scenario,
-    load_scenario_text,
 )
 from coopmanip.diagrams.simulate import run, run_built
 from coopmanip.diagrams.station import arm_regressor
@@ -57,13 +51,8 @@ SETTLE_5_PERCENT_S = 0.01
 
 
 def load(name=SCENARIO, text=""):
-    """A shipped spatial scenario with ``text`` applied, not validated
-    (module docstring)."""
-    scenario = load_scenario_text((SCENARIO_DIR / f"{name}.yaml").read_text(), source=name, defaults=Scenario())
-    for overlay in [text] if isinstance(text, str) else text:
-        if overlay:
-            scenario = load_scenario_text(overlay, source="test", defaults=scenario)
-    return scenario
+    """A shipped spatial scenario with ``text`` applied, validated."""
+    return load_scenario(name=name, text=text)
 
 
 def scenario_lyapunov(log, scenario, built):
@@ -343,8 +332,6 @@ def squeeze_force(log):
     return 0.5 * np.einsum("ni,ni->n", f_a - f_b, axis)
 
 
-@pytest.mark.xfail(reason="diagrams/validation.py does not size controller.kawasaki by the task space yet",
-                   raises=ScenarioError, strict=False)
 @pytest.mark.parametrize("name", [SCENARIO, THREE_ARMS])
 def test_the_spatial_scenarios_validate(name):
     load_scenario(name=name)
