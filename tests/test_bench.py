@@ -10,7 +10,8 @@ def test_bench_reports_every_case(tmp_path):
     out = tmp_path / "bench.json"
     result = subprocess.run(
         [sys.executable, "-m", "coopmanip.diagrams.cli", "bench", "--duration", "0.02", "--repeats", "1",
-         "--scaling-duration", "0.01", "--study-samples", "2", "--study-duration", "0.05", "--out", str(out)],
+         "--scaling-duration", "0.01", "--study-samples", "2", "--study-duration", "0.05", "--spatial-duration", "0.01",
+         "--spatial-run-duration", "0.02", "--out", str(out)],
         cwd=tmp_path, capture_output=True, text=True, timeout=600, check=False,
     )
     assert result.returncode == 0, result.stderr[-2000:]
@@ -22,4 +23,10 @@ def test_bench_reports_every_case(tmp_path):
     studies = report["studies"]
     for key in ("direct", "workers_1", "workers_2"):
         assert studies[key]["samples_per_hour"] > 0 and studies[key].get("failed", 0) == 0, (key, studies[key])
-    assert {t["key"] for t in report["targets"]} >= {"workers_1_over_direct", "direct_over_workers_2"}
+    assert {t["key"] for t in report["targets"]} >= {"workers_1_over_direct", "direct_over_workers_2",
+                                                     "spatial_kawasaki_ratio", "spatial_run_wall_s"}
+    spatial = report["spatial"]
+    assert set(spatial["runs"]) == {"spatial_plant", "spatial_kawasaki", "spatial_choi", "spatial_idc"}
+    # The UR5's regressor (6 joints) and the planar arms' (3) are both timed.
+    assert sorted(r["joints"] for r in spatial["regressor"].values()) == [3, 3, 6]
+    assert spatial["whole_run"]["complete"] is True

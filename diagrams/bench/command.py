@@ -55,6 +55,7 @@ from coopmanip.diagrams.bench.cases import (
 )
 from coopmanip.diagrams.bench.profile import function_profile, profile_case
 from coopmanip.diagrams.bench.report import evaluate_targets, format_report, machine
+from coopmanip.diagrams.bench.spatial import regressor_cost, spatial_cases, whole_run
 from coopmanip.diagrams.bench.study_throughput import study_throughput
 from coopmanip.diagrams.stability_analysis import stability_throughput
 
@@ -77,6 +78,10 @@ class BenchOptions:
     # Samples, and simulated seconds of each, of the study throughput.
     study_samples: int = 4
     study_duration: float = 3.0
+    # Simulated seconds of each timed spatial run, and of the whole
+    # spatial_kawasaki run timed through simulate() (None: its 12 s).
+    spatial_duration: float = 2.0
+    spatial_run_duration: float = None
 
 
 def main_cases():
@@ -165,6 +170,16 @@ def run_bench(options, progress=sys.stderr):
     _say(progress, "stability analysis throughput")
     choi_scenario = next(c.scenario for c in cases if c.key == "choi")
     result["stability"] = {"available": True, **stability_throughput(choi_scenario)}
+    spatial = spatial_cases()
+    _say(progress, f"spatial table: {options.spatial_duration:g} s simulated, {options.repeats} runs per case")
+    spatial_times = time_cases(spatial, options.spatial_duration, options.repeats, progress)
+    result["spatial"] = {
+        "runs": {case.key: _row(case, spatial_times[case.key], options.spatial_duration,
+                                spatial_times["spatial_plant"]) for case in spatial},
+        "regressor": regressor_cost(spatial[1].scenario) | regressor_cost(cases[0].scenario),
+    }
+    _say(progress, "the whole spatial_kawasaki run through simulate()")
+    result["spatial"]["whole_run"] = whole_run(options.spatial_run_duration)
     _say(progress, f"study throughput: {options.study_samples} samples of {options.study_duration:g} s, "
          "direct, on 1 and on 2 workers")
     result["studies"] = study_throughput(samples=options.study_samples, duration=options.study_duration)
@@ -197,6 +212,10 @@ def register(subparsers):
                         help="samples of the study throughput (default 4)")
     parser.add_argument("--study-duration", metavar="S", type=positive_float, default=3.0,
                         help="simulated seconds of each study sample (default 3)")
+    parser.add_argument("--spatial-duration", metavar="S", type=positive_float, default=2.0,
+                        help="simulated seconds of each timed spatial run (default 2)")
+    parser.add_argument("--spatial-run-duration", metavar="S", type=positive_float,
+                        help="simulated seconds of the whole spatial_kawasaki run (default: its 12 s)")
     parser.add_argument("--quick", action="store_true",
                         help="a fast look: 2 s main runs, 1 s scaling runs, one run each")
     parser.set_defaults(run=_cmd_bench)
@@ -206,10 +225,12 @@ def register(subparsers):
 def _cmd_bench(args):
     options = BenchOptions(duration=args.duration, repeats=args.repeats,
                            scaling_duration=args.scaling_duration, scaling_repeats=args.repeats,
-                           study_samples=args.study_samples, study_duration=args.study_duration)
+                           study_samples=args.study_samples, study_duration=args.study_duration,
+                           spatial_duration=args.spatial_duration, spatial_run_duration=args.spatial_run_duration)
     if args.quick:
         options = BenchOptions(duration=args.duration or 2.0, repeats=1, scaling_duration=1.0,
-                               scaling_repeats=1, profile_duration=0.25, study_samples=2, study_duration=0.5)
+                               scaling_repeats=1, profile_duration=0.25, study_samples=2, study_duration=0.5,
+                               spatial_duration=0.5, spatial_run_duration=1.0)
     result = run_bench(options)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")

@@ -16,6 +16,8 @@ TARGETS = (
     ("kawasaki_real_time_factor", "kawasaki_experiment (15 s) real-time factor", ">=", 3.0),
     ("workers_1_over_direct", "study on 1 worker / direct loop, wall", "<=", 1.1),
     ("direct_over_workers_2", "direct loop / study on 2 workers, wall", ">=", 1.8),
+    ("spatial_kawasaki_ratio", "spatial adaptive pipeline / spatial plant alone", "<=", 3.0),
+    ("spatial_run_wall_s", "spatial_kawasaki (12 s) wall time, s", "<=", 120.0),
 )
 
 
@@ -29,6 +31,9 @@ def evaluate_targets(result):
         "kawasaki_real_time_factor": runs["kawasaki"].get("real_time_factor"),
         "workers_1_over_direct": result.get("studies", {}).get("workers_1_over_direct"),
         "direct_over_workers_2": result.get("studies", {}).get("direct_over_workers_2"),
+        "spatial_kawasaki_ratio": result.get("spatial", {}).get("runs", {}).get("spatial_kawasaki", {})
+        .get("ratio_to_plant"),
+        "spatial_run_wall_s": _full_spatial_wall(result),
     }
     targets = []
     for key, what, relation, bound in TARGETS:
@@ -37,6 +42,14 @@ def evaluate_targets(result):
         targets.append({"key": key, "what": what, "target": f"{relation} {bound:g}", "value": value,
                         "met": met})
     return targets
+
+
+def _full_spatial_wall(result):
+    """The whole spatial run's wall time, scaled to its 12 s if shorter."""
+    run = result.get("spatial", {}).get("whole_run")
+    if not run:
+        return None
+    return run["wall_s"] * 12.0 / run["simulated_s"]
 
 
 def machine():
@@ -133,6 +146,24 @@ def format_report(result):
                      f"{s['linearize_call_ms']:.0f} ms)")
     else:
         lines.append(f"not available: {s['reason']}")
+    spatial = result.get("spatial")
+    if spatial:
+        some = next(iter(spatial["runs"].values()))
+        lines += ["", (f"## Spatial: two UR5s and the box, {1e3 / some['control_rate_hz']:g} ms, "
+                       f"{some['simulated_s']:g} s simulated (median of {len(some['wall_s_runs'])})"), ""]
+        lines += _table(["run", "wall (s)", "real-time factor", "µs per tick", "× plant alone", "CPU (s)",
+                         "× plant, CPU"], [
+            [row["label"], f"{row['wall_s']:.2f}", f"{row['real_time_factor']:.2f}", f"{row['us_per_tick']:.0f}",
+             f"{row['ratio_to_plant']:.2f}", f"{row['cpu_s']:.2f}", f"{row['cpu_ratio_to_plant']:.2f}"]
+            for row in spatial["runs"].values()])
+        lines += ["", "Regressor Y_q(q, v, v_r, a_r), one call:", ""]
+        lines += _table(["arm model", "joints", "parameters", "µs per call"], [
+            [f"`{model}`", r["joints"], r["parameters"], f"{r['us_per_call']:.1f}"]
+            for model, r in spatial["regressor"].items()], align="lrrr")
+        w = spatial["whole_run"]
+        lines += ["", (f"Whole spatial_kawasaki run through simulate(): {w['simulated_s']:g} s simulated in "
+                       f"{w['wall_s']:.1f} s wall (real-time factor {w['real_time_factor']:.2f}, build and "
+                       f"metrics included)")]
     studies = result.get("studies")
     if studies:
         lines += ["", (f"## Study throughput ({studies['samples']} samples of kawasaki_experiment, "
