@@ -7,7 +7,7 @@
   configuration, so that the whole path stays on the start's branch)
   (``choi_configurations`` for many poses at once).
 - ``ChoiSchedule``: per ``controller.choi.mode``: "closed" follows the
-  scenario's trajectory (hold, the circle, spatially SPEC §7.2's circle in
+  scenario's trajectory (hold, the circle, spatially the spatial reference scenario's circle in
   x-z with the yaw 0.2 sin(phi)) on the manifold, x_d' = N r_d'; "open"
   moves the free arms by a minimum-jerk joint motion from their offset
   start (``schedule.approach_offset``) to the grasp configuration; "switch"
@@ -227,7 +227,7 @@ class ChoiSchedule:
 
 
 def _spatial_path(scenario):
-    """(reference, poses to check) of a spatial closed chain: SPEC §7.2's
+    """(reference, poses to check) of a spatial closed chain: the spatial reference scenario's
     circle with the yaw (diagrams/trajectory.py), or the hold."""
     t = scenario.trajectory
     reference = make_reference(scenario)

@@ -7,7 +7,7 @@
 ``ConstantVectorSource``, its value a parameter), single-rate; spatially the
 box's state goes to the controller through the station's permutation of the
 free joint's (rpy, p, w, v) into (p, rpy, v, w) (a ``MatrixGain``), and the
-plant's state has 36 entries (SPEC §7.2's probe, with a quaternion joint,
+plant's state has 36 entries (the spatial reference scenario's probe, with a quaternion joint,
 had 37). It is built
 once; every configuration is a new state in the same context
 (``linearize_at``), and the Jacobian of the discrete update,

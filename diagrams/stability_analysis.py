@@ -170,7 +170,7 @@ class Analyzer:
 
 def trajectory_poses(scenario, samples=DEFAULT_SAMPLES):
     """Object poses along the desired path: one revolution of the circle
-    (spatial: SPEC §7.2's, with its yaw), the carry of the mode switch, or
+    (spatial: the spatial reference scenario's, with its yaw), the carry of the mode switch, or
     the start alone (hold)."""
     r0 = np.asarray(scenario.object.initial_pose, dtype=float)
     c = scenario.controller.choi

@@ -1,12 +1,12 @@
 """The desired object motion of a scenario (``trajectory``), as a function of
-time: the circle of the paper's experiment (docs/scenarios.md), SPEC §7.2's
+time: the circle of the paper's experiment (docs/scenarios.md), the spatial reference scenario's
 spatial circle with a yaw, or a hold at the start."""
 
 import numpy as np
 
 from coopmanip.systems.desired_trajectory import CircleReference, SpatialCircleReference
 
-# SPEC §7.2: the yaw psi = 0.2 sin(phi) rad about the world z axis that turns
+# the spatial reference scenario (docs/scenarios.md): the yaw psi = 0.2 sin(phi) rad about the world z axis that turns
 # the box while its centre goes round, so that the rotational parameters of
 # sigma_o are excited. The scenario has no field for it (yet): every spatial
 # circle turns by this much.

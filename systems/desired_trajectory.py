@@ -1,7 +1,7 @@
 """The desired object motion r_o^d(t) and its derivatives (docs/scenarios.md, K A3).
 
-Planar: ``CircleReference``, the paper's circle (SPEC §3), r = (x, z, theta).
-Spatial: ``SpatialCircleReference``, SPEC §7.2's circle in the world's x-z
+Planar: ``CircleReference``, the paper's circle (docs/scenarios.md), r = (x, z, theta).
+Spatial: ``SpatialCircleReference``, the spatial reference scenario's circle in the world's x-z
 plane with a yaw about the world z axis; its configuration is
 (p, roll, pitch, yaw), its twist and acceleration (v, omega) and
 (v', omega') in the world, linear first: the object-state layout of
@@ -69,7 +69,7 @@ class CircleReference:
 
 @dc.dataclass(frozen=True)
 class SpatialCircleReference:
-    """The spatial reference of SPEC §7.2.
+    """The spatial reference of the spatial reference scenario (docs/scenarios.md).
 
     p^d = p_0 + R (cos phi - 1, 0, sin phi): a circle of radius R in the
     world's x-z plane through the start, and R^d = R_z(psi) R_0 with
@@ -84,9 +84,9 @@ class SpatialCircleReference:
 
     Attributes:
         start_position: p_0 (3), the object centre at the start.
-        radius, period, revolutions: as CircleReference (SPEC §7.2: 0.05 m,
+        radius, period, revolutions: as CircleReference (the spatial reference scenario (docs/scenarios.md): 0.05 m,
             4 s, 3).
-        yaw_amplitude: the amplitude of psi (rad; SPEC §7.2: 0.2).
+        yaw_amplitude: the amplitude of psi (rad; the spatial reference scenario (docs/scenarios.md): 0.2).
         start_rpy: R_0 as (roll, pitch, yaw) (rad).
     """
 

@@ -1,4 +1,4 @@
-"""Tests of the arm regressor (SPEC §4, K 9, K 25, K 29) against Drake's
+"""Tests of the arm regressor (docs/kawasaki.md, K 9, K 25, K 29) against Drake's
 numeric dynamics of the same model files."""
 
 import numpy as np
@@ -206,7 +206,7 @@ def test_friction_columns(arm):
 
 
 def test_base_parameters_are_identifiable(arm):
-    # SPEC §4/§6: 3-link planar arm, rank-deficient lumped set. With the
+    # docs/kawasaki.md, docs/drake_notes.md: 3-link planar arm, rank-deficient lumped set. With the
     # reflected rotor inertias: 13 lumped, 11 base (+ 3 viscous + 3 Coulomb).
     reg = arm.regressor
     assert reg.num_lumped_parameters == 13

@@ -29,7 +29,7 @@ from coopmanip.diagrams.station import MakeStation
 
 ROOT = Path(__file__).resolve().parents[1]
 # Arm gains 100 times the paper's: h lambda_max(M^-1 K) ~ 77, far past the
-# sampled loop's limit of 2 (README, SPEC §3), so the chain tears apart.
+# sampled loop's limit of 2 (README, docs/scenarios.md), so the chain tears apart.
 DIVERGING = "{controller: {kawasaki: {arm_gain: [5.0e4, 5.0e4, 5.0e2]}}, visualization: {record: false}}"
 # The same with the guard's command and tracking checks off, so that the
 # grasp check is the one that trips.

@@ -5,7 +5,7 @@ Contract tests of the spatial ObjectReferenceModel and AdaptiveArmController
 (ports, sizes, one update against K 13-16 and K 21-28 in plain numpy at a
 random rotation, with a UR5's Pinocchio kinematics and regressor), the
 spatial distributor's invariants (K 17-18), the spatial reference's
-derivatives (SPEC §7.2), V of K 35 spatially, and the generic path equal to
+derivatives (the spatial reference scenario (docs/scenarios.md)), V of K 35 spatially, and the generic path equal to
 the planar fast path on planar inputs to 1e-12 (so the planar experiment's
 numbers cannot move).
 """
@@ -45,9 +45,9 @@ from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
 from coopmanip.systems.task_space import PLANAR, SPATIAL
 
 G = 9.81
-H = 1e-3  # the spatial scenario's control period (SPEC §7.2)
+H = 1e-3  # the spatial scenario's control period (the spatial reference scenario (docs/scenarios.md))
 SAMPLES = 30
-# The box of SPEC §7.2 with a deliberately wrong estimate: products of
+# The box of the spatial reference scenario (docs/scenarios.md) with a deliberately wrong estimate: products of
 # inertia nonzero, so every column of Y_o acts.
 SIGMA_O = np.array([2.0, 0.0217, 0.0133, 0.0217, 0.0, 0.0, 0.0])
 SIGMA_HAT = np.array([1.7, 0.03, 0.011, 0.025, 0.002, -0.001, 0.0015])
@@ -267,7 +267,7 @@ def test_spatial_object_model_on_target_is_newton_euler():
 
 # --- AdaptiveArmController, spatial (K 20-29), on a UR5 ---------------------------
 
-# Arm A of SPEC §7.2: base at (0, -0.55, 0) turned +90° about z, grasping the
+# Arm A of the spatial reference scenario (docs/scenarios.md): base at (0, -0.55, 0) turned +90° about z, grasping the
 # box's -y face.
 X_WB_A = RigidTransform(RollPitchYaw(0, 0, math.pi / 2), [0, -0.55, 0])
 GRASP_A = np.array([0.0, -0.15, 0.0])
@@ -430,7 +430,7 @@ def test_spatial_adaptive_law_at_the_actual_motion_is_the_ur5_dynamics(ur5):
 
 # --- ForceDistributor, spatial (K 17-18) ------------------------------------------
 
-# SPEC §7.2's grasps on the box's ±y faces, and a third on its top.
+# the spatial reference scenario's grasps on the box's ±y faces, and a third on its top.
 SPATIAL_GRASPS = [[0.0, -0.15, 0.0], [0.0, 0.15, 0.0], [0.05, 0.0, 0.1]]
 
 
@@ -492,7 +492,7 @@ def test_planar_distribution_is_the_generic_one():
                                    rtol=1e-12, atol=1e-12)
 
 
-# --- the spatial reference (SPEC §7.2) ---------------------------------------------
+# --- the spatial reference (the spatial reference scenario (docs/scenarios.md)) ---------------------------------------------
 
 SPATIAL_START = (0.0, 0.0, 0.40)
 
@@ -709,7 +709,7 @@ UR5_GAINS = AdaptiveArmGains(K=np.array([500.0] * 3 + [5.0] * 3), rho=100.0,
 
 
 def spatial_loop(arm_gains, duration):
-    """The known variant (K §5, K 40) on the spatial station of SPEC §7.2,
+    """The known variant (K §5, K 40) on the spatial station of the spatial reference scenario (docs/scenarios.md),
     wired as diagrams/kawasaki.py wires the planar one; returns the logs."""
     scenario = load_scenario(name="spatial_hold")
     builder = DiagramBuilder()
@@ -772,7 +772,7 @@ def spatial_loop(arm_gains, duration):
 
 def test_the_spatial_loop_closes_on_the_spatial_station():
     """K 13-29 with the true parameters on the UR5 station: the box follows
-    SPEC §7.2's circle and yaw to micrometres and microradians, and each arm
+    the spatial reference scenario's circle and yaw to micrometres and microradians, and each arm
     applies its F_i^d; with the planar force gains the internal force runs
     away within a few ticks (the loop-gain bound above UR5_GAINS: measured
     210 N by the fifth)."""

@@ -1,5 +1,5 @@
 """Contract tests of the desired trajectory and the force distributor (K 17-18,
-SPEC §3), against hand computation; the object reference model and the arm
+docs/scenarios.md), against hand computation; the object reference model and the arm
 controller have their own files."""
 
 import math

@@ -14,7 +14,7 @@ from coopmanip.diagrams.station import MODELS_DIR, MakeArmPlant, make_parser
 from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
 
 MODEL_FILES = sorted(p.relative_to(MODELS_DIR) for p in MODELS_DIR.rglob("*.sdf"))
-# SPEC §3: the paper's link lengths (m).
+# docs/scenarios.md: the paper's link lengths (m).
 PAPER_LENGTHS = {"arm_a": (0.1039, 0.09, 0.071), "arm_b": (0.08, 0.1344, 0.0463)}
 
 
@@ -44,7 +44,7 @@ def test_arm_model_numbers(arm):
     np.testing.assert_allclose(base, arm.base, atol=1e-12)
     context = plant.CreateDefaultContext()
     H = plant.CalcMassMatrix(context)
-    # Reflected rotor inertia 0.02 kg m^2 on each joint (SPEC §3): the
+    # Reflected rotor inertia 0.02 kg m^2 on each joint (docs/scenarios.md): the
     # diagonal is at least that, and H minus it is the links' own inertia.
     assert np.all(np.diag(H) > 0.02)
     for j in range(3):

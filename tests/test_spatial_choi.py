@@ -1,4 +1,4 @@
-"""Choi's scheme on the spatial chain (two UR5 arms and a box, SPEC §7): the
+"""Choi's scheme on the spatial chain (two UR5 arms and a box, docs/conventions.md (the spatial case)): the
 closed-chain model against finite differences, Drake's plant and Pinocchio;
 the decoupling; the reduced loop against M_eff made without the chain code;
 Drake's Linearize against the analysis; short runs of both chains."""
@@ -494,7 +494,7 @@ def test_controller_system_contract_and_autodiff(scenario, chain):
 
 
 def test_choi_reference_on_the_spatial_path(scenario, chain):
-    """36 entries; x_d on the manifold along SPEC §7.2's path; x_d' the rate
+    """36 entries; x_d on the manifold along the spatial reference scenario's path; x_d' the rate
     of x_d in velocity coordinates (joints and position by differences, the
     box's w from R_d(t + h) R_d(t - h)^T)."""
     reference = ChoiReference(make_schedule(scenario, chain.layout))
@@ -513,7 +513,7 @@ def test_choi_reference_on_the_spatial_path(scenario, chain):
         R_plus, R_minus = (RollPitchYaw(v[15:18]).ToRotationMatrix().matrix() for v in (values[2], values[0]))
         np.testing.assert_allclose(xd[15:], rotation_vector(R_plus @ R_minus.T) / (2 * h), atol=1e-6)
     # At t = 1 s: phi = 2 pi s(1/4) of the minimum-jerk profile, the box on
-    # the 50 mm circle in x-z, turned about z by 0.2 sin(phi) (SPEC §7.2).
+    # the 50 mm circle in x-z, turned about z by 0.2 sin(phi) (the spatial reference scenario (docs/scenarios.md)).
     context.SetTime(1.0)
     x = port.Eval(context)[:18]
     phi = 2 * math.pi * minimum_jerk(0.25)[0]

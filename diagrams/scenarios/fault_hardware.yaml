@@ -1,4 +1,4 @@
-# Faults (issue 13): the paper's experiment (kawasaki_experiment) for two
+# Faults: the paper's experiment (kawasaki_experiment) for two
 # revolutions with the rest of the hardware failing, one fault at a time:
 # the object tracker sends no new sample for 20 ms, then each sample late by
 # up to 5 ms for 0.5 s; arm_a's elbow encoder jumps by 0.01 rad for one

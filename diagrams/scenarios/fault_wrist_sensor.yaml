@@ -1,4 +1,4 @@
-# Faults (issue 13): the paper's experiment (kawasaki_experiment) for two
+# Faults: the paper's experiment (kawasaki_experiment) for two
 # revolutions while arm_a's wrist force/torque sensor fails three ways:
 # it reads zero for 0.3 s, spikes three times, then sticks at its last value
 # for 0.3 s. arm_a's own monitor (faults.detection) sees each and falls back

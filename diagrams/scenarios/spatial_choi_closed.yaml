@@ -1,6 +1,6 @@
 # Choi's dynamic decoupling (C 8-12) on the spatial closed chain: two UR5
 # arms hold the 2 kg box (the set-up of spatial_hold, docs/scenarios.md) and
-# carry it once round SPEC 7.2's path, the 50 mm circle in the x-z plane with
+# carry it once round the spatial reference scenario's path (docs/scenarios.md), the 50 mm circle in the x-z plane with
 # the yaw 0.2 sin(phi), with the arm-arm decoupling of C 10-11.
 # Gains (systems/choi_controller.py), chosen from the reduced loop
 # M_eff z'' + D_o z' + K_o z = 0 (M_eff = N^T M N at the start: 9.7 to 22 kg

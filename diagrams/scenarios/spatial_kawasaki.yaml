@@ -83,5 +83,3 @@ object:
   mass: 2.0
   size: [0.2, 0.3, 0.2]
   initial_pose: [0.0, 0.0, 0.40, 0.0, 0.0, 0.0]
-visualization:
-  record: false
