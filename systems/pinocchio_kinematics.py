@@ -1,6 +1,6 @@
 """Task-space kinematics of one 6-DOF arm's grasp frame from Pinocchio (K 8–9, K 25, K 29).
 
-What arm_regressor.task_space_references needs of an arm (``jacobian(q)``,
+What the adaptive arm controller needs of an arm (``jacobian(q)``,
 ``jacobian_dot(q, v)``), for the spatial case of docs/conventions.md: the
 geometric Jacobian J of the grasp frame G with ṙ_i = J q̇, ṙ_i = (v, ω)
 linear first in the world frame (v the velocity of G's origin), and

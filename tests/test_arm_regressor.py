@@ -9,7 +9,6 @@ from pydrake.multibody.tree import MultibodyForces, SpatialInertia
 
 from coopmanip.diagrams.scenario import Scenario
 from coopmanip.diagrams.station import MakeArmPlant, arm_regressor
-from coopmanip.systems.arm_regressor import joint_torques, task_space_references, task_space_regressor
 from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
 
 NUM_STATES = 25
@@ -267,6 +266,27 @@ def test_parameters_follow_the_model(arm):
             )
             actual = arm.regressor.joint_regressor(q, v, v_r, a_r) @ sigma
             np.testing.assert_allclose(actual, expected, **TOLERANCE)
+
+
+# The task-space map of K 9, K 25, K 29 written out independently of the
+# controller's code (systems/kawasaki_terms.py), to check the regressor in
+# task space against Drake's dynamics.
+def task_space_references(kinematics, q, v, rd_r, rdd_r):
+    """(q'_r, q''_r, J): J q'_r = r'_ir, J q''_r + J' q'_r = r''_ir (K 25)."""
+    J = np.asarray(kinematics.jacobian(q), dtype=float)
+    qd_r = np.linalg.solve(J, rd_r)
+    qdd_r = np.linalg.solve(J, np.asarray(rdd_r, dtype=float) - kinematics.jacobian_dot(q, v) @ qd_r)
+    return qd_r, qdd_r, J
+
+
+def task_space_regressor(J, Y_q):
+    """Y_i = J^-T Y_q (K 9, K 25)."""
+    return np.linalg.solve(np.asarray(J).T, Y_q)
+
+
+def joint_torques(J, u):
+    """tau_i = J^T u_i (K 29)."""
+    return np.asarray(J).T @ u
 
 
 def test_task_space_references_invert_the_jacobian(arm):

@@ -9,7 +9,6 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from coopmanip.systems import ur5_model
-from coopmanip.systems.arm_regressor import task_space_references
 from coopmanip.systems.pinocchio_kinematics import PinocchioArmKinematics
 from coopmanip.systems.task_space import SPATIAL
 
@@ -63,14 +62,16 @@ def test_jacobian_rate(kinematics, drake):
 
 
 def test_joint_references_reproduce_the_task_reference(kinematics):
-    """arm_regressor.task_space_references with this kinematics (K 25): J q̇_r
-    = ṙ_ir and J q̈_r + J̇ q̇_r = r̈_ir."""
+    """The joint references of K 25 with this kinematics: J q̇_r = ṙ_ir and
+    J q̈_r + J̇ q̇_r = r̈_ir."""
     rng = np.random.default_rng(3)
     q = np.array([0.3, -1.0, 1.5, -0.5, 1.2, 0.4])
     v, rd_r, rdd_r = rng.normal(size=(3, 6))
-    refs = task_space_references(kinematics, q, v, rd_r, rdd_r)
-    np.testing.assert_allclose(refs.J @ refs.qd_r, rd_r, atol=1e-12)
-    np.testing.assert_allclose(refs.J @ refs.qdd_r + kinematics.jacobian_dot(q, v) @ refs.qd_r, rdd_r, atol=1e-12)
+    J = kinematics.jacobian(q)
+    qd_r = np.linalg.solve(J, rd_r)
+    qdd_r = np.linalg.solve(J, rdd_r - kinematics.jacobian_dot(q, v) @ qd_r)
+    np.testing.assert_allclose(J @ qd_r, rd_r, atol=1e-12)
+    np.testing.assert_allclose(J @ qdd_r + kinematics.jacobian_dot(q, v) @ qd_r, rdd_r, atol=1e-12)
 
 
 def test_unknown_frame():
