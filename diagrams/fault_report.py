@@ -7,8 +7,11 @@ Per fault (``faults.inject``): its window, which arms' wrist monitors
 until when) they ran on the fallback (a wrench fault is ``detected`` when its own arm flags it, any
 other fault when any arm does), and what the object
 and the grasp did from the fault's start to ``AFTER_S`` past its end: the
-largest object position and angle error against the desired path, the
-largest internal force |(I - W^+ W) F| of the true wrist wrenches and the
+largest object position and orientation error against the desired path
+(planar: the (x, z) distance and |theta^d - theta|; spatial: the 3-D
+distance and the angle of R^d R_o^T, as ``kawasaki_report.tracking_errors``),
+the largest internal force |(I - W^+ W) F| (K 18) of the true wrist wrenches
+(3k or 6k entries, ``kawasaki_report.object_forces``) and the
 largest grasp violation, with the same numbers over the ``AFTER_S / 2``
 before the fault (``_before``) and the last ``AFTER_S / 2`` of that span
 (``_after``: has it recovered?). Per arm, the monitor's false alarms: ticks
@@ -17,8 +20,9 @@ flagged outside every wrench fault's window (and its hold-off).
 
 import numpy as np
 
-from coopmanip.diagrams.analysis import external_and_internal_forces, grasp_violation
+from coopmanip.diagrams.analysis import grasp_violation
 from coopmanip.diagrams.faults import make_fault, port_of
+from coopmanip.diagrams.kawasaki_report import object_forces, tracking_errors
 from coopmanip.diagrams.sensors import MEASURED_PREFIX
 from coopmanip.diagrams.trajectory import make_reference
 from coopmanip.systems.sensor_monitor import CHECK_NAMES
@@ -61,10 +65,8 @@ def fault_report(log, scenario, built=None):
     t = log["time"]
     h = scenario.controller.control_period
     r_d = _desired_pose(log, scenario)
-    r_o = log["object.state_estimated"][:, :3]
-    position_error = np.linalg.norm(r_d[:, :2] - r_o[:, :2], axis=1)
-    angle_error = np.abs(r_d[:, 2] - r_o[:, 2])
-    _, F_int = external_and_internal_forces(log, scenario)
+    position_error, angle_error = tracking_errors(log, scenario, r_d)
+    _, F_int = object_forces(log, scenario)
     internal = np.linalg.norm(F_int, axis=1)
     kinematics = built.model.arm_kinematics if built is not None else None
     violation = None

@@ -152,17 +152,20 @@ def check_spatial_gains(scenario):
 def wrist_monitor(scenario, size):
     """The WristSensorMonitor of ``faults.detection`` for a wrench of
     ``size`` entries, or None when detection is off or the variant uses no
-    force sensor."""
+    force sensor. Its range and rate limits are the task space's
+    (``max_wrench``/``max_jump`` planar, ``spatial_max_*`` spatial)."""
     d = scenario.faults.detection
     if not d.enabled or not KAWASAKI_VARIANTS[scenario.controller.kawasaki.variant].use_force:
         return None
+    prefix = "" if task_space_of(scenario) is PLANAR else "spatial_"
+    max_wrench, max_jump = getattr(d, f"{prefix}max_wrench"), getattr(d, f"{prefix}max_jump")
     try:
         return WristSensorMonitor.from_times(
-            size=size, max_wrench=d.max_wrench, max_jump=d.max_jump, frozen_time=d.frozen_time,
+            size=size, max_wrench=max_wrench, max_jump=max_jump, frozen_time=d.frozen_time,
             frozen_tolerance=d.frozen_tolerance, hold_off=d.hold_off, period=scenario.controller.control_period,
             fallback_checks=d.fallback_checks)
     except ValueError as e:
-        raise ScenarioError("faults.detection", [d.max_wrench, d.max_jump], str(e)) from None
+        raise ScenarioError(f"faults.detection.{prefix}max_wrench", [max_wrench, max_jump], str(e)) from None
 
 
 def AddKawasakiControllers(builder, scenario, station, model):

@@ -36,8 +36,6 @@
 #   zero), and even Izz is not identified (below, and the README).
 # - arm_adaptation_gain Gamma_i = 0.001 (the paper's), for the adaptive
 #   variant.
-# - faults.detection off: the wrist monitor's limits and the fault report
-#   are planar so far.
 #
 # Measured (12 s, adaptive_object, 2 kg): position error RMS per revolution
 # 0.951, 0.229, 0.050 mm; orientation error 36 urad; mass estimate 1.992 kg
@@ -67,9 +65,6 @@ controller:
     force_gain: [0.0001, 0.0001, 0.0001, 0.005, 0.005, 0.005]
     force_integral_gain: [0.02, 0.02, 0.02, 1.0, 1.0, 1.0]
     force_filter_time_constant: 0.02
-faults:
-  detection:
-    enabled: false
 arms:
   - name: arm_a
     model: package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf
