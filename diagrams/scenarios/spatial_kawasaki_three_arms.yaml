@@ -25,9 +25,6 @@ controller:
     force_gain: [0.0001, 0.0001, 0.0001, 0.005, 0.005, 0.005]
     force_integral_gain: [0.02, 0.02, 0.02, 1.0, 1.0, 1.0]
     force_filter_time_constant: 0.02
-faults:
-  detection:
-    enabled: false
 arms:
   - name: arm_a
     model: package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf
