@@ -249,7 +249,8 @@ def test_spatial_arm_inverse_kinematics_refuses_limits_and_singularity(station):
     ("{arms: [{name: arm_a, base: [0, -0.55]}, {name: arm_b}]}", r"arms\[0\]\.base.*6 entries in the spatial"),
     ("{object: {initial_pose: [0, 0.4, 0]}}", r"object\.initial_pose.*6 entries"),
     ("{object: {inertia: 0.01}}", r"object\.inertia"),
-    ("{controller: {type: kawasaki}}", r"controller\.type.*spatial station runs hold and none"),
+    # Kawasaki runs in 3-D, but not with the planar experiment's 3-entry gains.
+    ("{controller: {type: kawasaki}}", r"controller\.kawasaki\.arm_gain.*must have 6 entries"),
     ("{controller: {internal_force: {all: [1, 0, 0]}}}", r"controller\.internal_force\.all.*6 entries"),
     ("{actuators: {torque_limit: {all: [1, 1, 1]}}}", r"actuators\.torque_limit\.all.*6 entries"),
     ("{sensors: {object_pose_delay: 0.002}}", r"sensors\.object_pose_delay"),
