@@ -140,20 +140,7 @@ def choi_figure(scenario, log):
             axes[1].plot(t, desired[:, 6 + k] - r_o[0, k], "--", color=f"C{k}", lw=0.8)
         axes[1].set_ylabel("object motion (m, rad)")
         axes[1].legend(fontsize=8, title="solid: actual, dashed: desired", title_fontsize=7)
-        err = np.angle(np.exp(1j * (q - desired[:, :6])))
-        for j in range(6):
-            axes[2].plot(t, err[:, j], lw=0.8, label=f"{scenario.arm_names()[j // 3]} q{j % 3 + 1}")
-        axes[2].set_ylabel("joint error (rad)")
-        axes[2].set_xlabel("t (s)")
-        axes[2].legend(ncol=3, fontsize=7)
-        c = scenario.controller.choi
-        if c.mode == "switch":
-            for ax in axes:
-                ax.axvline(c.schedule.grasp_time, color="k", lw=0.8, ls=":")
-        fig.suptitle(f"{scenario.name}: Choi, mode {c.mode}, decoupling {c.decoupling}")
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _joint_errors_and_save(plt, fig, axes, scenario, t, q, desired, path, n=3, legend=(3, 7))
 
     return write
 
@@ -180,12 +167,23 @@ def _spatial_figure(plt, scenario, log, path, n=6, m=6):
         axes[1].plot(t, r_d[:, k] - r_o[0, k], "--", color=f"C{k}", lw=0.8)
     axes[1].set_ylabel("object motion (m, rad)")
     axes[1].legend(ncol=2, fontsize=7, title="solid: actual, dashed: desired", title_fontsize=7)
+    _joint_errors_and_save(plt, fig, axes, scenario, t, q, desired, path, n=n, legend=(4, 6))
+
+
+def _joint_errors_and_save(plt, fig, axes, scenario, t, q, desired, path, *, n, legend):
+    """The last panel of both Choi figures (every joint's error, wrapped),
+    the grasp time of a mode switch, the title; writes and closes ``fig``.
+
+    Args:
+        n: joints per arm; ``desired`` starts with the 2 n desired joints.
+        legend: (columns, font size) of the joint legend.
+    """
     err = np.angle(np.exp(1j * (q - desired[:, : 2 * n])))
     for j in range(2 * n):
         axes[2].plot(t, err[:, j], lw=0.8, label=f"{scenario.arm_names()[j // n]} q{j % n + 1}")
     axes[2].set_ylabel("joint error (rad)")
     axes[2].set_xlabel("t (s)")
-    axes[2].legend(ncol=4, fontsize=6)
+    axes[2].legend(ncol=legend[0], fontsize=legend[1])
     c = scenario.controller.choi
     if c.mode == "switch":
         for ax in axes:
