@@ -5,7 +5,7 @@
 (from the checkout's root). One ``simulate`` of kawasaki_experiment over
 ``--duration`` simulated seconds (the circle repeated to cover it, no replay)
 into ``--out``, exactly as ``coop simulate`` runs it: the log streams to disk
-during the run (``diagrams/log_store.py``) and ``log.npz`` is written from the
+during the run (``diagrams/results/log_store.py``) and ``log.npz`` is written from the
 maps at the end. It records, at every progress line of the run (about every
 2 s of wall time), the simulated time, the process's CPU time, its resident
 memory (VmRSS) and the load average; at the end the peak resident memory
@@ -37,11 +37,11 @@ from pathlib import Path
 
 import numpy as np
 
-from coopmanip.diagrams.analysis import run_summary
-from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.log_store import LogSpool
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import make_simulator, simulate
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.results.log_metrics import run_summary
+from coopmanip.diagrams.results.log_store import LogSpool
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.simulate import make_simulator, simulate
 
 _PROGRESS = re.compile(r"t =\s*([0-9.]+)\s*/")
 

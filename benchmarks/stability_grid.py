@@ -24,8 +24,8 @@ import time
 
 import numpy as np
 
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.stability_analysis import DEFAULT_GRID, Analyzer, grid_poses
+from coopmanip.diagrams.analysis.stability import DEFAULT_GRID, Analyzer, grid_poses
+from coopmanip.diagrams.config.scenario import load_scenario
 
 
 def _clocks():

@@ -28,14 +28,14 @@ import time
 
 from pydrake.systems.analysis import Simulator
 
-import coopmanip.systems.adaptive_arm_controller as arm
-import coopmanip.systems.desired_trajectory as trajectory
-import coopmanip.systems.force_distributor as distributor
-import coopmanip.systems.object_reference_model as reference
-import coopmanip.systems.wrist_sensor as sensor
-from coopmanip.diagrams.bench import bench_scenario
-from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.systems.arm_regressor import ArmRegressor
+import coopmanip.systems.common.desired_trajectory as trajectory
+import coopmanip.systems.hardware.wrist_sensor as sensor
+import coopmanip.systems.kawasaki.arm_controller as arm
+import coopmanip.systems.kawasaki.force_distributor as distributor
+import coopmanip.systems.kawasaki.object_reference_model as reference
+from coopmanip.diagrams.analysis.bench import bench_scenario
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.systems.arms.arm_regressor import ArmRegressor
 
 # (owner, attribute) of every pure function the Kawasaki systems call per tick.
 NUMERICS = {

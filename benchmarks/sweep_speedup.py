@@ -33,7 +33,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from coopmanip.diagrams.sweep import Cluster, Parameter, Study, make_tasks, run_sample, run_study
+from coopmanip.diagrams.analysis.sweep import Cluster, Parameter, Study, make_tasks, run_sample, run_study
 
 
 def nothing(scenario):

@@ -39,10 +39,10 @@ import time
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from coopmanip.diagrams.bench import bench_scenario
-from coopmanip.diagrams.simulate import run
-from coopmanip.systems.adaptive_arm_controller import AdaptiveArmController
-from coopmanip.systems.object_reference_model import ObjectReferenceModel
+from coopmanip.diagrams.analysis.bench import bench_scenario
+from coopmanip.diagrams.run.simulate import run
+from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController
+from coopmanip.systems.kawasaki.object_reference_model import ObjectReferenceModel
 
 STATEFUL = (AdaptiveArmController, ObjectReferenceModel)
 

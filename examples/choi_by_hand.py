@@ -14,7 +14,7 @@ x'' + (P K_1 + R) x' + P K_2 x = 0 (C 9).
 Before the run it checks the loop's stability at the start pose: the
 eigenvalues of the loop linearized on the constraint manifold and the
 sufficient Lyapunov condition of C 13-23 (``analyze`` of
-``coopmanip.diagrams.stability_analysis``, what ``coop stability`` prints).
+``coopmanip.diagrams.analysis.stability``, what ``coop stability`` prints).
 Then it simulates, records a Meshcat replay (``recording.html``) and prints
 the final object error.
 """
@@ -28,14 +28,14 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from coopmanip.diagrams.analysis import grasp_violation
-from coopmanip.diagrams.choi import MakeChainModel, choi_gains
-from coopmanip.diagrams.choi_schedule import ChoiReference, make_schedule
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.stability_analysis import analyze
-from coopmanip.diagrams.station import MakeStation
-from coopmanip.diagrams.viewer import StartMeshcat
-from coopmanip.systems.choi_controller import ChoiDecouplingController
+from coopmanip.diagrams.analysis.stability import analyze
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.controllers.choi.schedule import ChoiReference, make_schedule
+from coopmanip.diagrams.controllers.choi.wiring import MakeChainModel, choi_gains
+from coopmanip.diagrams.results.log_metrics import grasp_violation
+from coopmanip.diagrams.station.station import MakeStation
+from coopmanip.diagrams.station.viewer import StartMeshcat
+from coopmanip.systems.choi.controller import ChoiDecouplingController
 
 
 def main():

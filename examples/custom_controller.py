@@ -9,7 +9,7 @@ block's weight pushed through the grasp (K 17 with F_o^d = g_o):
 The controller is one ``Controller`` object (``coopmanip.diagrams.
 controller_base``: add your systems between the station's ports, optionally
 metrics and figures) registered under a name with
-``coopmanip.diagrams.registry.register``; a scenario selects it by
+``coopmanip.diagrams.controllers.registry.register``; a scenario selects it by
 ``controller.type`` and ``simulate()`` builds, runs and writes the results
 (``summary.json``, ``log.npz``, ``recording.html``) as for the shipped ones.
 """
@@ -21,12 +21,12 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from coopmanip.diagrams.controller_base import Controller
-from coopmanip.diagrams.hold import static_wrench_distribution
-from coopmanip.diagrams.registry import register
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import simulate
-from coopmanip.diagrams.station import MakeArmPlant
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.controllers.base import Controller
+from coopmanip.diagrams.controllers.hold import static_wrench_distribution
+from coopmanip.diagrams.controllers.registry import register
+from coopmanip.diagrams.run.simulate import simulate
+from coopmanip.diagrams.station.station import MakeArmPlant
 
 
 class JointPDWithGravity(LeafSystem):

@@ -24,14 +24,14 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from coopmanip.diagrams.analysis import grasp_violation, per_cycle
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.station import MakeStation, arm_regressor
-from coopmanip.diagrams.viewer import StartMeshcat
-from coopmanip.systems.adaptive_arm_controller import AdaptiveArmController, AdaptiveArmGains
-from coopmanip.systems.desired_trajectory import CircleReference, DesiredObjectTrajectory
-from coopmanip.systems.force_distributor import ForceDistributor
-from coopmanip.systems.object_reference_model import ObjectReferenceModel
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.results.log_metrics import grasp_violation, per_cycle
+from coopmanip.diagrams.station.station import MakeStation, arm_regressor
+from coopmanip.diagrams.station.viewer import StartMeshcat
+from coopmanip.systems.common.desired_trajectory import CircleReference, DesiredObjectTrajectory
+from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
+from coopmanip.systems.kawasaki.force_distributor import ForceDistributor
+from coopmanip.systems.kawasaki.object_reference_model import ObjectReferenceModel
 
 
 def main():

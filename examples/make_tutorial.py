@@ -36,13 +36,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import IFrame, display
 
-from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import run, run_built
-from coopmanip.diagrams.stability import table
-from coopmanip.diagrams.stability_analysis import analyze
-from coopmanip.diagrams.station import MakeStation
-from coopmanip.diagrams.viewer import StartMeshcat"""),
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.simulate import run, run_built
+from coopmanip.diagrams.analysis.stability_report import table
+from coopmanip.diagrams.analysis.stability import analyze
+from coopmanip.diagrams.station.station import MakeStation
+from coopmanip.diagrams.station.viewer import StartMeshcat"""),
     ("md", r"""
 ## 1. The scenario
 
@@ -152,7 +152,7 @@ and the closed loop is $\ddot x + (P K_1 + R)\,\dot x + P K_2\, x = 0$ (C 9, wit
 constrained dynamics C 6–7). The off-diagonal gain blocks are chosen to make the arm-arm blocks
 vanish (C 10–11) or arm 1's coupling with the object (C 12).
 
-**Stability at the start pose.** `analyze` (`coopmanip.diagrams.stability_analysis`, what
+**Stability at the start pose.** `analyze` (`coopmanip.diagrams.analysis.stability`, what
 `coop stability` prints) linearizes the loop at rest on the manifold, $x = N z$:
 $\ddot z + D_r \dot z + K_r z = 0$, and compares its eigenvalues with those of Drake's
 `Linearize` of the discrete loop (SAP plant with the weld constraints and the controller).

@@ -11,7 +11,7 @@
 #   coop sweep --study studies/choi_gains.yaml
 name: choi_gains
 description: Where over the object gains is Choi's closed loop stable, and where does the sufficient condition certify it?
-kind: coopmanip.diagrams.stability_analysis:analyze
+kind: coopmanip.diagrams.analysis.stability:analyze
 scenario: kawasaki_experiment
 scenario_text: "{controller: {type: choi, choi: {mode: closed}}, visualization: {record: false}}"
 seed: 3

@@ -13,8 +13,8 @@ import time
 
 import pytest
 
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import run
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.simulate import run
 
 _LOCK = threading.Lock()
 

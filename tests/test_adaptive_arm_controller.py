@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 from pydrake.multibody.tree import MultibodyForces
 
-from coopmanip.diagrams.scenario import Scenario
-from coopmanip.diagrams.station import MakeArmPlant
-from coopmanip.systems.adaptive_arm_controller import (
+from coopmanip.diagrams.config.scenario import Scenario
+from coopmanip.diagrams.station.station import MakeArmPlant
+from coopmanip.systems.arms.arm_regressor import ArmRegressor
+from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.systems.kawasaki.arm_controller import (
     MIN_RECIPROCAL_CONDITION,
     AdaptiveArmController,
     AdaptiveArmGains,
@@ -18,8 +20,6 @@ from coopmanip.systems.adaptive_arm_controller import (
     arm_reference,
     inverse_3x3,
 )
-from coopmanip.systems.arm_regressor import ArmRegressor
-from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
 
 H = 5e-4  # the paper's control period
 # Gains unlike the paper's round numbers, and Gamma large enough that one

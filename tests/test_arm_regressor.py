@@ -7,9 +7,9 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import MultibodyForces, SpatialInertia
 
-from coopmanip.diagrams.scenario import Scenario
-from coopmanip.diagrams.station import MakeArmPlant, arm_regressor
-from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.diagrams.config.scenario import Scenario
+from coopmanip.diagrams.station.station import MakeArmPlant, arm_regressor
+from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
 
 NUM_STATES = 25
 TOLERANCE = {"rtol": 1e-9, "atol": 1e-9}
@@ -269,7 +269,7 @@ def test_parameters_follow_the_model(arm):
 
 
 # The task-space map of K 9, K 25, K 29 written out independently of the
-# controller's code (systems/kawasaki_terms.py), to check the regressor in
+# controller's code (systems/kawasaki/terms.py), to check the regressor in
 # task space against Drake's dynamics.
 def task_space_references(kinematics, q, v, rd_r, rdd_r):
     """(q'_r, q''_r, J): J q'_r = r'_ir, J q''_r + J' q'_r = r''_ir (K 25)."""

@@ -9,7 +9,7 @@ import sys
 def test_bench_reports_every_case(tmp_path):
     out = tmp_path / "bench.json"
     result = subprocess.run(
-        [sys.executable, "-m", "coopmanip.diagrams.cli", "bench", "--duration", "0.02", "--repeats", "1",
+        [sys.executable, "-m", "coopmanip.diagrams.cli.main", "bench", "--duration", "0.02", "--repeats", "1",
          "--scaling-duration", "0.01", "--study-samples", "2", "--study-duration", "0.05", "--spatial-duration", "0.01",
          "--spatial-run-duration", "0.02", "--out", str(out)],
         cwd=tmp_path, capture_output=True, text=True, timeout=600, check=False,

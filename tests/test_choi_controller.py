@@ -8,16 +8,16 @@ import pytest
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from test_closed_chain import random_states, terms_at
 
-from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.choi import CHOI, MakeChainModel, choi_gains
-from coopmanip.diagrams.choi_schedule import ChoiReference, choi_configuration, make_schedule
-from coopmanip.diagrams.errors import ScenarioError
-from coopmanip.diagrams.registry import controller_for
-from coopmanip.diagrams.scenario import load_scenario, named_scenarios
-from coopmanip.diagrams.simulate import run
-from coopmanip.systems import chain_kinematics as ck
-from coopmanip.systems import closed_chain as cc
-from coopmanip.systems.choi_controller import (
+from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import load_scenario, named_scenarios
+from coopmanip.diagrams.controllers.choi.schedule import ChoiReference, choi_configuration, make_schedule
+from coopmanip.diagrams.controllers.choi.wiring import CHOI, MakeChainModel, choi_gains
+from coopmanip.diagrams.controllers.registry import controller_for
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.simulate import run
+from coopmanip.systems.choi import chain_kinematics as ck
+from coopmanip.systems.choi import closed_chain as cc
+from coopmanip.systems.choi.controller import (
     ChoiDecouplingController,
     ChoiGains,
     closed_loop_matrices,

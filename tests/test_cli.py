@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def coop(*args):
-    return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli", *args], cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli.main", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=300, check=False)
 
 

@@ -1,4 +1,4 @@
-"""The closed-chain model of C 1-7 (systems/closed_chain.py) against Drake."""
+"""The closed-chain model of C 1-7 (systems/choi/closed_chain.py) against Drake."""
 
 import copy
 
@@ -8,12 +8,12 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from coopmanip.diagrams.choi import MakeChainModel, chain_layout_of
-from coopmanip.diagrams.choi_schedule import choi_configuration
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.station import AddPlantWithArmsAndObject
-from coopmanip.systems import chain_kinematics as ck
-from coopmanip.systems import closed_chain as cc
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.controllers.choi.schedule import choi_configuration
+from coopmanip.diagrams.controllers.choi.wiring import MakeChainModel, chain_layout_of
+from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
+from coopmanip.systems.choi import chain_kinematics as ck
+from coopmanip.systems.choi import closed_chain as cc
 
 
 @pytest.fixture(scope="module")

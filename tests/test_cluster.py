@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import simulate
-from coopmanip.diagrams.sweep import read_table
+from coopmanip.diagrams.analysis.sweep import read_table
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = 0.1
@@ -46,7 +46,7 @@ import importlib.util, json, sys
 from distributed import Client
 with Client(sys.argv[1], timeout="60s") as client:
     client.wait_for_workers(1, timeout=60)
-    origins = client.run(lambda: importlib.util.find_spec("coopmanip.diagrams.sweep").origin)
+    origins = client.run(lambda: importlib.util.find_spec("coopmanip.diagrams.analysis.sweep").origin)
     print(json.dumps(list(origins.values())))
 """
 

@@ -11,8 +11,8 @@ import json
 
 import pytest
 
-from coopmanip.diagrams import cli
-from coopmanip.diagrams.compare import comparison_rows, format_table, write_comparison_figure
+from coopmanip.diagrams.analysis.compare import comparison_rows, format_table, write_comparison_figure
+from coopmanip.diagrams.cli import main as cli
 
 NO_REPLAY = "{visualization: {record: false}}"
 

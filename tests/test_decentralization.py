@@ -12,11 +12,11 @@ upstream is found.
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.kawasaki import AddKawasakiControllers
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.sensors import AddSensorLayer
-from coopmanip.diagrams.station import OBJECT_NAME, MakeStation
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.controllers.kawasaki.wiring import AddKawasakiControllers
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.station.hardware import AddSensorLayer
+from coopmanip.diagrams.station.station import OBJECT_NAME, MakeStation
 
 OBJECT_STATE = f"{OBJECT_NAME}.state_estimated"
 
@@ -71,7 +71,7 @@ def foreign_reads(diagram, arm_names):
         ("kawasaki_experiment", ""),
         ("three_arms_hold", "{controller: {type: kawasaki}}"),
         # Every sensor effect: the controllers read through adders, gains,
-        # encoders, a delay and saturations (diagrams/sensors.py).
+        # encoders, a delay and saturations (diagrams/station/hardware.py).
         ("reliability_noise", ("{actuators: {torque_limit: {all: [1, 1, 1]}}, "
                                "plant_friction: {coulomb: {all: [0.01, 0.01, 0.01]}}}")),
     ],

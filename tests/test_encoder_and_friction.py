@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from coopmanip.systems.coulomb_friction import CoulombJointFriction, coulomb_torque
-from coopmanip.systems.encoder import QuantizedEncoder, quantize
+from coopmanip.systems.hardware.coulomb_friction import CoulombJointFriction, coulomb_torque
+from coopmanip.systems.hardware.encoder import QuantizedEncoder, quantize
 
 
 def ports(system):

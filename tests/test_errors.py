@@ -1,4 +1,4 @@
-"""What the command line does with errors (diagrams/errors.py): bad input
+"""What the command line does with errors (diagrams/config/errors.py): bad input
 exits 2 with one line and writes nothing; a programming error inside a run
 exits 3 with its traceback and keeps the log so far, marked incomplete.
 
@@ -13,10 +13,10 @@ import sys
 import numpy as np
 import pytest
 
-from coopmanip.diagrams import cli
-from coopmanip.diagrams.errors import EXIT_BAD_INPUT, EXIT_PROGRAMMING_ERROR
-from coopmanip.diagrams.results import INCOMPLETE_MARKER
-from coopmanip.systems import hold_controller
+from coopmanip.diagrams.cli import main as cli
+from coopmanip.diagrams.config.errors import EXIT_BAD_INPUT, EXIT_PROGRAMMING_ERROR
+from coopmanip.diagrams.results.writer import INCOMPLETE_MARKER
+from coopmanip.systems.hold import controller as hold_controller
 
 HOLD = "{controller: {type: hold}, trajectory: {type: hold}, visualization: {record: false}}"
 
@@ -122,7 +122,7 @@ def test_bad_input_from_a_real_shell(tmp_path):
     process, its exit status and stderr."""
     out = tmp_path / "run"
     result = subprocess.run(
-        [sys.executable, "-m", "coopmanip.diagrams.cli", "simulate", "--scenario-text", "{object: {mas: 0.1}}",
+        [sys.executable, "-m", "coopmanip.diagrams.cli.main", "simulate", "--scenario-text", "{object: {mas: 0.1}}",
          "--out", str(out)], cwd=tmp_path, capture_output=True, text=True, timeout=300, check=False)
     assert result.returncode == 2, result.stderr
     (line,) = result.stderr.strip().splitlines()

@@ -10,13 +10,13 @@ import math
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.scenario import Scenario
-from coopmanip.diagrams.station import MakeArmPlant
-from coopmanip.systems.adaptive_arm_controller import ArmReference, adaptive_law, arm_reference, inverse_3x3
-from coopmanip.systems.arm_regressor import ArmRegressor
-from coopmanip.systems.force_distributor import ObjectFrameDistribution
-from coopmanip.systems.grasp import distribute_wrench, grasp_block, rotate_planar
-from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.diagrams.config.scenario import Scenario
+from coopmanip.diagrams.station.station import MakeArmPlant
+from coopmanip.systems.arms.arm_regressor import ArmRegressor
+from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.systems.common.grasp import distribute_wrench, grasp_block, rotate_planar
+from coopmanip.systems.kawasaki.arm_controller import ArmReference, adaptive_law, arm_reference, inverse_3x3
+from coopmanip.systems.kawasaki.force_distributor import ObjectFrameDistribution
 
 SAMPLES = 50
 

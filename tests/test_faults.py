@@ -20,16 +20,25 @@ from pydrake.systems.primitives import LogVectorOutput
 # tests/ on the path.
 from test_adaptive_arm_controller import GAINS, Arm, fix, random_inputs
 
-from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.errors import DivergenceError, ScenarioError
-from coopmanip.diagrams.fault_config import FaultRecord
-from coopmanip.diagrams.faults import make_fault
-from coopmanip.diagrams.scenario import Scenario, load_scenario, named_scenarios
-from coopmanip.diagrams.simulate import run
-from coopmanip.diagrams.trajectory import make_reference
-from coopmanip.systems.adaptive_arm_controller import AdaptiveArmController
-from coopmanip.systems.fault_injector import DELAY, HOLD, OFFSET, RAMP, SCALE, ZERO, Fault, FaultInjector
-from coopmanip.systems.sensor_monitor import FROZEN, JUMP, RANGE, WristSensorMonitor
+from coopmanip.diagrams.config.errors import DivergenceError, ScenarioError
+from coopmanip.diagrams.config.faults import FaultRecord
+from coopmanip.diagrams.config.scenario import Scenario, load_scenario, named_scenarios
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.simulate import run
+from coopmanip.diagrams.station.desired_motion import make_reference
+from coopmanip.diagrams.station.faults import make_fault
+from coopmanip.systems.hardware.fault_injector import (
+    DELAY,
+    HOLD,
+    OFFSET,
+    RAMP,
+    SCALE,
+    ZERO,
+    Fault,
+    FaultInjector,
+)
+from coopmanip.systems.hardware.sensor_monitor import FROZEN, JUMP, RANGE, WristSensorMonitor
+from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController
 
 H = 5e-4
 

@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.compare import comparison_figure, write_comparison_figure
-from coopmanip.diagrams.kawasaki_report import kawasaki_figure
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import run
+from coopmanip.diagrams.analysis.compare import comparison_figure, write_comparison_figure
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.controllers.kawasaki.report import kawasaki_figure
+from coopmanip.diagrams.run.simulate import run
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = 3.1
@@ -49,7 +49,7 @@ def adaptive_run(tmp_path_factory):
     """(out folder, log, summary) of ``coop simulate --duration 3.1``."""
     out = tmp_path_factory.mktemp("figures") / "adaptive"
     result = subprocess.run(
-        [sys.executable, "-m", "coopmanip.diagrams.cli", "simulate", "--scenario-text", NO_REPLAY,
+        [sys.executable, "-m", "coopmanip.diagrams.cli.main", "simulate", "--scenario-text", NO_REPLAY,
          "--duration", str(DURATION), "--out", str(out)],
         check=False, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr

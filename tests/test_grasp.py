@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from coopmanip.systems.grasp import (
+from coopmanip.systems.common.grasp import (
     distribute_wrench,
     grasp_block,
     grasp_matrix,

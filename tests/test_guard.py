@@ -1,7 +1,7 @@
 """Guards: a path refused before the run, a diverging run stopped with its
 log kept and marked incomplete, SIGINT leaving no half-written file, and a
 run killed (SIGKILL) or failing while it writes its results leaving no
-folder that looks complete (diagrams/results.py writes atomically)."""
+folder that looks complete (diagrams/results/writer.py writes atomically)."""
 
 import json
 import re
@@ -15,17 +15,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import coopmanip.systems.adaptive_arm_controller as aac
-from coopmanip.diagrams import simulate as simulate_module
-from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.errors import DivergenceError, ScenarioError
-from coopmanip.diagrams.guard import DivergenceGuard
-from coopmanip.diagrams.hold import Hold
-from coopmanip.diagrams.registry import controller_for
-from coopmanip.diagrams.results import INCOMPLETE_MARKER, finite_or_null, write_results
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import run
-from coopmanip.diagrams.station import MakeStation
+import coopmanip.systems.kawasaki.arm_controller as aac
+from coopmanip.diagrams.config.errors import DivergenceError, ScenarioError
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.controllers.hold import Hold
+from coopmanip.diagrams.controllers.registry import controller_for
+from coopmanip.diagrams.results.writer import INCOMPLETE_MARKER, finite_or_null, write_results
+from coopmanip.diagrams.run import simulate as simulate_module
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.guard import DivergenceGuard
+from coopmanip.diagrams.run.simulate import run
+from coopmanip.diagrams.station.station import MakeStation
 
 ROOT = Path(__file__).resolve().parents[1]
 # Arm gains 100 times the paper's: h lambda_max(M^-1 K) ~ 77, far past the
@@ -39,7 +39,7 @@ DIVERGING_GRASP_CHECK_ONLY = ("{controller: {kawasaki: {arm_gain: [5.0e4, 5.0e4,
 
 
 def coop(*args, **kwargs):
-    return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli", *args], cwd=ROOT, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli.main", *args], cwd=ROOT, capture_output=True,
                           text=True, timeout=300, check=False, **kwargs)
 
 
@@ -223,7 +223,7 @@ def _interrupt(out, in_loop):
     """Starts a 20 s run and sends it SIGINT as soon as it says 'simulating'
     (before the run's loop), or, ``in_loop``, once it reports progress."""
     process = subprocess.Popen(
-        [sys.executable, "-m", "coopmanip.diagrams.cli", "simulate", "--duration", "20", "--out", str(out),
+        [sys.executable, "-m", "coopmanip.diagrams.cli.main", "simulate", "--duration", "20", "--out", str(out),
          "--scenario-text", "{visualization: {record: false}}"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         # A shell's background job ignores SIGINT, and the child would inherit
@@ -289,9 +289,10 @@ _SLOW_WRITER = '''
 import json, shutil, sys, time
 from pathlib import Path
 import numpy as np
-from coopmanip.diagrams import cli, simulate
-from coopmanip.diagrams.hold import Hold
-from coopmanip.diagrams.results import finite_or_null
+from coopmanip.diagrams.cli import main as cli
+from coopmanip.diagrams.run import simulate
+from coopmanip.diagrams.controllers.hold import Hold
+from coopmanip.diagrams.results.writer import finite_or_null
 
 def figures(self, scenario, built, log):
     def slow(path):

@@ -2,10 +2,10 @@
 
 import numpy as np
 
-from coopmanip.diagrams.scenario import Scenario
-from coopmanip.diagrams.station import MakeArmPlant, arm_regressor
-from coopmanip.systems.hold_controller import HoldController
-from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.diagrams.config.scenario import Scenario
+from coopmanip.diagrams.station.station import MakeArmPlant, arm_regressor
+from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.systems.hold.controller import HoldController
 
 
 def test_contract_and_output():

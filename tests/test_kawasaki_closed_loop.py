@@ -17,15 +17,15 @@ import itertools
 import numpy as np
 import pytest
 
-import coopmanip.diagrams.kawasaki
-from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.kawasaki_report import task_space_inertia, true_object_parameters
-from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS, load_scenario
-from coopmanip.diagrams.simulate import run
-from coopmanip.diagrams.station import MakeArmPlant, arm_regressor
-from coopmanip.systems.adaptive_arm_controller import AdaptiveArmGains
-from coopmanip.systems.lyapunov import kawasaki_lyapunov, quadratic
-from coopmanip.systems.object_model import STANDARD_GRAVITY, object_mass_matrix
+import coopmanip.diagrams.controllers.kawasaki.wiring
+from coopmanip.diagrams.config.scenario import KAWASAKI_VARIANTS, load_scenario
+from coopmanip.diagrams.controllers.kawasaki.report import task_space_inertia, true_object_parameters
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.simulate import run
+from coopmanip.diagrams.station.station import MakeArmPlant, arm_regressor
+from coopmanip.systems.common.object_model import STANDARD_GRAVITY, object_mass_matrix
+from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmGains
+from coopmanip.systems.kawasaki.lyapunov import kawasaki_lyapunov, quadratic
 
 # The wrist sensor reads zero until the plant's first step (a discrete plant's
 # sampled reaction forces start at zero), so the force terms of K 23 kick the
@@ -178,7 +178,7 @@ def test_lyapunov_function_of_the_known_variant_does_not_grow_after_its_start(ka
 
 
 def _flip_object_sign(monkeypatch):
-    import coopmanip.systems.object_reference_model as orm
+    import coopmanip.systems.kawasaki.object_reference_model as orm
 
     original = orm.ObjectReferenceModel.__init__
 
@@ -194,7 +194,7 @@ def _scale_arm_gain(factor):
             kwargs["Gamma"] = factor * kwargs["Gamma"]
             return AdaptiveArmGains(**kwargs)
 
-        monkeypatch.setattr(coopmanip.diagrams.kawasaki, "AdaptiveArmGains", scaled_gains)
+        monkeypatch.setattr(coopmanip.diagrams.controllers.kawasaki.wiring, "AdaptiveArmGains", scaled_gains)
     return plant
 
 

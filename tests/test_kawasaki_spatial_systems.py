@@ -1,5 +1,5 @@
 """The Kawasaki et al. systems in the spatial task space (m = 6), and the generic
-terms (systems/kawasaki_terms.py) against the planar fast paths.
+terms (systems/kawasaki/terms.py) against the planar fast paths.
 
 Contract tests of the spatial ObjectReferenceModel and AdaptiveArmController
 (ports, sizes, one update against K 13-16 and K 21-28 in plain numpy at a
@@ -22,27 +22,33 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from coopmanip.diagrams.scenario import Scenario, load_scenario
-from coopmanip.diagrams.station import MakeArmPlant, MakeStation, arm_regressor
-from coopmanip.systems import kawasaki_terms as kt
-from coopmanip.systems import ur5_model
-from coopmanip.systems.adaptive_arm_controller import (
+from coopmanip.diagrams.config.scenario import Scenario, load_scenario
+from coopmanip.diagrams.station.station import MakeArmPlant, MakeStation, arm_regressor
+from coopmanip.systems.arms import ur5_model
+from coopmanip.systems.arms.arm_regressor import ArmRegressor
+from coopmanip.systems.arms.pinocchio_kinematics import PinocchioArmKinematics
+from coopmanip.systems.arms.pinocchio_regressor import PinocchioArmRegressor
+from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.systems.common import task_space as task_space_module
+from coopmanip.systems.common.desired_trajectory import DesiredObjectTrajectory, SpatialCircleReference
+from coopmanip.systems.common.grasp import distribute_wrench
+from coopmanip.systems.common.task_space import PLANAR, SPATIAL
+from coopmanip.systems.kawasaki import terms as kt
+from coopmanip.systems.kawasaki.arm_controller import (
     AdaptiveArmController,
     AdaptiveArmGains,
     ArmReference,
     adaptive_law,
     arm_reference,
 )
-from coopmanip.systems.arm_regressor import ArmRegressor
-from coopmanip.systems.desired_trajectory import DesiredObjectTrajectory, SpatialCircleReference
-from coopmanip.systems.force_distributor import ForceDistributor, ObjectFrameDistribution
-from coopmanip.systems.grasp import distribute_wrench
-from coopmanip.systems.lyapunov import kawasaki_lyapunov, object_inertias, quadratic, task_space_inertias
-from coopmanip.systems.object_reference_model import ObjectReferenceModel, object_reference
-from coopmanip.systems.pinocchio_kinematics import PinocchioArmKinematics
-from coopmanip.systems.pinocchio_regressor import PinocchioArmRegressor
-from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
-from coopmanip.systems.task_space import PLANAR, SPATIAL
+from coopmanip.systems.kawasaki.force_distributor import ForceDistributor, ObjectFrameDistribution
+from coopmanip.systems.kawasaki.lyapunov import (
+    kawasaki_lyapunov,
+    object_inertias,
+    quadratic,
+    task_space_inertias,
+)
+from coopmanip.systems.kawasaki.object_reference_model import ObjectReferenceModel, object_reference
 
 G = 9.81
 H = 1e-3  # the spatial scenario's control period (the spatial reference scenario (docs/scenarios.md))
@@ -97,15 +103,15 @@ def test_object_state_layout():
     rng = np.random.default_rng(0)
     for _ in range(SAMPLES):
         x_o, _, _ = random_spatial_motion(rng)
-        motion = kt.split_object_state(SPATIAL, x_o)
+        motion = task_space_module.split_object_state(SPATIAL, x_o)
         np.testing.assert_allclose(motion.R, drake_R(x_o[3:6]), atol=1e-15)
         np.testing.assert_array_equal(motion.twist, x_o[6:])
         np.testing.assert_array_equal(motion.omega, x_o[9:])
         np.testing.assert_array_equal(motion.pose[0], x_o[:3])
-        np.testing.assert_allclose(kt.object_state_vector(SPATIAL, motion.pose, motion.twist), x_o, atol=1e-14)
-    assert kt.object_state_size(SPATIAL) == 12 and kt.object_state_size(PLANAR) == 6
+        np.testing.assert_allclose(task_space_module.object_state_vector(SPATIAL, motion.pose, motion.twist), x_o, atol=1e-14)
+    assert task_space_module.object_state_size(SPATIAL) == 12 and task_space_module.object_state_size(PLANAR) == 6
     with pytest.raises(ValueError, match="12 entries"):
-        kt.split_object_state(SPATIAL, np.zeros(13))
+        task_space_module.split_object_state(SPATIAL, np.zeros(13))
 
 
 @pytest.mark.parametrize("angle", [1e-5, 5e-3, 1.5e-2, 0.3, 1.5, 2.8])
@@ -151,7 +157,7 @@ def test_reference_acceleration_is_the_rate_of_the_reference_velocity():
     def terms(t):
         x_o, x_d = smooth_motion(t, measured_c), smooth_motion(t, desired_c)
         a_d = (smooth_motion(t + eps, desired_c)[6:] - smooth_motion(t - eps, desired_c)[6:]) / (2 * eps)
-        m, d = kt.split_object_state(SPATIAL, x_o), kt.split_object_state(SPATIAL, x_d)
+        m, d = task_space_module.split_object_state(SPATIAL, x_o), task_space_module.split_object_state(SPATIAL, x_d)
         obj = kt.object_reference_terms(SPATIAL, m, d, a_d, SIGMA_HAT, rho=7.0, K_o=K_O)
         arm = kt.arm_reference_terms(SPATIAL, m, d, a_d, p_O, rho=7.0)
         return obj, arm
@@ -271,7 +277,7 @@ def test_spatial_object_model_on_target_is_newton_euler():
 # box's -y face.
 X_WB_A = RigidTransform(RollPitchYaw(0, 0, math.pi / 2), [0, -0.55, 0])
 GRASP_A = np.array([0.0, -0.15, 0.0])
-# Elbow up (systems/spatial_ik.py's guess): smallest singular value of J 0.22.
+# Elbow up (systems/arms/spatial_ik.py's guess): smallest singular value of J 0.22.
 Q_ELBOW_UP = np.array([0.0, -1.0, 1.5, -0.5, math.pi / 2, 0.0])
 # Unlike the paper's round numbers, and Gamma large enough that one update
 # moves sigma^ visibly: a slip between two gains cannot hide.
@@ -604,8 +610,8 @@ def planar_inputs(rng):
     r_o, rd_o, r_d, rd_d, rdd_d = rng.normal(size=(5, 3))
     r_o[2] = rng.uniform(-math.pi, math.pi)
     r_d[2] = r_o[2] + rng.uniform(-1.0, 1.0)
-    measured = kt.split_object_state(PLANAR, np.concatenate([r_o, rd_o]))
-    desired = kt.split_object_state(PLANAR, np.concatenate([r_d, rd_d]))
+    measured = task_space_module.split_object_state(PLANAR, np.concatenate([r_o, rd_o]))
+    desired = task_space_module.split_object_state(PLANAR, np.concatenate([r_d, rd_d]))
     return (r_o, rd_o, r_d, rd_d, rdd_d), measured, desired
 
 
@@ -710,7 +716,7 @@ UR5_GAINS = AdaptiveArmGains(K=np.array([500.0] * 3 + [5.0] * 3), rho=100.0,
 
 def spatial_loop(arm_gains, duration):
     """The known variant (K §5, K 40) on the spatial station of the spatial reference scenario (docs/scenarios.md),
-    wired as diagrams/kawasaki.py wires the planar one; returns the logs."""
+    wired as diagrams/controllers/kawasaki/wiring.py wires the planar one; returns the logs."""
     scenario = load_scenario(name="spatial_hold")
     builder = DiagramBuilder()
     station_diagram, model = MakeStation(scenario)

@@ -7,10 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from coopmanip.systems.desired_trajectory import CircleReference, DesiredObjectTrajectory, minimum_jerk
-from coopmanip.systems.force_distributor import ForceDistributor
-from coopmanip.systems.grasp import grasp_block, grasp_pseudo_inverse, internal_force_projector, rotate_planar
-from coopmanip.systems.object_model import object_regressor
+from coopmanip.systems.common.desired_trajectory import CircleReference, DesiredObjectTrajectory, minimum_jerk
+from coopmanip.systems.common.grasp import (
+    grasp_block,
+    grasp_pseudo_inverse,
+    internal_force_projector,
+    rotate_planar,
+)
+from coopmanip.systems.common.object_model import object_regressor
+from coopmanip.systems.kawasaki.force_distributor import ForceDistributor
 
 G = 9.81
 

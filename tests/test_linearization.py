@@ -1,4 +1,4 @@
-"""Drake's linearization of Choi's loop (diagrams/linearization.py) against the
+"""Drake's linearization of Choi's loop (diagrams/analysis/linearization.py) against the
 analysis, against Drake's own ``Linearize`` and against simulated settling."""
 
 import math
@@ -8,9 +8,9 @@ import pytest
 from pydrake.systems.framework import InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import Linearize
 
-from coopmanip.diagrams import linearization as L
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.stability_analysis import Analyzer, trajectory_poses
+from coopmanip.diagrams.analysis import linearization as L
+from coopmanip.diagrams.analysis.stability import Analyzer, trajectory_poses
+from coopmanip.diagrams.config.scenario import load_scenario
 
 UNSTABLE = "{controller: {choi: {object_stiffness: [-100.0, 500.0, 5.0]}}}"
 ARM_OBJECT = "{controller: {choi: {decoupling: arm_object}}}"

@@ -1,5 +1,5 @@
 """Long runs in bounded memory: the log streamed to disk during the run
-(diagrams/log_store.py) is the log the loggers would have held, bit for bit,
+(diagrams/results/log_store.py) is the log the loggers would have held, bit for bit,
 also when the run stops early, and the run's resident memory does not grow
 with the simulated time.
 
@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.errors import RunInterrupted
-from coopmanip.diagrams.results import INCOMPLETE_MARKER, collect_log
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import make_simulator, run_built, simulate
+from coopmanip.diagrams.config.errors import RunInterrupted
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.results.writer import INCOMPLETE_MARKER, collect_log
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.simulate import make_simulator, run_built, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 # The run loop's chunk (simulate._PROGRESS_CHUNK_S): the loggers are drained
@@ -114,7 +114,7 @@ def test_a_killed_run_leaves_no_spool(tmp_path):
     some chunks streamed): nothing is left beside the results, neither the
     results folder (never written) nor any spool."""
     process = subprocess.Popen(
-        [sys.executable, "-m", "coopmanip.diagrams.cli", "simulate", "--duration", "20",
+        [sys.executable, "-m", "coopmanip.diagrams.cli.main", "simulate", "--duration", "20",
          "--out", str(tmp_path / "run"), "--scenario-text", "{visualization: {record: false}}"],
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:

@@ -9,9 +9,9 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from coopmanip.diagrams.scenario import Scenario
-from coopmanip.diagrams.station import MODELS_DIR, MakeArmPlant, make_parser
-from coopmanip.systems.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.diagrams.config.scenario import Scenario
+from coopmanip.diagrams.station.station import MODELS_DIR, MakeArmPlant, make_parser
+from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
 
 MODEL_FILES = sorted(p.relative_to(MODELS_DIR) for p in MODELS_DIR.rglob("*.sdf"))
 # docs/scenarios.md: the paper's link lengths (m).
@@ -101,7 +101,7 @@ def test_inverse_kinematics_round_trip(elbow):
 
 
 def test_inverse_kinematics_refuses_unreachable_and_singular():
-    from coopmanip.systems.planar_arm import KinematicsError
+    from coopmanip.systems.arms.planar_arm import KinematicsError
 
     kin = PlanarArm(base=(0.0, 0.0), lengths=(0.1, 0.1, 0.05))
     with pytest.raises(KinematicsError, match="out of reach"):

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from coopmanip.systems.object_model import object_mass_matrix, object_regressor
-from coopmanip.systems.object_reference_model import ObjectReferenceModel, object_reference
-from coopmanip.systems.robust_adaptation import PROJECTION, RobustAdaptation
+from coopmanip.systems.common.object_model import object_mass_matrix, object_regressor
+from coopmanip.systems.kawasaki.object_reference_model import ObjectReferenceModel, object_reference
+from coopmanip.systems.kawasaki.robust_adaptation import PROJECTION, RobustAdaptation
 
 G = 9.81
 H = 5e-4

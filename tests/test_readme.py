@@ -20,10 +20,10 @@ from pathlib import Path
 
 import pytest
 
-from coopmanip.diagrams.arguments import add_scenario_options
-from coopmanip.diagrams.cli import make_parser
-from coopmanip.diagrams.errors import ScenarioError
-from coopmanip.diagrams.scenario import KAWASAKI_VARIANTS, load_scenario, named_scenarios
+from coopmanip.diagrams.cli.arguments import add_scenario_options
+from coopmanip.diagrams.cli.main import make_parser
+from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import KAWASAKI_VARIANTS, load_scenario, named_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
 # What a file name ends with for a backticked word to be taken as a path

@@ -1,4 +1,4 @@
-"""The controller registry (diagrams/registry.py): a controller defined in
+"""The controller registry (diagrams/controllers/registry.py): a controller defined in
 this file alone, registered under a name, runs through ``simulate()`` as the
 shipped ones do and holds the block.
 
@@ -18,13 +18,13 @@ import pytest
 from pydrake.systems.controllers import InverseDynamics, PidController
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
-from coopmanip.diagrams.controller_base import Controller
-from coopmanip.diagrams.errors import ScenarioError
-from coopmanip.diagrams.registry import CONTROLLERS, controller_for, register, unregister
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import simulate
-from coopmanip.diagrams.station import MakeArmPlant, MakeStation
-from coopmanip.systems.grasp import rotate_planar
+from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.controllers.base import Controller
+from coopmanip.diagrams.controllers.registry import CONTROLLERS, controller_for, register, unregister
+from coopmanip.diagrams.run.simulate import simulate
+from coopmanip.diagrams.station.station import MakeArmPlant, MakeStation
+from coopmanip.systems.common.grasp import rotate_planar
 
 KP, KD = 50.0, 1.0
 DURATION = 0.2

@@ -18,14 +18,18 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.scenario import load_scenario, per_arm, stacked_per_arm
-from coopmanip.diagrams.sensors import noise_seed, saturation_report
-from coopmanip.diagrams.simulate import run, simulate
-from coopmanip.systems.coulomb_friction import CoulombJointFriction, coulomb_torque
-from coopmanip.systems.encoder import QuantizedEncoder, quantize
-from coopmanip.systems.grasp import grasp_matrix, grasp_pseudo_inverse
-from coopmanip.systems.object_model import STANDARD_GRAVITY
-from coopmanip.systems.robust_adaptation import RobustAdaptation, project_box, sigma_modification_rate
+from coopmanip.diagrams.config.scenario import load_scenario, per_arm, stacked_per_arm
+from coopmanip.diagrams.run.simulate import run, simulate
+from coopmanip.diagrams.station.hardware import noise_seed, saturation_report
+from coopmanip.systems.common.grasp import grasp_matrix, grasp_pseudo_inverse
+from coopmanip.systems.common.object_model import STANDARD_GRAVITY
+from coopmanip.systems.hardware.coulomb_friction import CoulombJointFriction, coulomb_torque
+from coopmanip.systems.hardware.encoder import QuantizedEncoder, quantize
+from coopmanip.systems.kawasaki.robust_adaptation import (
+    RobustAdaptation,
+    project_box,
+    sigma_modification_rate,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 NO_REPLAY = "visualization: {record: false}"
@@ -49,7 +53,7 @@ RUNS = {
 
 def _coop_simulate(out, name, text, duration, progress):
     """`coop simulate` of one run as a subprocess, its progress lines shown."""
-    args = [sys.executable, "-m", "coopmanip.diagrams.cli", "simulate", "--scenario", name,
+    args = [sys.executable, "-m", "coopmanip.diagrams.cli.main", "simulate", "--scenario", name,
             "--scenario-text", "{" + ", ".join(t for t in (text, NO_REPLAY) if t) + "}", "--out", str(out)]
     if duration is not None:
         args += ["--duration", str(duration)]
@@ -368,7 +372,7 @@ def test_the_sensor_layer_corrupts_what_the_controllers_read(short_noisy_run):
 
 
 def test_a_default_scenario_adds_no_sensor_system():
-    from coopmanip.diagrams.build import MakeCooperativeDiagram
+    from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 
     built = MakeCooperativeDiagram(load_scenario(text="{duration: 0.1}"))
     assert not built.interface.active

@@ -2,11 +2,11 @@
 
 import pytest
 
-from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.errors import ScenarioError
-from coopmanip.diagrams.registry import controller_for
-from coopmanip.diagrams.scenario import load_scenario, named_scenarios, per_arm, stacked_per_arm
-from coopmanip.diagrams.simulate import run
+from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import load_scenario, named_scenarios, per_arm, stacked_per_arm
+from coopmanip.diagrams.controllers.registry import controller_for
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.simulate import run
 
 
 def test_default_is_the_paper_experiment():

@@ -13,8 +13,8 @@ import re
 import pytest
 import yaml
 
-from coopmanip.diagrams import cli
-from coopmanip.diagrams.scenario import SCENARIO_DIR, load_scenario
+from coopmanip.diagrams.cli import main as cli
+from coopmanip.diagrams.config.scenario import SCENARIO_DIR, load_scenario
 
 OK = None  # a valid run
 

@@ -17,18 +17,18 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import Linearize
 
-from coopmanip.diagrams import linearization as L
-from coopmanip.diagrams.choi import MakeChainModel, chain_layout_of, choi_gains
-from coopmanip.diagrams.choi_schedule import ChoiReference, choi_configuration, make_schedule
-from coopmanip.diagrams.errors import ScenarioError
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import run
-from coopmanip.diagrams.stability import jsonable, write_report
-from coopmanip.diagrams.stability_analysis import Analyzer, analyze, trajectory_poses
-from coopmanip.diagrams.station import AddPlantWithArmsAndObject
-from coopmanip.systems import chain_kinematics as ck
-from coopmanip.systems import closed_chain as cc
-from coopmanip.systems.choi_controller import (
+from coopmanip.diagrams.analysis import linearization as L
+from coopmanip.diagrams.analysis.stability import Analyzer, analyze, trajectory_poses
+from coopmanip.diagrams.analysis.stability_report import jsonable, write_report
+from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.controllers.choi.schedule import ChoiReference, choi_configuration, make_schedule
+from coopmanip.diagrams.controllers.choi.wiring import MakeChainModel, chain_layout_of, choi_gains
+from coopmanip.diagrams.run.simulate import run
+from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
+from coopmanip.systems.choi import chain_kinematics as ck
+from coopmanip.systems.choi import closed_chain as cc
+from coopmanip.systems.choi.controller import (
     ChoiDecouplingController,
     closed_loop_matrices,
     control,
@@ -37,9 +37,9 @@ from coopmanip.systems.choi_controller import (
     gain_matrices,
     object_gain,
 )
-from coopmanip.systems.desired_trajectory import minimum_jerk
-from coopmanip.systems.spatial_chain_kinematics import ProductOfExponentials, rpy_matrix
-from coopmanip.systems.task_space import rotation_vector
+from coopmanip.systems.choi.spatial_chain_kinematics import ProductOfExponentials, rpy_matrix
+from coopmanip.systems.common.desired_trajectory import minimum_jerk
+from coopmanip.systems.common.task_space import rotation_vector
 
 
 @pytest.fixture(scope="module")

@@ -1,20 +1,20 @@
 """Faults on the spatial reference scenario (issue 13 item 7): two UR5s
 (spatial_kawasaki, 6-D wrist wrenches, 6 joints per arm) run 2 s with
 detection on by default, a fault from 1.0 s for 0.3 s, and the summary's
-``faults`` report (diagrams/fault_report.py) is checked against the log and
+``faults`` report (diagrams/controllers/kawasaki/fault_report.py) is checked against the log and
 a healthy run of the same 2 s.
 """
 
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.fault_config import PLANAR_FULL_SCALE, SPATIAL_FULL_SCALE, SPATIAL_MAX_JUMP
-from coopmanip.diagrams.kawasaki import wrist_monitor
-from coopmanip.diagrams.kawasaki_report import tracking_errors
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import run
-from coopmanip.diagrams.trajectory import make_reference
+from coopmanip.diagrams.config.faults import PLANAR_FULL_SCALE, SPATIAL_FULL_SCALE, SPATIAL_MAX_JUMP
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.controllers.kawasaki.report import tracking_errors
+from coopmanip.diagrams.controllers.kawasaki.wiring import wrist_monitor
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.simulate import run
+from coopmanip.diagrams.station.desired_motion import make_reference
 
 SCENARIO = "spatial_kawasaki"
 SHORT = "{duration: 2.0, visualization: {record: false}}"

@@ -1,7 +1,7 @@
 """Kawasaki et al.'s scheme in 3-D (docs/scenarios.md, the spatial
 reference scenario): two (and three) UR5s carry a 2 kg box around a circle
 with a yaw, through the same wiring as the planar experiment
-(diagrams/kawasaki.py).
+(diagrams/controllers/kawasaki/wiring.py).
 
 The quick tests build the diagram, or run it for a second or less; the runs
 of the whole 12 s scenario are marked slow and shared (``spatial_runs``).
@@ -13,24 +13,24 @@ import numpy as np
 import pytest
 from test_decentralization import OBJECT_STATE, foreign_reads, station_reads
 
-from coopmanip.diagrams.build import MakeCooperativeDiagram
-from coopmanip.diagrams.errors import ScenarioError
-from coopmanip.diagrams.kawasaki_report import (
+from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import (
+    KAWASAKI_VARIANTS,
+    load_scenario,
+)
+from coopmanip.diagrams.controllers.kawasaki.report import (
     arm_model_plant,
     object_inertia_samples,
     task_space_inertia,
     true_object_parameters,
 )
-from coopmanip.diagrams.scenario import (
-    KAWASAKI_VARIANTS,
-    load_scenario,
-)
-from coopmanip.diagrams.simulate import run, run_built
-from coopmanip.diagrams.station import arm_regressor
-from coopmanip.systems.force_distributor import ObjectFrameDistribution
-from coopmanip.systems.lyapunov import kawasaki_lyapunov
-from coopmanip.systems.spatial_ik import rotation_matrices
-from coopmanip.systems.task_space import SPATIAL
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.simulate import run, run_built
+from coopmanip.diagrams.station.station import arm_regressor
+from coopmanip.systems.arms.spatial_ik import rotation_matrices
+from coopmanip.systems.common.task_space import SPATIAL
+from coopmanip.systems.kawasaki.force_distributor import ObjectFrameDistribution
+from coopmanip.systems.kawasaki.lyapunov import kawasaki_lyapunov
 
 SCENARIO = "spatial_kawasaki"
 THREE_ARMS = "spatial_kawasaki_three_arms"

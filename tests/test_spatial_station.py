@@ -12,22 +12,22 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from coopmanip.diagrams.errors import DivergenceError, ScenarioError
-from coopmanip.diagrams.hold import static_wrench_distribution
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import run, simulate
-from coopmanip.diagrams.spatial_station import arm_urdf
-from coopmanip.diagrams.station import (
+from coopmanip.diagrams.config.errors import DivergenceError, ScenarioError
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.controllers.hold import static_wrench_distribution
+from coopmanip.diagrams.run.simulate import run, simulate
+from coopmanip.diagrams.station.spatial_scene import arm_urdf
+from coopmanip.diagrams.station.station import (
     MakeArmPlant,
     MakeStation,
     arm_regressor,
     grasp_errors,
     task_space_of,
 )
-from coopmanip.systems.errors import KinematicsError
-from coopmanip.systems.hold_controller import HoldController
-from coopmanip.systems.spatial_ik import UR5_ELBOW_UP_GUESS, rotation_matrices
-from coopmanip.systems.task_space import SPATIAL, rotation_vector
+from coopmanip.systems.arms.spatial_ik import UR5_ELBOW_UP_GUESS, rotation_matrices
+from coopmanip.systems.common.errors import KinematicsError
+from coopmanip.systems.common.task_space import SPATIAL, rotation_vector
+from coopmanip.systems.hold.controller import HoldController
 
 G = 9.81
 MASS = 2.0

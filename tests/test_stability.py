@@ -15,17 +15,17 @@ import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
-from coopmanip.diagrams.choi_schedule import choi_configuration
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import run
-from coopmanip.diagrams.stability import write_report
-from coopmanip.diagrams.stability_analysis import Analyzer, analyze, grid_poses
-from coopmanip.diagrams.stability_simulation import simulate_perturbed
-from coopmanip.diagrams.station import AddPlantWithArmsAndObject
-from coopmanip.systems import chain_kinematics as ck
-from coopmanip.systems import closed_chain as cc
-from coopmanip.systems.choi_controller import control
-from coopmanip.systems.choi_stability import lyapunov_condition, verdict_of
+from coopmanip.diagrams.analysis.stability import Analyzer, analyze, grid_poses
+from coopmanip.diagrams.analysis.stability_report import write_report
+from coopmanip.diagrams.analysis.stability_simulation import simulate_perturbed
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.controllers.choi.schedule import choi_configuration
+from coopmanip.diagrams.run.simulate import run
+from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
+from coopmanip.systems.choi import chain_kinematics as ck
+from coopmanip.systems.choi import closed_chain as cc
+from coopmanip.systems.choi.controller import control
+from coopmanip.systems.choi.stability import lyapunov_condition, verdict_of
 
 ROOT = Path(__file__).resolve().parents[1]
 UNSTABLE = "{controller: {choi: {object_stiffness: [-100.0, 500.0, 5.0]}}}"
@@ -268,7 +268,7 @@ def test_report_files(tmp_path):
 
 
 def _coop(*args):
-    return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli", *args], cwd=ROOT, check=False,
+    return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli.main", *args], cwd=ROOT, check=False,
                           capture_output=True, text=True, timeout=120)
 
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.scenario import load_scenario
-from coopmanip.diagrams.simulate import run
-from coopmanip.diagrams.station import MakeStation
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.simulate import run
+from coopmanip.diagrams.station.station import MakeStation
 
 G = 9.81
 

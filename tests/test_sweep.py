@@ -19,9 +19,7 @@ import dask
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.scenario import load_scenario, per_arm
-from coopmanip.diagrams.simulate import simulate
-from coopmanip.diagrams.sweep import (
+from coopmanip.diagrams.analysis.sweep import (
     TIMING_COLUMNS,
     Cluster,
     Parameter,
@@ -34,6 +32,8 @@ from coopmanip.diagrams.sweep import (
     run_study,
     sample_values,
 )
+from coopmanip.diagrams.config.scenario import load_scenario, per_arm
+from coopmanip.diagrams.run.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ROOT / "studies"
@@ -331,7 +331,7 @@ def test_resume_refuses_another_study_and_extends_a_grown_one(tmp_path, schedule
 
 
 def coop(*args, **kwargs):
-    return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli", *args], check=False, cwd=ROOT, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "coopmanip.diagrams.cli.main", *args], check=False, cwd=ROOT, capture_output=True,
                           text=True, timeout=120, **kwargs)
 
 
@@ -345,7 +345,7 @@ parameters: [{{field: object.mass, distribution: uniform, low: 0.03, high: 0.1}}
 """)
     out = tmp_path / "out"
     journal = out / "results.jsonl"
-    command = [sys.executable, "-m", "coopmanip.diagrams.cli", "sweep", "--study", str(study), "--out", str(out),
+    command = [sys.executable, "-m", "coopmanip.diagrams.cli.main", "sweep", "--study", str(study), "--out", str(out),
                "--workers", "2"]
     first = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                              start_new_session=True)
@@ -403,7 +403,7 @@ def test_shipped_studies_load():
         assert 2.5e-6 <= scenario.object.inertia <= min(1e-5, 2.17e-4 * scenario.object.mass)
     assert sum(t.values["controller.kawasaki.variant"] == "adaptive" for t in tasks) == 64
     choi = load_study(STUDIES / "choi_gains.yaml")
-    assert choi.kind == "coopmanip.diagrams.stability_analysis:analyze" and num_samples(choi) == 100
+    assert choi.kind == "coopmanip.diagrams.analysis.stability:analyze" and num_samples(choi) == 100
     values = [sample_values(choi, i)[1] for i in range(100)]
     stiffness = sorted({v["controller.choi.object_stiffness[0]"] for v in values})
     assert stiffness == pytest.approx(np.linspace(-250, 2000, 10))

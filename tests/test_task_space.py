@@ -1,10 +1,10 @@
-"""The task-space description (systems/task_space.py) against rigid-body motion and Drake.
+"""The task-space description (systems/common/task_space.py) against rigid-body motion and Drake.
 
 Grasp duality K 20 against a finite difference of a rigid motion; the internal
 projector of K 17; the object regressor (K 7, K 14) against Newton–Euler by
 hand and against Drake's inverse dynamics of a free body; Ṁ_o − 2C_o skew
 (K P2); the pose error of K 13; the conversion to Drake's angular-first
-vectors; the planar instance against systems/grasp.py and object_model.py and
+vectors; the planar instance against systems/common/grasp.py and object_model.py and
 as the spatial instance restricted to the x–z plane.
 """
 
@@ -16,10 +16,10 @@ from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces, RotationalInertia, SpatialInertia
 
-from coopmanip.diagrams.station import X_planar
-from coopmanip.systems import grasp, object_model
-from coopmanip.systems.task_space import PLANAR, SPATIAL, hat, rotation_vector
-from coopmanip.systems.wrist_sensor import planar_wrench
+from coopmanip.diagrams.station.station import X_planar
+from coopmanip.systems.common import grasp, object_model
+from coopmanip.systems.common.task_space import PLANAR, SPATIAL, hat, rotation_vector
+from coopmanip.systems.hardware.wrist_sensor import planar_wrench
 
 G = 9.81
 

@@ -1,4 +1,4 @@
-"""The grasp-frame kinematics of a UR5 (systems/pinocchio_kinematics.py) against
+"""The grasp-frame kinematics of a UR5 (systems/arms/pinocchio_kinematics.py) against
 Drake's plant of the same URDF text, with the base where the spatial set-up
 puts arm A (docs/scenarios.md): pose, Jacobian (linear first, in the world,
 docs/conventions.md) and its rate J̇ (K 25)."""
@@ -8,9 +8,9 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from coopmanip.systems import ur5_model
-from coopmanip.systems.pinocchio_kinematics import PinocchioArmKinematics
-from coopmanip.systems.task_space import SPATIAL
+from coopmanip.systems.arms import ur5_model
+from coopmanip.systems.arms.pinocchio_kinematics import PinocchioArmKinematics
+from coopmanip.systems.common.task_space import SPATIAL
 
 X_WB = RigidTransform(RollPitchYaw(0, 0, np.pi / 2), [0, -0.55, 0])
 

@@ -1,4 +1,4 @@
-"""The UR5 of the spatial case (systems/ur5_model.py): found in the installed
+"""The UR5 of the spatial case (systems/arms/ur5_model.py): found in the installed
 example-robot-data, loaded into Drake, and physically what the URDF says."""
 
 import xml.etree.ElementTree as ET
@@ -10,7 +10,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from coopmanip.systems import ur5_model
+from coopmanip.systems.arms import ur5_model
 
 # The URDF's link masses, base_link to wrist_3_link (robots/ur_description/urdf/ur5_robot.urdf).
 URDF_MASSES = (4.0, 3.7, 8.393, 2.275, 1.219, 1.219, 0.1879)

@@ -1,4 +1,4 @@
-"""The UR5's Slotine–Li regressor from Pinocchio (systems/pinocchio_regressor.py)
+"""The UR5's Slotine–Li regressor from Pinocchio (systems/arms/pinocchio_regressor.py)
 against Drake's plant of the same URDF text (docs/kawasaki.md, K 25, K P2)."""
 
 import numpy as np
@@ -7,8 +7,8 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import MultibodyForces
 
-from coopmanip.systems import ur5_model
-from coopmanip.systems.pinocchio_regressor import PinocchioArmRegressor
+from coopmanip.systems.arms import ur5_model
+from coopmanip.systems.arms.pinocchio_regressor import PinocchioArmRegressor
 
 # Torques of the UR5 reach ~100 N m; 1e-9 of that is far above round-off
 # (~1e-13 measured) and far below any modelling error (a missing 0.05 kg

@@ -8,7 +8,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.systems.framework import PortDataType
 
-from coopmanip.systems.wrist_sensor import WristWrenchSensor, planar_wrench
+from coopmanip.systems.hardware.wrist_sensor import WristWrenchSensor, planar_wrench
 
 
 def test_planar_wrench_by_hand():

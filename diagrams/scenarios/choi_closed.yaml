@@ -1,6 +1,6 @@
 # Choi's dynamic decoupling (C 8-12) on the closed chain: the two arms hold
 # the block and carry it once round the reference circle (docs/scenarios.md), with the
-# arm-arm decoupling of C 10-11. Gains: systems/choi_controller.py.
+# arm-arm decoupling of C 10-11. Gains: systems/choi/controller.py.
 name: choi_closed
 duration: 4.0
 trajectory:

@@ -1,6 +1,6 @@
 # Reliability (issue 6): kawasaki_experiment with joint Coulomb friction in
-# the simulated arms that no model file has (diagrams/sensors.py,
-# systems/coulomb_friction.py): unmodelled for every controller. The adaptive
+# the simulated arms that no model file has (diagrams/station/hardware.py,
+# systems/hardware/coulomb_friction.py): unmodelled for every controller. The adaptive
 # arm controllers (K 28) carry Coulomb columns in their regressor and start
 # them at zero, like every other estimate.
 name: reliability_friction

@@ -1,6 +1,6 @@
 # Reliability (issue 6): reliability_noise (noisy, biased sensors) with the
 # adaptation laws K 15 and K 28 projected onto boxes of a priori bounds
-# (systems/robust_adaptation.py). Without it the object's inertia estimate,
+# (systems/kawasaki/robust_adaptation.py). Without it the object's inertia estimate,
 # which the circle never excites, drifts up under the noise without bound
 # (README, "Reliability").
 name: reliability_robust

@@ -2,7 +2,7 @@
 # arms hold the 2 kg box (the set-up of spatial_hold, docs/scenarios.md) and
 # carry it once round the spatial reference scenario's path (docs/scenarios.md), the 50 mm circle in the x-z plane with
 # the yaw 0.2 sin(phi), with the arm-arm decoupling of C 10-11.
-# Gains (systems/choi_controller.py), chosen from the reduced loop
+# Gains (systems/choi/controller.py), chosen from the reduced loop
 # M_eff z'' + D_o z' + K_o z = 0 (M_eff = N^T M N at the start: 9.7 to 22 kg
 # along x, y, z; 1.17, 0.048 and 1.38 kg m^2 about x, y, z, the y axis
 # through both grasps being the wrists' last joints): every mode near

@@ -3,7 +3,7 @@
 # locked), and the two UR5 arms move free with the off-diagonal gains zero
 # (P = M^-1, R = 0) from an offset start to their grasp configuration by a
 # minimum-jerk joint motion, and hold there.
-# Arm gains (systems/choi_controller.py), one per joint, from the diagonal
+# Arm gains (systems/choi/controller.py), one per joint, from the diagonal
 # of the UR5's joint inertia at the grasp configuration (1.05, 2.26, 0.84,
 # 0.24, 0.25, 0.017 kg m^2): stiffness about 36 H_jj (6 rad/s), damping
 # about 6 H_jj (damping ratio about 0.5); on the coupled arm the 24 modes

@@ -1,9 +1,9 @@
 # SPEC 7.2 with Kawasaki, Ramli & Ito's scheme (issue 11): two UR5s carry the
 # 2 kg box (0.2 x 0.3 x 0.2 m) with the wiring of the planar experiment
-# (diagrams/kawasaki.py): the box centre on a circle of radius 50 mm in the
+# (diagrams/controllers/kawasaki/wiring.py): the box centre on a circle of radius 50 mm in the
 # x-z plane through the start, 4 s per revolution with a minimum-jerk phase,
 # 3 revolutions, and a yaw 0.2 sin(phi) rad about the world z axis
-# (diagrams/trajectory.py). Variant adaptive_object (K 4): the arms' own
+# (diagrams/station/desired_motion.py). Variant adaptive_object (K 4): the arms' own
 # parameters known, the box's sigma_o = (m, Ixx, Iyy, Izz, Ixy, Ixz, Iyz)
 # estimated from zero. The set-up (bases, grasps, box, start by inverse
 # kinematics) is spatial_hold's.

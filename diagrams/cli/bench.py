@@ -1,0 +1,55 @@
+"""``coop bench``: the subcommand's options (what it measures: diagrams/analysis/bench/suite.py)."""
+
+import argparse
+import json
+from pathlib import Path
+
+from coopmanip.diagrams.analysis.bench import suite
+from coopmanip.diagrams.analysis.bench.report import format_report
+from coopmanip.diagrams.analysis.bench.suite import DEFAULT_OUT, BenchOptions, run_bench
+from coopmanip.diagrams.cli.arguments import positive_float, positive_int
+
+
+def register(subparsers):
+    """Adds the ``bench`` subcommand to the CLI's subparsers."""
+    parser = subparsers.add_parser(
+        "bench", help="time the reference runs side by side and profile a control tick",
+        description=suite.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--out", metavar="FILE", type=Path, default=DEFAULT_OUT,
+                        help=f"where to write the JSON results (default {DEFAULT_OUT})")
+    parser.add_argument("--duration", metavar="S", type=positive_float,
+                        help="simulated seconds of each main run (default: the scenario's 15 s)")
+    parser.add_argument("--repeats", metavar="N", type=positive_int, default=3,
+                        help="timed runs per case, the median is reported (default 3)")
+    parser.add_argument("--scaling-duration", metavar="S", type=positive_float, default=2.0,
+                        help="simulated seconds of each scaling run (default 2)")
+    parser.add_argument("--study-samples", metavar="N", type=positive_int, default=4,
+                        help="samples of the study throughput (default 4)")
+    parser.add_argument("--study-duration", metavar="S", type=positive_float, default=3.0,
+                        help="simulated seconds of each study sample (default 3)")
+    parser.add_argument("--spatial-duration", metavar="S", type=positive_float, default=2.0,
+                        help="simulated seconds of each timed spatial run (default 2)")
+    parser.add_argument("--spatial-run-duration", metavar="S", type=positive_float,
+                        help="simulated seconds of the whole spatial_kawasaki run (default: its 12 s)")
+    parser.add_argument("--quick", action="store_true",
+                        help="a fast look: 2 s main runs, 1 s scaling runs, one run each")
+    parser.set_defaults(run=_cmd_bench)
+    return parser
+
+
+def _cmd_bench(args):
+    options = BenchOptions(duration=args.duration, repeats=args.repeats,
+                           scaling_duration=args.scaling_duration, scaling_repeats=args.repeats,
+                           study_samples=args.study_samples, study_duration=args.study_duration,
+                           spatial_duration=args.spatial_duration, spatial_run_duration=args.spatial_run_duration)
+    if args.quick:
+        options = BenchOptions(duration=args.duration or 2.0, repeats=1, scaling_duration=1.0,
+                               scaling_repeats=1, profile_duration=0.25, study_samples=2, study_duration=0.5,
+                               spatial_duration=0.5, spatial_run_duration=1.0)
+    result = run_bench(options)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    print(format_report(result))
+    print(f"\nwrote {args.out}")
+    return 0

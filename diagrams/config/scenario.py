@@ -1,0 +1,423 @@
+"""The scenario: one dataclass tree that says everything a run needs.
+
+Loaded with Drake's ``yaml_load_typed`` from a named scenario or a file, then
+overridden by ``--scenario-text`` (the house style of Drake's ``hardware_sim``).
+Defaults are the reference scenario of docs/scenarios.md (the paper's experiment, K §6).
+Unknown keys are rejected before Drake's loader sees them, by their dotted path
+with the nearest valid name; bad values by ``validate``, which names the field
+and the value.
+
+The controller's parameters live in the section named after it
+(``controller.hold``, ``controller.kawasaki``, ``controller.choi``) beside
+the shared ``control_period`` and ``internal_force``; per-arm data are maps
+keyed by arm name (``EVERY_ARM``, "all", for every arm not named).
+"""
+
+import copy
+import dataclasses as dc
+import difflib
+import math
+import typing
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
+
+from coopmanip.diagrams.config.controller import CHOI_MODES, KAWASAKI_VARIANTS, ControllerConfig
+from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.faults import FAULT_KINDS, FaultsConfig
+from coopmanip.diagrams.config.validation import EVERY_ARM
+from coopmanip.diagrams.config.validation import validate as _validate
+
+SCENARIO_DIR = Path(str(resources.files("coopmanip.diagrams.scenarios")))
+DEFAULT_SCENARIO = "kawasaki_experiment"
+
+
+@dc.dataclass
+class GraspConfig:
+    # Grasp point C_i in the object frame, p_oci^O of docs/conventions.md, in
+    # metres: planar (x, z); spatial (x, y, z).
+    position: list[float] = dc.field(default_factory=lambda: [-0.022, 0.0])
+    # Planar: angle (rad) of the wrist sensor frame relative to the object
+    # frame: 0 for a hand whose last link points along +x of the object, pi
+    # for one pointing along -x. Spatial: must be 0 (see `orientation`).
+    angle: float = 0.0
+    # Spatial: orientation of the grasp frame (the wrist sensor frame, tool z
+    # axis into the object) in the object frame, roll-pitch-yaw (rad; Drake's
+    # RollPitchYaw, R = R_z(yaw) R_y(pitch) R_x(roll)). Planar: empty.
+    orientation: list[float] = dc.field(default_factory=list)
+
+
+@dc.dataclass
+class ArmConfig:
+    # Name of the arm; prefixes every port of the arm ("{name}.actuation").
+    name: str = "arm_a"
+    # The arm's model file, a package:// URL: planar, a file under models/
+    # (package://coop/...); spatial, the UR5 of the installed
+    # example-robot-data, package://example-robot-data/robots/ur_description/
+    # urdf/ur5_robot.urdf (UR5_MODEL_URL of systems/arms/spatial_ik.py;
+    # systems/arms/ur5_model.py makes it loadable: no collisions, a massless
+    # wrist sensor at tool0).
+    model: str = "package://coop/arms/arm_a.sdf"
+    # Pose of the arm's base in the world: planar (x, z) of joint 1 in
+    # metres; spatial (x, y, z, roll, pitch, yaw) of the base link, metres
+    # and radians (roll-pitch-yaw as in GraspConfig.orientation).
+    base: list[float] = dc.field(default_factory=lambda: [-0.12, 0.0])
+    # Where the arm holds the object.
+    grasp: GraspConfig = dc.field(default_factory=GraspConfig)
+    # Elbow branch of the initial inverse kinematics: "up" puts the elbow
+    # above the base-to-wrist line, "down" below it. Spatial: "up" (the
+    # default guess below); another branch needs `ik_guess`.
+    elbow: str = "up"
+    # Spatial: joint positions (rad) the inverse kinematics of the start
+    # starts from; empty: the elbow-up guess (0, -1, 1.5, -0.5, pi/2, 0),
+    # UR5_ELBOW_UP_GUESS of systems/arms/spatial_ik.py. Planar: empty
+    # (the planar arms have a closed form).
+    ik_guess: list[float] = dc.field(default_factory=list)
+
+
+def _default_arms():
+    return [
+        ArmConfig(),
+        ArmConfig(
+            name="arm_b",
+            model="package://coop/arms/arm_b.sdf",
+            base=[0.12, 0.0],
+            grasp=GraspConfig(position=[0.022, 0.0], angle=math.pi),
+        ),
+    ]
+
+
+@dc.dataclass
+class ObjectConfig:
+    # Model file of the grasped object; spatial: its visual box is resized
+    # to `size`.
+    model: str = "package://coop/objects/block.sdf"
+    # Mass (kg) of the object; overrides the model file.
+    mass: float = 0.05
+    # Planar: rotational inertia (kg m^2) about the in-plane axis through
+    # the centre of mass; zero or less means that of a solid box of `size`
+    # and `mass`. Spatial: must be 0, the inertia is the solid box's.
+    inertia: float = 0.0
+    # Box size in metres: planar (x, z, depth along y), used for the default
+    # inertia; spatial (x, y, z), the box's inertia and its picture.
+    size: list[float] = dc.field(default_factory=lambda: [0.03, 0.03, 0.02])
+    # Initial object pose, at rest: planar r_o = (x, z, theta); spatial
+    # (x, y, z, roll, pitch, yaw) of the centre of mass, metres and radians.
+    initial_pose: list[float] = dc.field(default_factory=lambda: [0.0, 0.12, 0.0])
+
+    def rotational_inertia(self):
+        if self.inertia > 0.0:
+            return self.inertia
+        a, c = self.size[0], self.size[1]
+        return self.mass * (a * a + c * c) / 12.0
+
+    def box_inertia(self):
+        """Spatial: (Ixx, Iyy, Izz) about the centre of mass, in the object
+        frame, of a solid box of `size` (x, y, z) and `mass`."""
+        a, b, c = self.size
+        m = self.mass
+        return m * (b * b + c * c) / 12.0, m * (a * a + c * c) / 12.0, m * (a * a + b * b) / 12.0
+
+
+@dc.dataclass
+class TrajectoryConfig:
+    # Desired object motion: "circle" (docs/scenarios.md) or "hold" (stay at the start).
+    type: str = "circle"
+    # Circle radius (m): p^d = p_0 + R (cos(phi) - 1, sin(phi)).
+    radius: float = 0.015
+    # Time (s) for one revolution; phi follows a minimum-jerk profile 0 -> 2 pi.
+    period: float = 3.0
+    # Number of revolutions; after the last the reference rests at p_0.
+    revolutions: int = 5
+
+
+@dc.dataclass
+class SensorConfig:
+    # What the controllers read, corrupted between the ideal station and them
+    # (diagrams/station/hardware.py); the log keeps both ("measured.{port}" beside the
+    # true "{port}"). Per-arm entries are maps keyed by arm name, where
+    # "all" applies to every arm not named; every entry may be empty (that
+    # effect off).
+    # Seed of every noise source: the same scenario and seed repeat a run
+    # bit for bit.
+    random_seed: int = 0
+    # Standard deviation of the white noise on each wrist wrench F_i =
+    # (f_x, f_z, n) in N, N, N m, per arm. One independent Gaussian sample
+    # per control period.
+    wrench_noise_std: dict[str, list[float]] = dc.field(default_factory=dict)
+    # Constant bias added to each wrist wrench (f_x, f_z, n), per arm.
+    wrench_bias: dict[str, list[float]] = dc.field(default_factory=dict)
+    # Joint encoder resolution (rad): the measured q is resolution *
+    # round(q / resolution); 0 is ideal. Joint velocities are not quantized.
+    encoder_resolution: float = 0.0
+    # Standard deviation of the white noise on the measured object pose
+    # (x, z, theta) in m, m, rad, one sample per control period.
+    object_pose_noise_std: list[float] = dc.field(default_factory=list)
+    # Delay (s) of the object-state measurement (pose and velocity): a whole
+    # number of control periods; 0 is none.
+    object_pose_delay: float = 0.0
+
+
+@dc.dataclass
+class ActuatorConfig:
+    # Joint torque limits (N m), |tau_j| <= limit, one entry per joint, per
+    # arm (keyed by arm name, "all" for every arm not named); an entry 0
+    # means no limit on that joint; an arm not given has none. The summary
+    # reports when and where the commanded torque exceeded them.
+    torque_limit: dict[str, list[float]] = dc.field(default_factory=dict)
+
+
+@dc.dataclass
+class PlantFrictionConfig:
+    # Coulomb friction (N m) of the simulated arms' joints, not in their model
+    # files (so unmodelled for every controller): one entry per joint, per
+    # arm (keyed by arm name, "all" for every arm not named).
+    coulomb: dict[str, list[float]] = dc.field(default_factory=dict)
+    # Velocity scale v_s (rad/s) of the smoothed sign: tau_j = -F_c
+    # tanh(v_j / v_s) (systems/hardware/coulomb_friction.py).
+    velocity_scale: float = 0.01
+
+
+@dc.dataclass
+class GuardConfig:
+    # Stop the run, keeping its log marked incomplete (exit code 1), when any
+    # state is NaN or infinite, a grasp drifts past `max_grasp_violation`,
+    # the object strays from its desired path, a commanded torque is not
+    # finite or far past what the actuator can give, or the object estimate
+    # leaves physical bounds (diagrams/run/guard.py). A limit of 0 is off.
+    enabled: bool = True
+    # Largest distance (m) between a wrist sensor frame and its grasp point
+    # on the block (the weld holds it to micrometres).
+    max_grasp_violation: float = 0.005
+    # Simulated time (s) between two checks.
+    check_period: float = 0.01
+    # Largest distance (m) of the object from its desired position, for a
+    # controller that has a desired object path (its "trajectory" system):
+    # ten times the worst of the shipped runs (about 1.3 mm).
+    max_position_error: float = 0.015
+    # Largest angle (rad) of the object from its desired angle (the shipped
+    # runs stay below 1 mrad).
+    max_angle_error: float = 0.2
+    # A commanded joint torque beyond this many times its actuator limit
+    # (actuators.torque_limit) stops the run; the actuator clips at 1 times.
+    max_torque_over_limit: float = 10.0
+    # Largest commanded joint torque (N m) of a joint without a limit: a
+    # hundred times what the shipped runs command (under 1 N m).
+    max_torque: float = 100.0
+    # The object mass estimate (kg) must stay within
+    # [-min_mass_estimate_ratio, max_mass_estimate_ratio] times the true
+    # mass (the adaptive estimate starts at 0 and may dip below it).
+    min_mass_estimate_ratio: float = 1.0
+    max_mass_estimate_ratio: float = 100.0
+    # Tracking is checked from this time (s) on: the first samples of a run
+    # are the grasp settling, not a departure from the path.
+    tracking_check_start: float = 0.0
+
+
+@dc.dataclass
+class VisualizationConfig:
+    # Record a meshcat replay (recording.html) of the run.
+    record: bool = True
+    # Period (s) of the replay frames.
+    publish_period: float = 1.0 / 32.0
+
+
+@dc.dataclass
+class Scenario:
+    # Name of the scenario, for the summary.
+    name: str = DEFAULT_SCENARIO
+    # The task space (systems/common/task_space.py): "planar" (arms and object in
+    # the x-z plane, r = (x, z, theta)) or "spatial" (6-DOF arms, the object
+    # on a free joint, r = (p, roll-pitch-yaw); docs/conventions.md). It
+    # sets the length of every pose, grasp and wrench field.
+    task_space: str = "planar"
+    # Simulated time (s).
+    duration: float = 15.0
+    # The plant: discrete SAP MultibodyPlant (weld constraints need SAP).
+    plant: MultibodyPlantConfig = dc.field(
+        default_factory=lambda: MultibodyPlantConfig(
+            time_step=5e-4, discrete_contact_approximation="sap"
+        )
+    )
+    # The arms, in order; at least two.
+    arms: list[ArmConfig] = dc.field(default_factory=_default_arms)
+    # The grasped object.
+    object: ObjectConfig = dc.field(default_factory=ObjectConfig)
+    # The desired object motion.
+    trajectory: TrajectoryConfig = dc.field(default_factory=TrajectoryConfig)
+    # The controller.
+    controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
+    # Sensor noise, bias, quantization and delay.
+    sensors: SensorConfig = dc.field(default_factory=SensorConfig)
+    # Actuator torque limits.
+    actuators: ActuatorConfig = dc.field(default_factory=ActuatorConfig)
+    # Unmodelled joint friction of the simulated arms.
+    plant_friction: PlantFrictionConfig = dc.field(default_factory=PlantFrictionConfig)
+    # The divergence guard.
+    guard: GuardConfig = dc.field(default_factory=GuardConfig)
+    # Injected hardware faults and their detection.
+    faults: FaultsConfig = dc.field(default_factory=FaultsConfig)
+    # Replay and live view.
+    visualization: VisualizationConfig = dc.field(default_factory=VisualizationConfig)
+    # Period (s) of the signal log; zero (automatic) means every control
+    # period, or for a long run the smallest multiple of it that keeps the
+    # log within 120,000 samples (a 10-minute run at 0.5 ms: every 5 ms;
+    # diagrams/run/build.py logging_period). The log streams to disk during the
+    # run, so memory stays flat; log.npz costs about 1 kB a sample.
+    log_period: float = 0.0
+
+    def arm_names(self):
+        return [arm.name for arm in self.arms]
+
+
+
+# Keys of the schema before the controller sections (old path -> new path).
+_MOVED_KEYS = {
+    "controller.hold_damping": "controller.hold.arm_damping",
+    "controller.hold_stiffness": "controller.hold.arm_stiffness",
+    **{f"controller.{key}": f"controller.choi.{key}" for key in (
+        "mode", "decoupling", "arm_damping", "arm_stiffness", "object_damping", "object_stiffness",
+        "schedule")},
+}
+# Per-arm fields that were lists in arm order and are maps keyed by arm name.
+_PER_ARM_MAPS = (
+    "controller.internal_force", "controller.choi.schedule.approach_offset", "sensors.wrench_noise_std",
+    "sensors.wrench_bias", "actuators.torque_limit", "plant_friction.coulomb",
+)
+
+
+def per_arm(mapping, arm_names):
+    """{arm: np.ndarray or None} of a per-arm map (``EVERY_ARM`` for the rest)."""
+    default = mapping.get(EVERY_ARM)
+    out = {}
+    for name in arm_names:
+        value = mapping.get(name, default)
+        out[name] = None if value is None else np.asarray(value, dtype=float)
+    return out
+
+
+def stacked_per_arm(mapping, arm_names, size):
+    """A per-arm map as one vector in arm order, zeros where an arm has none."""
+    values = per_arm(mapping, arm_names)
+    return np.concatenate([np.zeros(size) if values[name] is None else values[name] for name in arm_names])
+
+
+def named_scenarios():
+    """Returns the names of the shipped scenarios."""
+    return sorted(path.stem for path in SCENARIO_DIR.glob("*.yaml"))
+
+
+def load_scenario(*, name=None, filename=None, text=None):
+    """Loads a scenario from a shipped name or a file, then applies ``text``.
+
+    With neither ``name`` nor ``filename``, loads the default named scenario.
+    ``text`` is one YAML string or a list of them, applied in order. The
+    result is validated (``diagrams/config/validation.py``).
+
+    Raises:
+        ScenarioError: naming the source (with line and column) of YAML that
+            does not parse, the dotted path of an unknown or moved key (with
+            the nearest valid name), or the first field whose value cannot
+            run.
+    """
+    if name is not None and filename is not None:
+        raise ScenarioError("scenario", (name, filename), "give a name or a file, not both")
+    if filename is None:
+        name = name or DEFAULT_SCENARIO
+        filename = SCENARIO_DIR / f"{name}.yaml"
+        if not filename.exists():
+            raise ScenarioError("scenario", name, f"no such named scenario{_suggest(name, named_scenarios())} "
+                                f"(have: {', '.join(named_scenarios())})")
+    filename = Path(filename)
+    if not filename.is_file():
+        raise ScenarioError("scenario_file", str(filename), "no such file")
+    try:
+        file_text = filename.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError("scenario_file", str(filename), f"cannot be read ({e})") from None
+    scenario = load_scenario_text(file_text, source=str(filename), defaults=Scenario())
+    for overlay in [text] if isinstance(text, str) else (text or []):
+        if overlay:
+            scenario = load_scenario_text(overlay, source="--scenario-text", defaults=scenario)
+    validate(scenario)
+    return scenario
+
+
+def validate(scenario):
+    """Raises ScenarioError naming the first field whose value cannot run."""
+    _validate(scenario, variants=KAWASAKI_VARIANTS, modes=CHOI_MODES, fault_kinds=FAULT_KINDS)
+
+
+def load_scenario_text(text, *, source, defaults):
+    """``defaults`` overridden by the YAML ``text`` (not validated).
+
+    Args:
+        source: what to call the text in an error (a file name or an option).
+    """
+    data = parse_yaml(text, source=source)
+    if data is None:
+        return copy.deepcopy(defaults)
+    if not isinstance(data, dict):
+        raise ScenarioError(source, _snippet(text),
+                            f"must be a YAML mapping of scenario fields, not a {type(data).__name__}")
+    check_keys(data, Scenario)
+    try:
+        return yaml_load_typed(data=text, defaults=defaults)
+    except (RuntimeError, TypeError, ValueError, AttributeError) as e:
+        # Drake's loader names the ill-typed field (or, inside Drake's own
+        # config structs, the unknown key).
+        raise ScenarioError(source, _snippet(text),
+                            str(e).splitlines()[0]) from None
+
+
+def _snippet(text):
+    return text if len(text) < 80 else text[:77] + "..."
+
+
+def parse_yaml(text, *, source):
+    """The YAML ``text`` as plain data; a syntax error names line and column."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ScenarioError(source, _snippet(text), f"is not valid YAML{where}: {problem}") from None
+
+
+def check_keys(data, schema, prefix=""):
+    """Raises ScenarioError for a key of ``data`` that ``schema`` (a
+    dataclass) does not have, naming its dotted path and the nearest valid
+    name, or for a key of the old schema, naming the new one."""
+    if dc.is_dataclass(schema):
+        fields = {f.name: f.type for f in dc.fields(schema)}
+    else:  # one of Drake's config structs (MultibodyPlantConfig)
+        fields = {f.name: f.type for f in schema.__fields__}
+    for key, value in data.items():
+        path = f"{prefix}{key}"
+        if path in _MOVED_KEYS:
+            raise ScenarioError(path, value, f"has moved: it is now '{_MOVED_KEYS[path]}'")
+        if key not in fields:
+            raise ScenarioError(path, value, f"is not a field{_suggest(str(key), fields)} "
+                                f"(fields here: {', '.join(fields)})")
+        if path in _PER_ARM_MAPS and isinstance(value, list):
+            raise ScenarioError(path, value, "is a map keyed by arm name now, e.g. "
+                                f"{{{EVERY_ARM}: [...]}} for every arm or {{arm_a: [...], arm_b: [...]}}")
+        kind = fields[key]
+        if (dc.is_dataclass(kind) or hasattr(kind, "__fields__")) and isinstance(value, dict):
+            check_keys(value, kind, f"{path}.")
+        elif typing.get_origin(kind) is list and isinstance(value, list):
+            (item,) = typing.get_args(kind)
+            if dc.is_dataclass(item):
+                for i, entry in enumerate(value):
+                    if isinstance(entry, dict):
+                        check_keys(entry, item, f"{path}[{i}].")
+
+
+def _suggest(word, choices):
+    close = difflib.get_close_matches(word, list(choices), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""

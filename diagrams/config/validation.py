@@ -1,0 +1,359 @@
+"""Checks of a loaded scenario's values: ``validate`` names the first field
+(by its dotted path) whose value cannot run, and the value.
+
+The allowed values of a field are written once, where they are defined: the
+Kawasaki variants and Choi modes beside their schema (``diagrams/config/scenario.py``,
+passed in here), the adaptation and decoupling types in the systems that
+implement them. Whether ``controller.type`` names a registered controller,
+and what a controller needs of the scenario beyond its own section (Choi's
+two arms), the controller registry checks (``diagrams/controllers/registry.py``).
+"""
+
+import math
+
+import numpy as np
+
+from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.systems.choi.controller import DECOUPLINGS
+from coopmanip.systems.hardware.fault_handling import FALLBACKS
+from coopmanip.systems.hardware.sensor_monitor import CHECK_NAMES
+from coopmanip.systems.kawasaki.robust_adaptation import TYPES as ROBUST_ADAPTATION_TYPES
+
+TRAJECTORY_TYPES = ("circle", "hold")
+# The values of ``task_space`` (systems/common/task_space.py's PLANAR and SPATIAL).
+TASK_SPACES = ("planar", "spatial")
+# Per task space: m (pose, twist and wrench entries), n (joints of its arms:
+# the planar models and the UR5; the station checks the models), and the
+# lengths of the arm and object fields.
+_SIZES = {
+    "planar": {"m": 3, "n": 3, "base": 2, "grasp": 2, "orientation": 0, "pose": 3},
+    "spatial": {"m": 6, "n": 6, "base": 6, "grasp": 3, "orientation": 3, "pose": 6},
+}
+# Controllers that run the spatial station so far.
+SPATIAL_CONTROLLERS = ("hold", "none", "choi", "kawasaki")
+
+
+def sizes(scenario):
+    """The field lengths of the scenario's task space (``_SIZES``)."""
+    return _SIZES[scenario.task_space]
+# The key of a per-arm map that applies to every arm not named in it.
+EVERY_ARM = "all"
+
+
+def _require(condition, field, value, why):
+    if not condition:
+        raise ScenarioError(field, value, why)
+
+
+def _finite_positive(field, value):
+    _require(
+        isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
+        field, value, "must be a finite number > 0",
+    )
+
+
+def _finite_nonnegative(field, value):
+    _require(isinstance(value, (int, float)) and math.isfinite(value) and value >= 0, field, value,
+             "must be a finite number >= 0")
+
+
+def _vector(field, value, size, *, positive=False, nonnegative=False, why=""):
+    _require(isinstance(value, (list, tuple, np.ndarray)), field, value, "must be a list")
+    _require(len(value) == size, field, value, f"must have {size} entries" + (f" {why}" if why else ""))
+    _require(all(math.isfinite(v) for v in value), field, value, "entries must be finite")
+    if positive:
+        _require(all(v > 0 for v in value), field, value, "entries must be > 0")
+    if nonnegative:
+        _require(all(v >= 0 for v in value), field, value, "entries must be >= 0")
+
+
+def _per_arm_map(field, mapping, names, size, *, nonnegative=False, why=""):
+    """A map keyed by arm name (or EVERY_ARM) of ``size``-vectors."""
+    for key, value in mapping.items():
+        _require(key == EVERY_ARM or key in names, f"{field}.{key}", value,
+                 f"is not an arm (arms: {', '.join(names)}; '{EVERY_ARM}' for every arm not named)")
+        _vector(f"{field}.{key}", value, size, nonnegative=nonnegative, why=why)
+
+
+def _validate_arms(s):
+    _require(len(s.arms) >= 2, "arms", [a.name for a in s.arms], "cooperative manipulation needs k >= 2 arms")
+    names = s.arm_names()
+    size = sizes(s)
+    spatial = s.task_space == "spatial"
+    for i, arm in enumerate(s.arms):
+        prefix = f"arms[{i}]"
+        _require(bool(arm.name) and arm.name.isidentifier(), f"{prefix}.name", arm.name,
+                 "must be a non-empty identifier")
+        _require(arm.name not in ("object", EVERY_ARM), f"{prefix}.name", arm.name,
+                 "'object' and 'all' are reserved names")
+        _require(arm.name not in names[:i], f"{prefix}.name", arm.name, "arm names must be unique")
+        _require(arm.model.startswith("package://"), f"{prefix}.model", arm.model,
+                 "must be a package:// URL")
+        what = f"in the {s.task_space} task space"
+        _vector(f"{prefix}.base", arm.base, size["base"], why=what)
+        _vector(f"{prefix}.grasp.position", arm.grasp.position, size["grasp"], why=what)
+        _require(math.isfinite(arm.grasp.angle), f"{prefix}.grasp.angle", arm.grasp.angle, "must be finite")
+        _vector(f"{prefix}.grasp.orientation", arm.grasp.orientation, size["orientation"], why=what)
+        _require(arm.elbow in ("up", "down"), f"{prefix}.elbow", arm.elbow, "must be 'up' or 'down'")
+        if spatial:
+            _require(arm.grasp.angle == 0, f"{prefix}.grasp.angle", arm.grasp.angle,
+                     "must be 0 in the spatial task space (the grasp's orientation is grasp.orientation)")
+            if arm.ik_guess:
+                _vector(f"{prefix}.ik_guess", arm.ik_guess, size["n"], why="(one angle per joint)")
+            else:
+                _require(arm.elbow == "up", f"{prefix}.elbow", arm.elbow,
+                         "the spatial default guess is elbow up; give arms[i].ik_guess for another branch")
+        else:
+            _vector(f"{prefix}.ik_guess", arm.ik_guess, 0, why="in the planar task space (closed-form IK)")
+
+
+def _validate_object(o, task_space):
+    _finite_positive("object.mass", o.mass)
+    _require(math.isfinite(o.inertia) and o.inertia >= 0, "object.inertia", o.inertia,
+             "must be >= 0 (0: a solid box of object.size)")
+    _vector("object.size", o.size, 3, positive=True)
+    _vector("object.initial_pose", o.initial_pose, _SIZES[task_space]["pose"], why=f"in the {task_space} task space")
+    if task_space == "spatial":
+        _require(o.inertia == 0, "object.inertia", o.inertia,
+                 "must be 0 in the spatial task space (the inertia is the solid box of object.size)")
+        return
+    # A rigid body's principal moments obey the triangle inequality: the
+    # in-plane one is at most the sum of the box's other two.
+    a, c, depth = o.size
+    bound = o.mass * (depth**2 + c**2) / 12.0 + o.mass * (a**2 + depth**2) / 12.0
+    _require(o.inertia <= bound, "object.inertia", o.inertia,
+             f"a {o.mass:g} kg body of object.size {list(o.size)} has at most {bound:.3g} kg m^2 "
+             "(triangle inequality of its principal moments)")
+
+
+def _validate_trajectory(t):
+    _require(t.type in TRAJECTORY_TYPES, "trajectory.type", t.type, f"must be one of {TRAJECTORY_TYPES}")
+    _require(math.isfinite(t.radius) and t.radius >= 0, "trajectory.radius", t.radius, "must be >= 0")
+    _finite_positive("trajectory.period", t.period)
+    _require(isinstance(t.revolutions, int) and t.revolutions >= 0, "trajectory.revolutions",
+             t.revolutions, "must be a whole number >= 0")
+
+
+def _validate_robust(r):
+    field = "controller.kawasaki.robust"
+    _require(r.type in ROBUST_ADAPTATION_TYPES, f"{field}.type", r.type,
+             f"must be one of {ROBUST_ADAPTATION_TYPES}")
+    _vector(f"{field}.object_sigma_gain", r.object_sigma_gain, 2, nonnegative=True)
+    _finite_nonnegative(f"{field}.arm_sigma_gain", r.arm_sigma_gain)
+    _vector(f"{field}.object_lower", r.object_lower, 2)
+    _vector(f"{field}.object_upper", r.object_upper, 2)
+    _require(all(lo <= up for lo, up in zip(r.object_lower, r.object_upper)), f"{field}.object_upper",
+             r.object_upper, f"must be >= object_lower {r.object_lower}")
+    _finite_positive(f"{field}.arm_bound", r.arm_bound)
+
+
+def _validate_kawasaki(k, variants, size=None):
+    """``controller.kawasaki``. ``size``: the task space's ``_SIZES`` entry
+    when Kawasaki is the scenario's controller: the gain diagonals have m
+    entries, Gamma_o and sigma_o^(0) one per entry of sigma_o (2 planar, 7
+    spatial), and the robust modification (sized for the planar sigma_o) is
+    planar only. None: their lengths only those of some task space."""
+    field = "controller.kawasaki"
+    planar = size is None or size["m"] == 3
+
+    def length(value, key):
+        lengths = {"m": (3, 6), "sigma_o": (2, 7)}[key]
+        if size is not None:
+            return lengths[0] if planar else lengths[1]
+        return len(value) if isinstance(value, (list, tuple)) and len(value) in lengths else lengths[0]
+
+    _require(k.variant in variants, f"{field}.variant", k.variant, f"must be one of {tuple(variants)}")
+    _vector(f"{field}.arm_gain", k.arm_gain, length(k.arm_gain, "m"), positive=True)
+    _finite_positive(f"{field}.rho", k.rho)
+    _vector(f"{field}.object_gain", k.object_gain, length(k.object_gain, "m"), positive=True)
+    _vector(f"{field}.object_adaptation_gain", k.object_adaptation_gain, length(k.object_adaptation_gain, "sigma_o"),
+            positive=True)
+    _finite_positive(f"{field}.arm_adaptation_gain", k.arm_adaptation_gain)
+    _vector(f"{field}.force_gain", k.force_gain, length(k.force_gain, "m"), positive=True)
+    _vector(f"{field}.force_integral_gain", k.force_integral_gain, length(k.force_integral_gain, "m"), positive=True)
+    _finite_positive(f"{field}.force_filter_time_constant", k.force_filter_time_constant)
+    if k.object_initial_estimate:
+        _vector(f"{field}.object_initial_estimate", k.object_initial_estimate,
+                length(k.object_initial_estimate, "sigma_o"), nonnegative=True)
+    _require(planar or k.robust.type == "none", f"{field}.robust.type", k.robust.type,
+             "must be 'none' in the spatial task space (its bounds are those of the planar sigma_o)")
+    _validate_robust(k.robust)
+
+
+def _validate_choi(c, names, modes, size=None):
+    """``controller.choi``. ``size``: the task space's ``_SIZES`` entry when
+    Choi is the scenario's controller: the arm gains and the approach offsets
+    have n entries (one per joint), the object gains m, the goal a pose; the
+    offsets are checked where the mode uses them ("open", "switch"), the goal
+    in "switch". None (another controller runs): the section's values are
+    checked, their lengths only to be those of some task space."""
+    field = "controller.choi"
+
+    def length(name, value, key):
+        if size is not None:
+            return size[key]
+        lengths = sorted({s[key] for s in _SIZES.values()})
+        return len(value) if isinstance(value, (list, tuple)) and len(value) in lengths else lengths[0]
+
+    for name, key in (("arm_damping", "n"), ("arm_stiffness", "n"), ("object_damping", "m"),
+                      ("object_stiffness", "m")):
+        value = getattr(c, name)
+        _vector(f"{field}.{name}", value, length(name, value, key),
+                why="(one per joint)" if key == "n" else "(one per task-space direction)")
+    _require(c.decoupling in DECOUPLINGS, f"{field}.decoupling", c.decoupling, f"must be one of {DECOUPLINGS}")
+    _require(c.mode in modes, f"{field}.mode", c.mode, f"must be one of {modes}")
+    w = c.schedule
+    # The offsets and the goal are read only by the modes that move free arms
+    # or carry (their defaults are planar: a spatial "closed" needs neither).
+    if c.mode != "closed":
+        for key, value in w.approach_offset.items():
+            _per_arm_map(f"{field}.schedule.approach_offset", {key: value}, names,
+                         length("approach_offset", value, "n"), why="(one per joint)")
+    _finite_positive(f"{field}.schedule.approach_time", w.approach_time)
+    _finite_positive(f"{field}.schedule.grasp_time", w.grasp_time)
+    _require(w.grasp_time >= w.approach_time, f"{field}.schedule.grasp_time", w.grasp_time,
+             "must not come before the approach ends (schedule.approach_time)")
+    if c.mode == "switch":
+        _vector(f"{field}.schedule.goal_pose", w.goal_pose, length("goal_pose", w.goal_pose, "pose"))
+    _require(math.isfinite(w.carry_start) and w.carry_start >= w.grasp_time,
+             f"{field}.schedule.carry_start", w.carry_start, "must be >= schedule.grasp_time")
+    _finite_positive(f"{field}.schedule.carry_time", w.carry_time)
+
+
+def _validate_controller(s, variants, modes):
+    c = s.controller
+    _require(isinstance(c.type, str) and c.type, "controller.type", c.type, "must be a controller name")
+    _finite_positive("controller.control_period", c.control_period)
+    _require(s.plant.time_step * (1 - 1e-9) <= c.control_period <= 0.1, "controller.control_period",
+             c.control_period, f"must be in [plant.time_step = {s.plant.time_step:g}, 0.1] s")
+    _per_arm_map("controller.internal_force", c.internal_force, s.arm_names(), sizes(s)["m"],
+                 why=f"in the {s.task_space} task space")
+    _require(s.task_space == "planar" or c.type in SPATIAL_CONTROLLERS, "controller.type", c.type,
+             f"the spatial station runs {' and '.join(SPATIAL_CONTROLLERS)} so far")
+    _finite_nonnegative("controller.hold.arm_damping", c.hold.arm_damping)
+    _finite_nonnegative("controller.hold.arm_stiffness", c.hold.arm_stiffness)
+    _validate_kawasaki(c.kawasaki, variants, sizes(s) if c.type == "kawasaki" else None)
+    _validate_choi(c.choi, s.arm_names(), modes, sizes(s) if c.type == "choi" else None)
+
+
+def _validate_reliability(s):
+    names = s.arm_names()
+    m, n = sizes(s)["m"], sizes(s)["n"]  # the station checks the models' joints
+    what = f"in the {s.task_space} task space"
+    h = s.controller.control_period
+    e = s.sensors
+    _require(isinstance(e.random_seed, int) and 0 <= e.random_seed < 2**32, "sensors.random_seed",
+             e.random_seed, "must be a whole number in [0, 2^32)")
+    _per_arm_map("sensors.wrench_noise_std", e.wrench_noise_std, names, m, nonnegative=True, why=what)
+    _per_arm_map("sensors.wrench_bias", e.wrench_bias, names, m, why=what)
+    _require(math.isfinite(e.encoder_resolution) and 0 <= e.encoder_resolution <= 0.1,
+             "sensors.encoder_resolution", e.encoder_resolution, "must be in [0, 0.1] rad (0: ideal)")
+    if e.object_pose_noise_std:
+        # The object-state layer (diagrams/station/hardware.py) is planar so far.
+        _require(s.task_space == "planar", "sensors.object_pose_noise_std", e.object_pose_noise_std,
+                 "must be empty in the spatial task space (no object-pose noise there yet)")
+        _vector("sensors.object_pose_noise_std", e.object_pose_noise_std, 3, nonnegative=True)
+    d = e.object_pose_delay
+    _require(math.isfinite(d) and 0 <= d <= 1.0, "sensors.object_pose_delay", d, "must be in [0, 1] s")
+    _require(d == 0 or s.task_space == "planar", "sensors.object_pose_delay", d,
+             "must be 0 in the spatial task space (no object-state delay there yet)")
+    _require(abs(d / h - round(d / h)) < 1e-6, "sensors.object_pose_delay", d,
+             f"must be a whole number of control periods ({h:g} s)")
+    _per_arm_map("actuators.torque_limit", s.actuators.torque_limit, names, n, nonnegative=True,
+                 why="(one per joint)")
+    f = s.plant_friction
+    _per_arm_map("plant_friction.coulomb", f.coulomb, names, n, nonnegative=True, why="(one per joint)")
+    _finite_positive("plant_friction.velocity_scale", f.velocity_scale)
+    g = s.guard
+    _finite_positive("guard.max_grasp_violation", g.max_grasp_violation)
+    _finite_positive("guard.check_period", g.check_period)
+    for name in ("max_position_error", "max_angle_error", "max_torque_over_limit", "max_torque",
+                 "min_mass_estimate_ratio", "max_mass_estimate_ratio", "tracking_check_start"):
+        _finite_nonnegative(f"guard.{name}", getattr(g, name))
+    _require(g.max_torque_over_limit == 0 or g.max_torque_over_limit >= 1, "guard.max_torque_over_limit",
+             g.max_torque_over_limit, "must be 0 (off) or >= 1 (the actuator itself clips at 1)")
+
+
+def _validate_faults(s, fault_kinds):
+    """The ``faults`` section: what each injected fault names exists and its
+    window and size make sense. The size's length against the signal's is
+    checked when the fault is wired (diagrams/station/faults.py), where the port
+    size is known."""
+    names = s.arm_names()
+    h = s.controller.control_period
+    for i, f in enumerate(s.faults.inject):
+        field = f"faults.inject[{i}]"
+        _require(f.signal in fault_kinds, f"{field}.signal", f.signal, f"must be one of {tuple(fault_kinds)}")
+        _require(f.kind in fault_kinds[f.signal], f"{field}.kind", f.kind,
+                 f"a {f.signal} fault is one of {fault_kinds[f.signal]}")
+        if f.signal == "object_pose":
+            _require(f.arm == "", f"{field}.arm", f.arm, "an object_pose fault names no arm")
+        else:
+            _require(f.arm in names, f"{field}.arm", f.arm, f"must name an arm ({', '.join(names)})")
+        _require(isinstance(f.joint, int) and f.joint >= 0, f"{field}.joint", f.joint,
+                 "must be a whole number >= 0 (1 = the first joint, 0 = every joint)")
+        _finite_nonnegative(f"{field}.start", f.start)
+        _finite_nonnegative(f"{field}.duration", f.duration)
+        _require(all(isinstance(v, (int, float)) and math.isfinite(v) for v in f.size), f"{field}.size", f.size,
+                 "entries must be finite numbers")
+        _require(isinstance(f.count, int) and f.count >= 1, f"{field}.count", f.count, "must be a whole number >= 1")
+        needs_size = {"spike", "drift", "glitch", "weak", "jitter"}
+        if f.kind in needs_size:
+            _require(len(f.size) >= 1, f"{field}.size", f.size, f"a {f.kind} fault needs its size")
+        if f.kind == "weak":
+            _require(len(f.size) == 1 and 0 <= f.size[0] <= 1, f"{field}.size", f.size,
+                     "a weak actuator's size is one torque factor in [0, 1]")
+        if f.kind == "jitter":
+            _require(len(f.size) == 1 and 0 <= f.size[0] <= 1.0, f"{field}.size", f.size,
+                     "a jitter's size is one largest delay in [0, 1] s")
+        if f.kind == "spike":
+            _require(f.count <= max(1, round(f.duration / h)), f"{field}.count", f.count,
+                     f"more spikes than control ticks in the {f.duration:g} s window")
+    d = s.faults.detection
+    _require(d.fallback in FALLBACKS, "faults.detection.fallback", d.fallback, f"must be one of {FALLBACKS}")
+    for name in ("max_wrench", "max_jump"):
+        value = getattr(d, name)
+        _require(isinstance(value, list) and len(value) >= 1 and all(
+            isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in value),
+            f"faults.detection.{name}", value, "must be a list of finite numbers > 0 (one, or one per wrench entry)")
+    _require(all(c in CHECK_NAMES.values() for c in d.fallback_checks), "faults.detection.fallback_checks",
+             d.fallback_checks, f"entries must be among {list(CHECK_NAMES.values())}")
+    _finite_positive("faults.detection.frozen_time", d.frozen_time)
+    _finite_nonnegative("faults.detection.frozen_tolerance", d.frozen_tolerance)
+    _finite_nonnegative("faults.detection.hold_off", d.hold_off)
+
+
+def validate(scenario, *, variants, modes, fault_kinds=None):
+    """Raises ScenarioError naming the first field whose value cannot run.
+
+    Args:
+        variants: the allowed ``controller.kawasaki.variant`` names.
+        modes: the allowed ``controller.choi.mode`` names.
+        fault_kinds: {signal: kinds} of ``faults.inject`` (None: no faults
+            allowed).
+    """
+    s = scenario
+    _finite_positive("duration", s.duration)
+    _finite_positive("plant.time_step", s.plant.time_step)
+    # Bounds that keep a run finite and the welds meaningful (a step of 1e-9 s
+    # would take days; SAP's welds at more than 10 ms are no grasp).
+    _require(1e-5 <= s.plant.time_step <= 0.01, "plant.time_step", s.plant.time_step,
+             "must be in [1e-5, 0.01] s")
+    _require(
+        s.plant.discrete_contact_approximation == "sap",
+        "plant.discrete_contact_approximation", s.plant.discrete_contact_approximation,
+        "the weld constraints of the grasp need 'sap'",
+    )
+    _require(s.task_space in TASK_SPACES, "task_space", s.task_space, f"must be one of {TASK_SPACES}")
+    _validate_arms(s)
+    _validate_object(s.object, s.task_space)
+    _validate_trajectory(s.trajectory)
+    _validate_controller(s, variants, modes)
+    _validate_reliability(s)
+    _validate_faults(s, fault_kinds or {})
+    _finite_positive("visualization.publish_period", s.visualization.publish_period)
+    _require(s.visualization.publish_period >= 1e-3, "visualization.publish_period",
+             s.visualization.publish_period, "must be >= 1e-3 s (1000 frames a second)")
+    _require(math.isfinite(s.log_period) and s.log_period >= 0, "log_period", s.log_period, "must be >= 0")
+    _require(s.log_period == 0 or s.log_period >= s.plant.time_step * (1 - 1e-9), "log_period",
+             s.log_period, f"must be 0 (every control period) or >= plant.time_step = {s.plant.time_step:g} s")

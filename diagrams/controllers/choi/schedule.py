@@ -1,0 +1,311 @@
+"""The desired configuration of Choi's controller (x_d, x_d' of C 8) over time, planar or spatial.
+
+- ``choi_configuration``: x = (q_1, q_2, x_0) with alpha(x) = 0 (C 4) for an
+  object pose (planar (x, z, theta), spatial (x, y, z, roll, pitch, yaw)),
+  the arms by the station's inverse kinematics (planar closed form on the
+  scenario's elbow branch; spatial damped least squares from the start
+  configuration, so that the whole path stays on the start's branch)
+  (``choi_configurations`` for many poses at once).
+- ``ChoiSchedule``: per ``controller.choi.mode``: "closed" follows the
+  scenario's trajectory (hold, the circle, spatially the spatial reference scenario's circle in
+  x-z with the yaw 0.2 sin(phi)) on the manifold, x_d' = N r_d'; "open"
+  moves the free arms by a minimum-jerk joint motion from their offset
+  start (``schedule.approach_offset``) to the grasp configuration; "switch"
+  does the approach, grasps at ``schedule.grasp_time`` and carries the
+  object by a minimum-jerk motion to ``schedule.goal_pose`` (spatially the
+  position along the line and the orientation about the one axis of
+  R_goal R_0^T).
+- ``ChoiReference``: the LeafSystem that outputs it.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import per_arm
+from coopmanip.diagrams.station import spatial_scene as spatial_station
+from coopmanip.diagrams.station.desired_motion import make_reference
+from coopmanip.diagrams.station.station import MIN_JACOBIAN_SINGULAR_VALUE
+from coopmanip.systems.arms.spatial_ik import UR5_ELBOW_UP_GUESS, X_from_vector, pose_vector
+from coopmanip.systems.choi import chain_kinematics as ck
+from coopmanip.systems.choi import closed_chain as cc
+from coopmanip.systems.choi.spatial_chain_kinematics import rotation_log
+from coopmanip.systems.common.desired_trajectory import CircleReference, minimum_jerk
+from coopmanip.systems.common.errors import KinematicsError
+from coopmanip.systems.common.task_space import PLANAR
+
+REFERENCE_NAME = "choi.reference"
+# Poses checked along the circle before a run (one every 15 degrees).
+_CIRCLE_CHECKS = 25
+
+
+def _grasp_poses(scenario, r_o):
+    """Per arm, the wrist pose (x, z, phi) on its grasp point with the object at r_o."""
+    c, s = math.cos(r_o[2]), math.sin(r_o[2])
+    out = []
+    for arm in scenario.arms:
+        px, pz = arm.grasp.position
+        out.append(np.array([r_o[0] + c * px - s * pz, r_o[1] + s * px + c * pz, r_o[2] + arm.grasp.angle]))
+    return out
+
+
+def _unconditioned(scenario, layout, r_o, sigma):
+    """ScenarioError of the first arm whose Jacobian's least singular value
+    (``sigma``, per arm) is below the station's bound, or None."""
+    for i, arm in enumerate(scenario.arms):
+        if sigma[i] < MIN_JACOBIAN_SINGULAR_VALUE:
+            return ScenarioError(f"arms[{i}] ({arm.name})", np.asarray(r_o).round(4).tolist(),
+                                 f"near-singular (smallest singular value {sigma[i]:.4f})")
+    return None
+
+
+def _spatial_arm_configurations(scenario, layout, r_o, guess):
+    """Per arm, q placing its grasp frame on the object at pose r_o (6),
+    by damped least squares from ``guess`` (per arm); or the ScenarioError."""
+    X_WO = X_from_vector(r_o)
+    q = []
+    for i, (arm, kin) in enumerate(zip(scenario.arms, layout.kinematics)):
+        try:
+            q.append(kin.inverse_kinematics(X_WO @ spatial_station.grasp_frame(arm), guess=guess[i]))
+        except KinematicsError as e:
+            return ScenarioError(f"arms[{i}] ({arm.name})", np.asarray(r_o).round(4).tolist(), str(e))
+    return q
+
+
+def start_guess(scenario, layout):
+    """Spatial: per arm, the joint positions of the start pose (from the
+    scenario's ``ik_guess`` or the elbow-up guess, as the station solves
+    it): the guess every other pose is solved from."""
+    guesses = [arm.ik_guess or UR5_ELBOW_UP_GUESS for arm in scenario.arms]
+    q = _spatial_arm_configurations(scenario, layout, scenario.object.initial_pose, guesses)
+    if isinstance(q, ScenarioError):
+        raise q
+    return q
+
+
+def choi_configurations(scenario, layout, poses, *, check=True, guess=None):
+    """x with alpha(x) = 0 for every object pose in ``poses`` (B x m).
+
+    Args:
+        check: also refuse near-singular poses (as the station does).
+        guess: spatial: a configuration x whose arm joints start the inverse
+            kinematics (default: the start pose's, ``start_guess``).
+
+    Returns:
+        (X, errors): X (B x (2n + m), NaN rows where refused) and per pose
+        None or the ScenarioError naming the arm that cannot reach or is
+        near-singular.
+    """
+    m = layout.m
+    poses = np.asarray(poses, dtype=float).reshape(-1, m)
+    kinematics = dict(zip(layout.arm_names, layout.kinematics))
+    X = np.full((len(poses), layout.size()), np.nan)
+    errors = [None] * len(poses)
+    if layout.task_space is not PLANAR:
+        guesses = (start_guess(scenario, layout) if guess is None
+                   else ck.split_arms(layout, np.asarray(guess, dtype=float)))
+    for k, r_o in enumerate(poses):
+        if layout.task_space is not PLANAR:
+            q = _spatial_arm_configurations(scenario, layout, r_o, guesses)
+            if isinstance(q, ScenarioError):
+                errors[k] = q
+            else:
+                X[k] = np.concatenate(q + [r_o])
+            continue
+        q = []
+        for i, (arm, pose) in enumerate(zip(scenario.arms, _grasp_poses(scenario, r_o))):
+            try:
+                q.append(kinematics[arm.name].inverse_kinematics(pose, elbow=arm.elbow))
+            except KinematicsError as e:
+                errors[k] = ScenarioError(f"arms[{i}] ({arm.name})", r_o.round(4).tolist(), str(e))
+                break
+        else:
+            X[k] = np.concatenate(q + [r_o])
+    if check:
+        ok = np.array([e is None for e in errors])
+        if ok.any():
+            # The conditioning of every arm at every pose, in one pass.
+            sigma = np.stack([np.linalg.svd(J, compute_uv=False)[..., -1]
+                              for J in ck.arm_jacobians(layout, X[ok])], axis=-1)
+            for k, s in zip(np.flatnonzero(ok), sigma):
+                errors[k] = _unconditioned(scenario, layout, poses[k], s)
+                if errors[k] is not None:
+                    X[k] = np.nan
+    return X, errors
+
+
+def choi_configuration(scenario, layout, r_o, *, check=True, guess=None):
+    """x = (q_1, q_2, x_0) with alpha(x) = 0 for the object at ``r_o``.
+
+    Raises:
+        ScenarioError: an arm cannot reach, or (``check``) is near-singular.
+    """
+    X, (error,) = choi_configurations(scenario, layout, [r_o], check=check, guess=guess)
+    if error is not None:
+        raise error
+    return X[0]
+
+
+def _min_jerk_segment(t, t0, duration, a, b):
+    s, ds, _ = minimum_jerk((t - t0) / duration)
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return a + s * (b - a), (ds / duration) * (b - a)
+
+
+def spatial_carry_pose(r0, goal, s):
+    """The spatial carry at s in [0, 1]: p along the line from r0 to goal,
+    R(s) = exp(s e^) R_0 with e = log(R_goal R_0^T) (world frame); returns
+    ((p, rpy), e, the change of p)."""
+    X0, Xg = X_from_vector(r0), X_from_vector(goal)
+    e = rotation_log(Xg.rotation().matrix() @ X0.rotation().matrix().T)
+    angle = np.linalg.norm(e)
+    turn = RotationMatrix(AngleAxis(s * angle, e / angle)) if angle > 0 else RotationMatrix()
+    dp = Xg.translation() - X0.translation()
+    return pose_vector(RigidTransform(turn @ X0.rotation(), X0.translation() + s * dp)), e, dp
+
+
+def _spatial_carry(t, t0, duration, r0, goal):
+    """The spatial min-jerk carry at time t: ((p, rpy), (v, w)), w = s' e."""
+    s, ds, _ = minimum_jerk((t - t0) / duration)
+    r, e, dp = spatial_carry_pose(r0, goal, s)
+    return r, (ds / duration) * np.concatenate([dp, e])
+
+
+@dc.dataclass(frozen=True)
+class ChoiSchedule:
+    """The desired configuration (x_d, x_d') of C 8 as a function of time.
+
+    Attributes:
+        mode: ``controller.choi.mode``.
+        schedule: ``controller.choi.schedule`` (its times and goal).
+        scenario: the scenario (its arms, for the inverse kinematics).
+        layout: the ChainLayout (kinematics and grasps).
+        x_grasp: x with alpha = 0 at the object's initial pose.
+        approach_offset: the arms' joint offsets at t = 0 (2n), Choi's order.
+        object_reference: t -> (r, r', r'') of the closed chain's object
+            (spatial r = (p, rpy), r' the twist (v, w)).
+    """
+
+    mode: str
+    schedule: object
+    scenario: object
+    layout: cc.ChainLayout
+    x_grasp: np.ndarray
+    approach_offset: np.ndarray
+    object_reference: object
+
+    def closed_at(self, t):
+        """Whether the arms hold the object at time t."""
+        return self.mode == "closed" or (self.mode == "switch" and t >= self.schedule.grasp_time)
+
+    def arm_start(self):
+        """x of the arms at t = 0 (with the object's initial pose)."""
+        x = self.x_grasp.copy()
+        if self.mode != "closed":
+            x[: 2 * self.layout.n] += self.approach_offset
+        return x
+
+    def __call__(self, t):
+        """(x_d, x_d'), 2n + m entries each, at time t."""
+        arms, m = 2 * self.layout.n, self.layout.m
+        if not self.closed_at(t):
+            start = self.arm_start()
+            q, qd = _min_jerk_segment(t, 0.0, self.schedule.approach_time, start[:arms], self.x_grasp[:arms])
+            return np.concatenate([q, self.x_grasp[arms:]]), np.concatenate([qd, np.zeros(m)])
+        r, rd, _ = self.object_reference(t)
+        # The path was checked for reach when the schedule was made.
+        x = choi_configuration(self.scenario, self.layout, r, check=False, guess=self.x_grasp)
+        p = ck.grasp_vectors(self.layout, x)
+        J = ck.arm_jacobians(self.layout, x)
+        qd = [np.linalg.solve(ck.constraint_block(self.layout, J[i], p[i]), rd) for i in range(2)]
+        return x, np.concatenate(qd + [rd])
+
+
+def _spatial_path(scenario):
+    """(reference, poses to check) of a spatial closed chain: the spatial reference scenario's
+    circle with the yaw (diagrams/station/desired_motion.py), or the hold."""
+    t = scenario.trajectory
+    reference = make_reference(scenario)
+    circle = t.type == "circle"
+    check = [reference(t.period * k / (_CIRCLE_CHECKS - 1))[0] for k in range(_CIRCLE_CHECKS)] if circle else []
+    return reference, check
+
+
+def make_schedule(scenario, layout):
+    """The ChoiSchedule of ``scenario``, its whole path checked for reach.
+
+    Raises:
+        ScenarioError: the start, the goal or a point of the circle is out of
+            an arm's reach or near-singular.
+    """
+    r0 = np.asarray(scenario.object.initial_pose, dtype=float)
+    c = scenario.controller.choi
+    m = layout.m
+    spatial = layout.task_space is not PLANAR
+    x_grasp = choi_configuration(scenario, layout, r0) if spatial else None
+    if c.mode == "switch":
+        w = c.schedule
+
+        def reference(t):
+            if spatial:
+                return (*_spatial_carry(t, w.carry_start, w.carry_time, r0, w.goal_pose), np.zeros(m))
+            r, rd = _min_jerk_segment(t, w.carry_start, w.carry_time, r0, w.goal_pose)
+            return r, rd, np.zeros(3)
+
+        check = [w.goal_pose]
+    elif spatial:
+        reference, check = _spatial_path(scenario)
+    elif scenario.trajectory.type == "circle":
+        t = scenario.trajectory
+        reference = CircleReference(start=tuple(r0), radius=t.radius, period=t.period,
+                                    revolutions=t.revolutions)
+        check = [r0 + t.radius * np.array([np.cos(phi) - 1, np.sin(phi), 0])
+                 for phi in np.linspace(0.0, 2 * np.pi, _CIRCLE_CHECKS)]
+    else:
+        def reference(t):
+            return r0, np.zeros(3), np.zeros(3)
+
+        check = []
+    for pose in check:
+        choi_configuration(scenario, layout, pose, guess=x_grasp)
+    # A closed chain starts on its grasp: the offsets (validated for the
+    # other modes only) are not read.
+    offsets = per_arm(c.schedule.approach_offset if c.mode != "closed" else {}, layout.arm_names)
+    n = layout.n
+    offset = np.concatenate([np.zeros(n) if offsets[a] is None else offsets[a] for a in layout.arm_names])
+    return ChoiSchedule(mode=c.mode, schedule=c.schedule, scenario=scenario, layout=layout,
+                        x_grasp=choi_configuration(scenario, layout, r0) if x_grasp is None else x_grasp,
+                        approach_offset=offset, object_reference=reference)
+
+
+class ChoiReference(LeafSystem):
+    """The desired configuration of C 8 from a ChoiSchedule.
+
+    .. pydrake_system::
+
+        name: ChoiReference
+        output_ports:
+        - desired_state
+
+    ``desired_state`` is (x_d, x_d') in Choi's order (2 (2n + m) entries:
+    18 planar, 36 spatial), a function of time only.
+    """
+
+    def __init__(self, schedule):
+        super().__init__()
+        self._schedule = schedule
+        self.DeclareVectorOutputPort("desired_state", BasicVector(2 * schedule.layout.size()), self._calc,
+                                     prerequisites_of_calc={self.time_ticket()})
+
+    @property
+    def schedule(self):
+        return self._schedule
+
+    def _calc(self, context, output):
+        x, xd = self._schedule(context.get_time())
+        output.SetFromVector(np.concatenate([x, xd]))

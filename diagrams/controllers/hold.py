@@ -1,0 +1,59 @@
+"""The ``hold`` controller: every arm holds the object still at its start.
+
+Each arm compensates its gravity and carries its share of the object's weight
+plus the internal force, F_i^d of K 17 with F_o^d = g_o at the start pose
+(``systems/hold/controller.py``), with a joint spring-damper about the start
+(``controller.hold``). One code path for both task spaces: the task space
+(systems/common/task_space.py, PLANAR or SPATIAL) gives the grasp vectors
+p_oci = R_o p_oci^O and g_o, the arm's regressor its gravity (planar
+ArmRegressor, UR5 PinocchioArmRegressor: ``station.arm_regressor``), its
+kinematics J (m x n).
+"""
+
+from coopmanip.diagrams.config.scenario import stacked_per_arm
+from coopmanip.diagrams.controllers.base import Controller
+from coopmanip.diagrams.station.station import arm_regressor, object_orientation, task_space_of
+from coopmanip.systems.common.grasp import distribute_wrench
+from coopmanip.systems.hold.controller import HoldController
+
+
+def static_wrench_distribution(scenario, gravity):
+    """F_i^d (k x m) holding the object still at its start pose: K 17 with F_o^d = g_o."""
+    task_space = task_space_of(scenario)
+    R_o = object_orientation(task_space, scenario.object.initial_pose)
+    p_ocs = [task_space.grasp_vector(R_o, arm.grasp.position) for arm in scenario.arms]
+    # g_o reads the mass alone of sigma_o.
+    F_o = task_space.object_gravity([scenario.object.mass], gravity)
+    f_int = stacked_per_arm(scenario.controller.internal_force, scenario.arm_names(), task_space.m)
+    return distribute_wrench(F_o, p_ocs, f_int)
+
+
+class Hold(Controller):
+    """Gravity compensation, static force distribution, joint spring-damper."""
+
+    def add_systems(self, builder, scenario, station, model):
+        gains = scenario.controller.hold
+        gravity = -model.plant.gravity_field().gravity_vector()[2]
+        F_d = static_wrench_distribution(scenario, gravity)
+        added = {}
+        for i, arm in enumerate(scenario.arms):
+            controller = builder.AddNamedSystem(
+                f"{arm.name}.controller",
+                HoldController(
+                    regressor=arm_regressor(arm),
+                    kinematics=model.arm_kinematics[arm.name],
+                    wrench_desired=F_d[i],
+                    q0=model.initial_positions[arm.name],
+                    stiffness=gains.arm_stiffness,
+                    damping=gains.arm_damping,
+                ),
+            )
+            builder.Connect(station.GetOutputPort(f"{arm.name}.state_estimated"),
+                            controller.GetInputPort("estimated_state"))
+            builder.Connect(controller.GetOutputPort("actuation"),
+                            station.GetInputPort(f"{arm.name}.actuation"))
+            added[f"{arm.name}.controller"] = controller
+        return added
+
+
+HOLD = Hold()

@@ -1,0 +1,291 @@
+"""Wires Kawasaki, Ramli & Ito's decentralized adaptive scheme (K §3-§5), planar or spatial.
+
+desired trajectory -> object reference model (F_o^d, sigma_o^) -> force
+distributor (F_i^d) -> one adaptive arm controller per arm, each reading
+only its own arm's state and wrist wrench (plus the object state and the
+desired motion, which K A2 makes available to every arm). Each arm checks its
+own wrist sensor (``faults.detection``, systems/hardware/sensor_monitor.py) and knows
+its own torque limits (``actuators.torque_limit``), for the fallback and the
+anti-windup rule of systems/kawasaki/arm_controller.py.
+
+One wiring for both task spaces (``scenario.task_space``, the station's
+``model.task_space``): planar (m = 3, sigma_o = (m, I), the 3-link arms'
+ArmRegressor) or spatial (m = 6, sigma_o = (m, Ixx, Iyy, Izz, Ixy, Ixz, Iyz),
+SPEC §7.2's circle with a yaw, each UR5 with its own Pinocchio kinematics
+and regressor from the station, ``station.arm_regressor``). Every gain
+diagonal of ``controller.kawasaki`` then has m entries and Gamma_o one per
+entry of sigma_o (``Kawasaki.check``).
+
+``KAWASAKI`` is the controller's registry object.
+"""
+
+import numpy as np
+from pydrake.systems.primitives import ConstantVectorSource
+
+from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import KAWASAKI_VARIANTS, per_arm, stacked_per_arm
+from coopmanip.diagrams.controllers.base import Controller
+from coopmanip.diagrams.controllers.kawasaki.fault_report import fault_report
+from coopmanip.diagrams.controllers.kawasaki.report import (
+    kawasaki_metrics,
+    true_object_parameters,
+    write_kawasaki_figure,
+)
+from coopmanip.diagrams.station.desired_motion import make_reference, sample_times
+from coopmanip.diagrams.station.station import (
+    MIN_JACOBIAN_SINGULAR_VALUE,
+    OBJECT_NAME,
+    arm_regressor,
+    task_space_of,
+)
+from coopmanip.systems.arms.spatial_ik import X_from_vector
+from coopmanip.systems.common.desired_trajectory import DesiredObjectTrajectory
+from coopmanip.systems.common.errors import KinematicsError
+from coopmanip.systems.common.grasp import rotate_planar
+from coopmanip.systems.common.task_space import PLANAR
+from coopmanip.systems.hardware.sensor_monitor import WristSensorMonitor
+from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
+from coopmanip.systems.kawasaki.force_distributor import ForceDistributor
+from coopmanip.systems.kawasaki.object_reference_model import ObjectReferenceModel
+from coopmanip.systems.kawasaki.robust_adaptation import NONE as NO_ROBUST_ADAPTATION
+from coopmanip.systems.kawasaki.robust_adaptation import RobustAdaptation
+
+# Spacing (s) of the samples of the desired path checked before a run.
+PATH_CHECK_STEP_S = 0.01
+
+
+def object_initial_estimate(scenario):
+    """sigma_o^(0): ``controller.kawasaki.object_initial_estimate`` when
+    given, else zeros for the variants that adapt it (the paper) and the true
+    values for those that know it."""
+    gains = scenario.controller.kawasaki
+    if gains.object_initial_estimate:
+        return np.asarray(gains.object_initial_estimate, dtype=float)
+    if KAWASAKI_VARIANTS[gains.variant].adapt_object:
+        return np.zeros(task_space_of(scenario).sigma_o_size)
+    return true_object_parameters(scenario)
+
+
+def robust_adaptation(config, *, Gamma, sigma_0, sigma_gain, lower, upper):
+    """The RobustAdaptation of ``controller.kawasaki.robust`` for one
+    estimator, or None for "none" (the paper's law)."""
+    if config.type == NO_ROBUST_ADAPTATION:
+        return None
+    return RobustAdaptation(type=config.type, Gamma=Gamma, sigma_0=np.asarray(sigma_0, dtype=float),
+                            sigma_gain=np.asarray(sigma_gain, dtype=float), lower=np.asarray(lower, dtype=float),
+                            upper=np.asarray(upper, dtype=float))
+
+
+def check_desired_path(scenario, model, *, step=PATH_CHECK_STEP_S):
+    """Refuses a desired object path an arm cannot follow.
+
+    At every ``step`` of the desired motion over the run, each arm's wrist
+    pose follows from the object pose and the grasp; its inverse kinematics
+    (planar: on the arm's elbow branch; spatial: from the previous sample's
+    solution, so the branch of the start is followed) must exist, within the
+    joint limits, and its Jacobian's smallest singular value must stay above
+    ``MIN_JACOBIAN_SINGULAR_VALUE``, as at the start pose.
+
+    Raises:
+        ScenarioError: naming the arm, the time and the pose.
+    """
+    if model.task_space is not PLANAR:
+        _check_spatial_path(scenario, model, step)
+        return
+    reference = make_reference(scenario)
+    for t in sample_times(scenario, step):
+        r_d = reference(float(t))[0]
+        for i, arm in enumerate(scenario.arms):
+            kin = model.arm_kinematics[arm.name]
+            p = r_d[:2] + rotate_planar(r_d[2], arm.grasp.position)
+            pose = np.array([p[0], p[1], r_d[2] + arm.grasp.angle])
+            field = f"arms[{i}] ({arm.name})"
+            where = f"the desired path at t = {t:.3f} s (object at {np.round(r_d, 4).tolist()})"
+            try:
+                q = kin.inverse_kinematics(pose, elbow=arm.elbow)
+            except KinematicsError as e:
+                raise ScenarioError(field, pose.round(4).tolist(), f"cannot follow {where}: {e}") from None
+            sigma_min = np.linalg.svd(kin.jacobian(q), compute_uv=False)[-1]
+            if sigma_min < MIN_JACOBIAN_SINGULAR_VALUE:
+                raise ScenarioError(
+                    field, pose.round(4).tolist(),
+                    f"comes too close to a singular configuration on {where}: smallest singular value "
+                    f"of the Jacobian {sigma_min:.4f} < {MIN_JACOBIAN_SINGULAR_VALUE}",
+                )
+
+
+def _check_spatial_path(scenario, model, step):
+    """``check_desired_path`` for 6-DOF arms (SpatialArm.inverse_kinematics
+    checks the limits and the conditioning itself)."""
+    reference = make_reference(scenario)
+    q = dict(model.initial_positions)
+    for t in sample_times(scenario, step):
+        r_d = reference(float(t))[0]
+        X_WO = X_from_vector(r_d)
+        for i, arm in enumerate(scenario.arms):
+            X_WC = X_WO @ model.grasp_frames[arm.name]
+            try:
+                q[arm.name] = model.arm_kinematics[arm.name].inverse_kinematics(
+                    X_WC, guess=q[arm.name], min_singular_value=MIN_JACOBIAN_SINGULAR_VALUE)
+            except KinematicsError as e:
+                raise ScenarioError(f"arms[{i}] ({arm.name})", X_WC.translation().round(4).tolist(),
+                                    f"cannot follow the desired path at t = {t:.3f} s (object at "
+                                    f"{np.round(r_d, 4).tolist()}): {e}") from None
+
+
+def check_spatial_gains(scenario):
+    """Raises ScenarioError unless every diagonal of ``controller.kawasaki``
+    has the task space's size (m; Gamma_o and sigma_o^(0) one per entry of
+    sigma_o) and the robust modification is off outside the plane (its
+    bounds are sized for the planar (m, I))."""
+    task_space = task_space_of(scenario)
+    if task_space is PLANAR:
+        return
+    k = scenario.controller.kawasaki
+    field = "controller.kawasaki"
+    sizes = {"arm_gain": task_space.m, "object_gain": task_space.m, "force_gain": task_space.m,
+             "force_integral_gain": task_space.m, "object_adaptation_gain": task_space.sigma_o_size}
+    if k.object_initial_estimate:
+        sizes["object_initial_estimate"] = task_space.sigma_o_size
+    for name, size in sizes.items():
+        value = getattr(k, name)
+        if len(value) != size:
+            raise ScenarioError(f"{field}.{name}", value, f"must have {size} entries in the {task_space.name} "
+                                f"task space")
+    if k.robust.type != NO_ROBUST_ADAPTATION:
+        raise ScenarioError(f"{field}.robust.type", k.robust.type,
+                            f"must be '{NO_ROBUST_ADAPTATION}' in the {task_space.name} task space (its bounds "
+                            "are those of the planar sigma_o)")
+
+
+def wrist_monitor(scenario, size):
+    """The WristSensorMonitor of ``faults.detection`` for a wrench of
+    ``size`` entries, or None when detection is off or the variant uses no
+    force sensor. Its range and rate limits are the task space's
+    (``max_wrench``/``max_jump`` planar, ``spatial_max_*`` spatial)."""
+    d = scenario.faults.detection
+    if not d.enabled or not KAWASAKI_VARIANTS[scenario.controller.kawasaki.variant].use_force:
+        return None
+    prefix = "" if task_space_of(scenario) is PLANAR else "spatial_"
+    max_wrench, max_jump = getattr(d, f"{prefix}max_wrench"), getattr(d, f"{prefix}max_jump")
+    try:
+        return WristSensorMonitor.from_times(
+            size=size, max_wrench=max_wrench, max_jump=max_jump, frozen_time=d.frozen_time,
+            frozen_tolerance=d.frozen_tolerance, hold_off=d.hold_off, period=scenario.controller.control_period,
+            fallback_checks=d.fallback_checks)
+    except ValueError as e:
+        raise ScenarioError(f"faults.detection.{prefix}max_wrench", [max_wrench, max_jump], str(e)) from None
+
+
+def AddKawasakiControllers(builder, scenario, station, model):
+    """Adds the K §3-§5 controllers; returns {name: system} of what it added."""
+    c = scenario.controller
+    gains = c.kawasaki
+    variant = KAWASAKI_VARIANTS[gains.variant]
+    task_space = model.task_space
+    h = c.control_period
+    gravity = -model.plant.gravity_field().gravity_vector()[2]
+    object_state = station.GetOutputPort(f"{OBJECT_NAME}.state_estimated")
+
+    trajectory = builder.AddNamedSystem("trajectory",
+                                        DesiredObjectTrajectory(make_reference(scenario), task_space))
+    sigma_o_0 = object_initial_estimate(scenario)
+    robust = gains.robust
+    Gamma_o = np.asarray(gains.object_adaptation_gain, dtype=float)
+    reference_model = builder.AddNamedSystem(
+        f"{OBJECT_NAME}.reference_model",
+        ObjectReferenceModel(
+            period=h, rho=gains.rho, object_gain=gains.object_gain, adaptation_gain=Gamma_o,
+            initial_estimate=sigma_o_0,
+            adapt=variant.adapt_object, feedback=variant.object_feedback, gravity=gravity,
+            robust=robust_adaptation(robust, Gamma=Gamma_o, sigma_0=sigma_o_0, sigma_gain=robust.object_sigma_gain,
+                                     lower=robust.object_lower, upper=robust.object_upper),
+            task_space=task_space,
+        ),
+    )
+    builder.Connect(trajectory.GetOutputPort("desired_state"), reference_model.GetInputPort("desired_state"))
+    builder.Connect(trajectory.GetOutputPort("desired_acceleration"),
+                    reference_model.GetInputPort("desired_acceleration"))
+    builder.Connect(object_state, reference_model.GetInputPort("object_state"))
+
+    names = scenario.arm_names()
+    distributor = builder.AddNamedSystem(
+        "force_distributor",
+        ForceDistributor(arm_names=names, grasp_points=[a.grasp.position for a in scenario.arms],
+                         task_space=task_space),
+    )
+    internal_force = builder.AddNamedSystem(
+        "internal_force", ConstantVectorSource(stacked_per_arm(c.internal_force, names, task_space.m)))
+    builder.Connect(internal_force.get_output_port(), distributor.GetInputPort("internal_force"))
+    builder.Connect(reference_model.GetOutputPort("wrench_desired"), distributor.GetInputPort("wrench_desired"))
+    builder.Connect(object_state, distributor.GetInputPort("object_state"))
+
+    added = {
+        "trajectory": trajectory,
+        f"{OBJECT_NAME}.reference_model": reference_model,
+        "force_distributor": distributor,
+    }
+    arm_gains = AdaptiveArmGains(
+        K=np.asarray(gains.arm_gain, dtype=float), rho=gains.rho,
+        Omega=np.asarray(gains.force_gain, dtype=float), Psi=np.asarray(gains.force_integral_gain, dtype=float),
+        Gamma=gains.arm_adaptation_gain, filter_time_constant=gains.force_filter_time_constant,
+    )
+    limits = per_arm(scenario.actuators.torque_limit, names)
+    for arm in scenario.arms:
+        regressor = arm_regressor(arm)
+        sigma_i = regressor.true_parameters()
+        sigma_i_0 = np.zeros_like(sigma_i) if variant.adapt_arms else sigma_i
+        controller = builder.AddNamedSystem(
+            f"{arm.name}.controller",
+            AdaptiveArmController(
+                kinematics=model.arm_kinematics[arm.name], regressor=regressor,
+                grasp_point=arm.grasp.position, gains=arm_gains, period=h,
+                initial_estimate=sigma_i_0,
+                adapt=variant.adapt_arms, use_force=variant.use_force,
+                robust=robust_adaptation(robust, Gamma=gains.arm_adaptation_gain, sigma_0=sigma_i_0,
+                                         sigma_gain=robust.arm_sigma_gain, lower=sigma_i_0 - robust.arm_bound,
+                                         upper=sigma_i_0 + robust.arm_bound),
+                monitor=wrist_monitor(scenario, station.GetOutputPort(f"{arm.name}.wrench_measured").size()),
+                fallback=scenario.faults.detection.fallback,
+                torque_limit=limits[arm.name],
+                task_space=task_space,
+            ),
+        )
+        connect = builder.Connect
+        connect(station.GetOutputPort(f"{arm.name}.state_estimated"), controller.GetInputPort("estimated_state"))
+        connect(station.GetOutputPort(f"{arm.name}.wrench_measured"), controller.GetInputPort("wrench_measured"))
+        connect(object_state, controller.GetInputPort("object_state"))
+        connect(trajectory.GetOutputPort("desired_state"), controller.GetInputPort("desired_state"))
+        connect(trajectory.GetOutputPort("desired_acceleration"), controller.GetInputPort("desired_acceleration"))
+        connect(distributor.GetOutputPort(f"{arm.name}.wrench_desired"), controller.GetInputPort("wrench_desired"))
+        connect(controller.GetOutputPort("actuation"), station.GetInputPort(f"{arm.name}.actuation"))
+        added[f"{arm.name}.controller"] = controller
+    return added
+
+
+class Kawasaki(Controller):
+    """The registry object of the Kawasaki et al. controllers."""
+
+    def check(self, scenario):
+        check_spatial_gains(scenario)
+
+    def label(self, scenario):
+        return f"kawasaki/{scenario.controller.kawasaki.variant}"
+
+    def check_path(self, scenario, model):
+        check_desired_path(scenario, model)
+
+    def add_systems(self, builder, scenario, station, model):
+        return AddKawasakiControllers(builder, scenario, station, model)
+
+    def metrics(self, scenario, built, log):
+        metrics = kawasaki_metrics(log, scenario, built)
+        if scenario.faults.inject or wrist_monitor(scenario, task_space_of(scenario).m) is not None:
+            metrics["faults"] = fault_report(log, scenario, built)
+        return metrics
+
+    def figures(self, scenario, built, log):
+        return {"kawasaki.png": lambda path: write_kawasaki_figure(path, log, scenario)}
+
+
+KAWASAKI = Kawasaki()

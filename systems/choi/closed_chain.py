@@ -1,0 +1,306 @@
+"""Two arms and one object as a closed kinematic chain, planar or spatial (C 1-7, docs/choi.md).
+
+Pure functions over a ``MultibodyPlant`` at a context (double or AutoDiffXd)
+and over Choi's coordinates
+
+    x = (q_1, q_2, x_0)  (2n + m),  x' = (q_1', q_2', x_0'),
+
+n joints per arm, m the task dimension (systems/common/task_space.py: planar 3,
+spatial 6; the arms non-redundant, n = m): planar x_0 = (x, z, theta);
+spatial x_0 = (p, roll, pitch, yaw), its velocity coordinates the twist
+x_0' = (v, w) in the world, linear first (docs/conventions.md; the object's
+``RpyFloatingJoint`` stores (rpy, p) and (w, v): ``choi_state`` permutes).
+Wherever x is differentiated or multiplied (alpha_x, M, P, R, the gains) it
+is in velocity coordinates. They give the terms of C 2
+
+    M(x) x'' = u - C(x, x') + G(x) F,
+
+with M = blockdiag(H_1, H_2, M_0), C the bias (Coriolis, gravity and joint
+damping: everything but actuation and grasp forces), F = (F_1, F_2) the
+grasp wrenches **on the arms** (Choi's sign, opposite of Kawasaki's), and
+G, the constraint alpha(x) of C 3-4, alpha_x and alpha_x' from the arms'
+kinematics (``systems.chain_kinematics``); and the constrained dynamics of
+C 6-7 as corrected by docs/choi.md,
+
+    x'' = P (u - C) - R x',
+    P = M^{-1} [I - G (alpha_x M^{-1} G)^{-1} alpha_x M^{-1}],
+    R = M^{-1} G (alpha_x M^{-1} G)^{-1} alpha_x'.
+
+Since alpha_x = blockdiag(L_1^{-1}, L_2^{-1}) G^T holds everywhere (the grasp
+vectors are taken through each arm's own kinematics), P G = 0 identically,
+P is symmetric and P = N (N^T M N)^{-1} N^T with N = [A_1^{-1}; A_2^{-1}; I]
+a basis of null(alpha_x).
+
+The open chain (two free arms, no object) has x = (q_1, q_2), P = M^{-1} and
+R = 0 (docs/choi.md).
+
+Every function here accepts float or AutoDiffXd arrays (numpy ``object``
+arrays); ``chain_terms_from`` also stacks of states (float, x of shape
+(..., 2n + m)): the stability analysis evaluates a grid of configurations in
+one pass. Nothing is cached and nothing is mutated except the context given
+to ``set_choi_state`` or ``mass_matrices``.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+
+from coopmanip.systems.choi import chain_kinematics as ck
+from coopmanip.systems.choi.spatial_chain_kinematics import ProductOfExponentials, rpy_matrix
+from coopmanip.systems.common.task_space import PLANAR
+
+
+@dc.dataclass(frozen=True)
+class ChainLayout:
+    """Where two arms and the object sit in a plant, and their kinematics.
+
+    Attributes:
+        arm_names: the arms, in Choi's order (arm 1, arm 2).
+        arm_q: per arm, the plant position indices of its joints.
+        arm_v: per arm, the plant velocity indices of its joints.
+        object_q: plant position indices of x_0: planar (x, z, theta),
+            spatial (x, y, z, roll, pitch, yaw).
+        object_v: plant velocity indices of x_0': planar (x', z', theta'),
+            spatial (v, w).
+        kinematics: per arm, the station's kinematics object (``PlanarArm``,
+            closed forms; ``SpatialArm``, Pinocchio).
+        grasp_positions: per arm, p_oci^O in the object frame (m): planar
+            (x, z), spatial (x, y, z).
+        grasp_angles: per arm, planar: the wrist frame's angle in the object
+            frame; spatial: 0.
+        joint_damping: per arm, the viscous damping of its joints (N m s/rad).
+        num_positions: the plant's number of positions.
+        num_velocities: the plant's number of velocities.
+        task_space: systems/common/task_space.py's PLANAR or SPATIAL.
+        grasp_rotations: spatial, per arm, R_OC (3 x 3), the grasp frame's
+            orientation in the object frame; planar ().
+        chains: spatial, per arm, its ``ProductOfExponentials`` (the
+            kinematics for AutoDiffXd); planar ().
+    """
+
+    arm_names: tuple
+    arm_q: tuple
+    arm_v: tuple
+    object_q: np.ndarray
+    object_v: np.ndarray
+    kinematics: tuple
+    grasp_positions: tuple
+    grasp_angles: tuple
+    joint_damping: tuple
+    num_positions: int
+    num_velocities: int
+    task_space: object = PLANAR
+    grasp_rotations: tuple = ()
+    chains: tuple = ()
+
+    @property
+    def n(self):
+        """Joints per arm (3 planar, 6 spatial)."""
+        return len(self.arm_q[0])
+
+    @property
+    def m(self):
+        """Task dimension m (3 planar, 6 spatial) = n (non-redundant arms)."""
+        return self.task_space.m
+
+    def size(self, closed=True):
+        """Length of x: 2n + m closed, 2n open."""
+        return 2 * self.n + self.m if closed else 2 * self.n
+
+
+def chain_layout(plant, *, arm_names, arm_instances, object_instance, kinematics, grasps, task_space=PLANAR):
+    """Builds the ChainLayout of two arms and an object in ``plant``.
+
+    Args:
+        plant: a finalized MultibodyPlant (any scalar type).
+        arm_names: the two arms' names, in Choi's order.
+        arm_instances: {name: ModelInstanceIndex}.
+        object_instance: the object's ModelInstanceIndex (a planar joint;
+            spatial an ``RpyFloatingJoint``).
+        kinematics: {name: PlanarArm or SpatialArm}.
+        grasps: {name: (p_oci^O, orientation)}: planar the angle, spatial
+            the roll-pitch-yaw of the grasp frame in the object frame.
+        task_space: PLANAR or SPATIAL.
+
+    Raises:
+        ValueError: not two arms, or an arm without m joints (Choi's arms
+            are non-redundant).
+    """
+    if len(arm_names) != 2:
+        raise ValueError(f"Choi's closed chain has two arms, not {len(arm_names)}")
+    m = task_space.m
+    arm_q, arm_v, damping = [], [], []
+    for name in arm_names:
+        joints = [plant.get_joint(j) for j in plant.GetJointIndices(arm_instances[name])]
+        joints = [j for j in joints if j.num_velocities() == 1]
+        arm_q.append(np.array([j.position_start() for j in joints]))
+        arm_v.append(np.array([j.velocity_start() for j in joints]))
+        damping.append(np.array([float(j.default_damping()) for j in joints]))
+        if len(joints) != m:
+            raise ValueError(f"arm {name} has {len(joints)} joints; the {task_space.name} chain needs {m}")
+    (obj,) = [plant.get_joint(j) for j in plant.GetJointIndices(object_instance)
+              if plant.get_joint(j).num_velocities() == m]
+    start_q, start_v = obj.position_start(), obj.velocity_start()
+    # The RpyFloatingJoint's (rpy, p) and (w, v) into (p, rpy) and (v, w).
+    order = np.arange(m) if task_space is PLANAR else np.array([3, 4, 5, 0, 1, 2])
+    spatial = {}
+    if task_space is not PLANAR:
+        spatial = {
+            "task_space": task_space,
+            "grasp_rotations": tuple(rpy_matrix(np.asarray(grasps[name][1], dtype=float)) for name in arm_names),
+            "chains": tuple(ProductOfExponentials.from_kinematics(kinematics[name]) for name in arm_names),
+        }
+    return ChainLayout(
+        arm_names=tuple(arm_names),
+        arm_q=tuple(arm_q),
+        arm_v=tuple(arm_v),
+        object_q=start_q + order,
+        object_v=start_v + order,
+        kinematics=tuple(kinematics[name] for name in arm_names),
+        grasp_positions=tuple(np.asarray(grasps[name][0], dtype=float) for name in arm_names),
+        grasp_angles=tuple(float(grasps[name][1]) if task_space is PLANAR else 0.0 for name in arm_names),
+        joint_damping=tuple(damping),
+        num_positions=plant.num_positions(),
+        num_velocities=plant.num_velocities(),
+        **spatial,
+    )
+
+
+def _indices(layout, closed, which):
+    if which == "q":
+        parts = list(layout.arm_q) + ([layout.object_q] if closed else [])
+    else:
+        parts = list(layout.arm_v) + ([layout.object_v] if closed else [])
+    return np.concatenate(parts)
+
+
+def choi_state(layout, q, v, *, closed=True):
+    """(x, x') in Choi's order from plant positions q and velocities v."""
+    q, v = np.asarray(q), np.asarray(v)
+    return q[_indices(layout, closed, "q")], v[_indices(layout, closed, "v")]
+
+
+def set_choi_state(plant, context, layout, x, xdot, *, closed=True):
+    """Writes Choi's (x, x') into a plant context (the other coordinates stay)."""
+    q = np.array(plant.GetPositions(context))
+    v = np.array(plant.GetVelocities(context))
+    q[_indices(layout, closed, "q")] = x
+    v[_indices(layout, closed, "v")] = xdot
+    plant.SetPositions(context, q)
+    plant.SetVelocities(context, v)
+
+
+# --- C 1-2 and C 6-7: the dynamics ---------------------------------------------
+
+
+def mass_matrix(plant, context, layout, *, closed=True):
+    """M = blockdiag(H_1, H_2, M_0) (C 2) in Choi's order (rotor inertia included)."""
+    idx = _indices(layout, closed, "v")
+    M = plant.CalcMassMatrix(context)
+    return M[np.ix_(idx, idx)]
+
+
+def mass_matrices(plant, context, layout, X, *, closed=True):
+    """M (C 2) at every configuration of the stack X (..., 2n + m) (float):
+    the positions are written into ``context`` one after the other."""
+    X = np.asarray(X, dtype=float)
+    idx_q, idx_v = _indices(layout, closed, "q"), _indices(layout, closed, "v")
+    q = np.array(plant.GetPositions(context))
+    flat = X.reshape(-1, X.shape[-1])
+    out = np.empty((len(flat), plant.num_velocities(), plant.num_velocities()))
+    for k, x in enumerate(flat):
+        q[idx_q] = x
+        plant.SetPositions(context, q)
+        out[k] = plant.CalcMassMatrix(context)
+    return out[:, idx_v[:, None], idx_v[None, :]].reshape(X.shape[:-1] + (len(idx_v), len(idx_v)))
+
+
+def bias(plant, context, layout, *, closed=True):
+    """C = C(q, v) v - tau_g(q) + D v (C 2): every generalized force on the
+    chain except actuation and the grasp wrenches."""
+    idx = _indices(layout, closed, "v")
+    v = plant.GetVelocities(context)
+    full = plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context)
+    damping = np.zeros(layout.num_velocities)
+    for vi, d in zip(layout.arm_v, layout.joint_damping):
+        damping[vi] = d
+    return (full + damping * v)[idx]
+
+
+@dc.dataclass
+class ChainTerms:
+    """Every term of C 1-7 at one state, or at a stack of states (float or
+    AutoDiffXd arrays, leading dimensions the stack's).
+
+    For the open chain G, alpha_x, alpha_x_dot and W_pinv are None,
+    P = M^{-1}, R = 0. ``W_pinv`` is W^+ = W^T (W W^T)^{-1} (K 18) of
+    W = [W_1 W_2], with the same grasp vectors as G. ``C`` is None where the
+    caller did not need the bias (the linearization at rest).
+    """
+
+    closed: bool
+    x: np.ndarray
+    xdot: np.ndarray
+    M: np.ndarray
+    C: np.ndarray
+    J: list
+    Jdot: list
+    p_oc: list
+    G: np.ndarray
+    alpha_x: np.ndarray
+    alpha_x_dot: np.ndarray
+    P: np.ndarray
+    R: np.ndarray
+    W_pinv: np.ndarray = None
+    task_space: object = PLANAR
+
+    @property
+    def sizes(self):
+        """(n, m): joints per arm and task dimension."""
+        return self.J[0].shape[-1], self.J[0].shape[-2]
+
+    def accelerations(self, u):
+        """x'' = P (u - C) - R x' (C 7) at one state; ``u`` has 2n + m
+        (closed) or 2n entries, or 2n for the arms only (the object row is
+        then zero)."""
+        u = np.asarray(u)
+        if u.shape[0] < self.C.shape[0]:
+            u = np.concatenate([u, np.zeros(self.C.shape[0] - u.shape[0])])
+        return self.P @ (u - self.C) - self.R @ self.xdot
+
+
+def chain_terms_from(layout, x, xdot, M, C=None, *, closed=True):
+    """C 1-7 from the state (x, x') and the plant's M and C in Choi's order
+    (one state, or stacks with M of shape (..., 2n + m, 2n + m)); returns
+    ChainTerms."""
+    J, Jdot = ck.arm_jacobians_and_dots(layout, x, xdot)
+    Minv = ck.matrix_inverse(M)
+    if not closed:
+        return ChainTerms(False, x, xdot, M, C, J, Jdot, None, None, None, None, Minv, np.zeros_like(Minv),
+                          task_space=layout.task_space)
+    p = ck.grasp_vectors(layout, x)
+    G = ck.grasp_map(layout, x, J=J, p=p)
+    Ax = ck.constraint_jacobian(layout, x, J=J, p=p)
+    Axd = ck.constraint_jacobian_dot(layout, x, xdot, Jdot=Jdot, p=p, J=J)
+    # C 7, corrected (docs/choi.md), with the shared factors computed once:
+    # P = M^{-1} [I - G S alpha_x M^{-1}], R = M^{-1} G S alpha_x',
+    # S = (alpha_x M^{-1} G)^{-1}.
+    mm = ck.matmul
+    MinvG = mm(Minv, G)
+    S = ck.matrix_inverse(mm(Ax, MinvG))
+    MinvGS = mm(MinvG, S)
+    P = Minv - mm(MinvGS, mm(Ax, Minv))
+    R = mm(MinvGS, Axd)
+    W = -G[..., 2 * layout.n :, :]
+    W_T = ck.matrix_transpose(W)
+    W_pinv = mm(W_T, ck.matrix_inverse(mm(W, W_T)))
+    return ChainTerms(True, x, xdot, M, C, J, Jdot, p, G, Ax, Axd, P, R, W_pinv, task_space=layout.task_space)
+
+
+def chain_terms(plant, context, layout, *, closed=True):
+    """Evaluates C 1-7 at the state in ``context``; returns ChainTerms."""
+    q, v = plant.GetPositions(context), plant.GetVelocities(context)
+    x, xdot = choi_state(layout, q, v, closed=closed)
+    M = mass_matrix(plant, context, layout, closed=closed)
+    C = bias(plant, context, layout, closed=closed)
+    return chain_terms_from(layout, x, xdot, M, C, closed=closed)

@@ -1,0 +1,227 @@
+"""Grasp-frame kinematics of a 6-DOF arm for Choi's closed chain in 3-D, for any scalar (C 3-4, K 4, K 20).
+
+What ``systems.chain_kinematics`` needs of a spatial arm, written once for
+float, AutoDiffXd (numpy ``object`` arrays: the controller is converted for
+Drake's ``Linearize``) and stacks of configurations (leading axes: the
+stability analysis evaluates grids in one pass). Pinocchio, which the station's
+``SpatialArm`` uses, is float only; so the arm is taken as a product of
+exponentials (Brockett), read once from the station's own kinematics object:
+
+    X_WG(q) = exp(xi_1 q_1) ... exp(xi_n q_n) X_WG(0),
+
+xi_j the unit twist of revolute joint j at q = 0: its world axis a_j and a
+point o_j on it, read from the geometric Jacobian at q = 0 (column j is
+(a_j x (p_G - o_j), a_j), linear first). At q, joint j's axis and point are
+those of q = 0 moved by the first j - 1 exponentials, and
+
+    J_j = (a_j x (p - o_j), a_j),
+    J'_j = (a_j' x (p - o_j) + a_j x (p' - o_j'), a_j'),
+
+with a_j' = w_{j-1} x a_j, o_j' = w_{j-1} x o_j - sum_{k<j} (a_k x o_k) q_k',
+p' = w_n x p - sum_k (a_k x o_k) q_k' and w_j = sum_{k<=j} a_k q_k' (the
+angular velocity of link j). tests/test_spatial_choi.py checks pose, J and J'
+against Pinocchio.
+
+Also here, for any scalar: ``rpy_matrix`` (Drake's roll-pitch-yaw,
+R = R_z(y) R_y(p) R_x(r)), ``rotation_log`` (the rotation vector, the
+orientation error of systems/common/task_space.py), ``cross`` and ``hat``.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+
+from coopmanip.systems.arms.spatial_ik import rotation_matrices
+from coopmanip.systems.common import grasp
+from coopmanip.systems.common.task_space import rotation_vector
+
+# Below this angle (rad) the rotation vector of an AutoDiffXd rotation uses
+# the series theta / sin theta = 1 + theta^2 / 6 (as task_space.rotation_vector):
+# the quotient's derivative is lost as both go to zero.
+_SMALL_ANGLE = 1e-6
+
+
+def cross(a, b):
+    """a x b along the last axis (float or AutoDiffXd, stacks broadcast)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+def hat(a):
+    """S(a) (..., 3, 3), S(a) b = a x b, for any scalar."""
+    a = np.asarray(a)
+    if a.ndim == 1 and a.dtype != object:
+        return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    zero = 0.0 * a[..., 0]
+    return np.stack([np.stack([zero, -a[..., 2], a[..., 1]], axis=-1),
+                     np.stack([a[..., 2], zero, -a[..., 0]], axis=-1),
+                     np.stack([-a[..., 1], a[..., 0], zero], axis=-1)], axis=-2)
+
+
+def rpy_matrix(rpy):
+    """R = R_z(yaw) R_y(pitch) R_x(roll) of (..., 3) angles, any scalar."""
+    rpy = np.asarray(rpy)
+    if rpy.dtype != object:
+        return rotation_matrices(rpy)
+    cr, cp, cy = np.cos(rpy[..., 0]), np.cos(rpy[..., 1]), np.cos(rpy[..., 2])
+    sr, sp, sy = np.sin(rpy[..., 0]), np.sin(rpy[..., 1]), np.sin(rpy[..., 2])
+    rows = [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr]]
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def rotation_log(R):
+    """The rotation vector (axis times angle) of R (..., 3, 3).
+
+    Float: systems/common/task_space.py's ``rotation_vector`` (one matrix or each of
+    a stack). AutoDiffXd (angles below 3 pi / 4, what an error of a running
+    controller is): w theta / sin theta with w the skew part's vector, the
+    series near zero.
+    """
+    R = np.asarray(R)
+    if R.dtype != object:
+        if R.ndim == 2:
+            return rotation_vector(R)
+        flat = R.reshape(-1, 3, 3)
+        return np.array([rotation_vector(r) for r in flat]).reshape(R.shape[:-1])
+    if R.ndim != 2:
+        return np.array([rotation_log(r) for r in R.reshape(-1, 3, 3)]).reshape(R.shape[:-1])
+    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s2 = w @ w
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    s = np.sqrt(s2) if s2.value() > 0 else 0.0 * s2
+    theta = np.arctan2(s, c)
+    if theta.value() < _SMALL_ANGLE:
+        return w * (1.0 + s2 / 6.0)
+    return w * (theta / s)
+
+
+@dc.dataclass(frozen=True)
+class ProductOfExponentials:
+    """A fixed-base arm of revolute joints as a product of exponentials (module docstring).
+
+    Attributes:
+        axes: a_j (n x 3), unit joint axes in the world at q = 0.
+        points: o_j (n x 3), a point on each axis (the one nearest the origin).
+        rotation: R_WG(0) (3 x 3).
+        position: p_WG(0) (3).
+    """
+
+    axes: np.ndarray
+    points: np.ndarray
+    rotation: np.ndarray
+    position: np.ndarray
+
+    @classmethod
+    def from_kinematics(cls, kinematics):
+        """From an arm's kinematics object (``pose(q)`` a RigidTransform,
+        ``jacobian(q)`` 6 x n linear first, ``num_joints``), at q = 0."""
+        q0 = np.zeros(kinematics.num_joints)
+        X = kinematics.pose(q0)
+        J = np.asarray(kinematics.jacobian(q0), dtype=float)
+        p = X.translation()
+        axes = J[3:].T.copy()
+        if not np.allclose(np.linalg.norm(axes, axis=1), 1.0, atol=1e-12):
+            raise ValueError("every joint must be revolute (unit angular Jacobian columns)")
+        # Column j is (a_j x (p - o_j), a_j): u = o_j x a_j = v_j - a_j x p,
+        # and a_j x u is o_j's component across the axis.
+        u = J[:3].T - np.cross(axes, p)
+        points = np.cross(axes, u)
+        axes.setflags(write=False)
+        points.setflags(write=False)
+        return cls(axes=axes, points=points, rotation=X.rotation().matrix().copy(), position=p.copy())
+
+    @property
+    def num_joints(self):
+        return len(self.axes)
+
+    def _frames(self, q):
+        """(a (..., n, 3), o (..., n, 3), R_WG (..., 3, 3), p_WG (..., 3)) at q (..., n)."""
+        q = np.asarray(q)
+        s, c = np.sin(q), np.cos(q)
+        R = None
+        t = None
+        axes, points = [], []
+        for j in range(self.num_joints):
+            a, o = self.axes[j], self.points[j]
+            if R is None:
+                axes.append(np.broadcast_to(a, q.shape[:-1] + (3,)) + 0.0 * q[..., j, None])
+                points.append(np.broadcast_to(o, q.shape[:-1] + (3,)) + 0.0 * q[..., j, None])
+            else:
+                axes.append(R @ a)
+                points.append(R @ o + t)
+            K = hat(a)
+            K2 = K @ K
+            sj, cj = s[..., j, None, None], c[..., j, None, None]
+            Rj = np.eye(3) + sj * K + (1.0 - cj) * K2
+            # exp(xi q) turns about the line through o: t_j = (I - R_j) o.
+            tj = -(sj[..., 0] * (K @ o) + (1.0 - cj[..., 0]) * (K2 @ o))
+            if R is None:
+                R, t = Rj, tj
+            else:
+                R, t = R @ Rj, (R @ tj[..., None])[..., 0] + t
+        return (np.stack(axes, axis=-2), np.stack(points, axis=-2),
+                R @ self.rotation, (R @ self.position[:, None])[..., 0] + t)
+
+    def pose(self, q):
+        """(R_WG (..., 3, 3), p_WG (..., 3)) at q."""
+        _, _, R, p = self._frames(q)
+        return R, p
+
+    def pose_and_jacobian(self, q):
+        """(R_WG, p_WG, J (..., 6, n)): the grasp frame's twist (v, w) = J q'."""
+        a, o, R, p = self._frames(q)
+        J = np.concatenate([cross(a, p[..., None, :] - o), a], axis=-1)
+        return R, p, np.swapaxes(J, -1, -2)
+
+    def jacobian_and_dot(self, q, v):
+        """(J, J') (..., 6, n) at q along the joint rates v (module docstring)."""
+        a, o, _, p = self._frames(q)
+        v = np.asarray(v)
+        av = a * v[..., None]
+        w_all = np.cumsum(av, axis=-2)
+        w_prev = w_all - av
+        ao = cross(a, o) * v[..., None]
+        ao_all = np.cumsum(ao, axis=-2)
+        ao_prev = ao_all - ao
+        a_dot = cross(w_prev, a)
+        o_dot = cross(w_prev, o) - ao_prev
+        p_dot = cross(w_all[..., -1, :], p) - ao_all[..., -1, :]
+        r = p[..., None, :] - o
+        J = np.concatenate([cross(a, r), a], axis=-1)
+        Jdot = np.concatenate([cross(a_dot, r) + cross(a, p_dot[..., None, :] - o_dot), a_dot], axis=-1)
+        return np.swapaxes(J, -1, -2), np.swapaxes(Jdot, -1, -2)
+
+
+def _columns_cross(p, A):
+    """p x (each column of A) = p^ A: (..., 3) and (..., 3, n) -> (..., 3, n)."""
+    return hat(p) @ A
+
+
+def grasp_block(p):
+    """W_i = [[I, 0], [p^, I]] (K 4) of the grasp vector p (..., 3), any scalar."""
+    p = np.asarray(p)
+    if p.ndim == 1 and p.dtype != object:
+        return grasp.grasp_block(p)
+    S = hat(p)
+    eye = np.broadcast_to(np.eye(3), S.shape) + 0.0 * S
+    zero = 0.0 * S
+    return np.concatenate([np.concatenate([eye, zero], axis=-1), np.concatenate([S, eye], axis=-1)], axis=-2)
+
+
+def grasp_constraint_block(J, p):
+    """A_i = W_i^{-T} J_i = (J_v + p x J_w, J_w) (C 4): W_i^{-T} = [[I, p^], [0, I]]
+    maps the grasp frame's twist to the object's, v_o = v_c + p x w."""
+    return np.concatenate([J[..., :3, :] + _columns_cross(p, J[..., 3:, :]), J[..., 3:, :]], axis=-2)
+
+
+def grasp_constraint_block_dot(J, Jdot, p, v):
+    """A_i' = (W_i^{-T})' J_i + W_i^{-T} J_i' along the joint rates v, with
+    p' = w x p, w = J_w v the grasp frame's (and the object's) angular velocity."""
+    w = (J[..., 3:, :] @ np.asarray(v)[..., None])[..., 0]
+    p_dot = cross(w, p)
+    top = Jdot[..., :3, :] + _columns_cross(p, Jdot[..., 3:, :]) + _columns_cross(p_dot, J[..., 3:, :])
+    return np.concatenate([top, Jdot[..., 3:, :]], axis=-2)

@@ -1,0 +1,381 @@
+"""One arm's adaptive hybrid position/force controller (K 20-29).
+
+r'_i^d = W_i^T r'_o^d                                           (K 21)
+r'_ir  = r'_i^d + rho W_i^T e_o + Omega_i dF_i + Psi_i eta_i     (K 23)
+dF_i   = F_i^d - F_i,   eta_i = int dF_i dt                      (K 23-24)
+u_i    = Y_i sigma_i^ + F_i^d - K_i s_i,  s_i = r'_i - r'_ir     (K 26)
+sigma_i^' = -Gamma_i Y_i^T s_i                                   (K 28)
+tau_i  = J_i^T u_i                                               (K 29)
+
+with Y_i = J^-T Y_q(q, q', q'_r, q''_r), q'_r = J^-1 r'_ir and
+q''_r = J^-1 (r''_ir - J' q'_r) (docs/kawasaki.md). r''_ir differentiates K 23: the
+grasp vector turns with the object (W_i^T' from the measured angular rate),
+and dF_i' comes from a first-order filter of dF_i (time constant tau_f):
+z' = (dF_i - z) / tau_f, dF_i' ~ (dF_i - z) / tau_f.
+
+For either task space (systems/common/task_space.py, ``task_space``): planar
+(m = 3, a 3-joint arm) through the hand-unrolled fast paths of
+systems/kawasaki/planar.py, which keep the planar experiment's numbers bit
+for bit; spatial (m = 6, a 6-joint arm) through systems/kawasaki/terms.py
+(the same terms written once against the task space; the spatial object
+state (p, roll, pitch, yaw, v, omega) and the form of e_o's rate are
+documented there).
+
+The controller reads only its own arm's state and wrist wrench, the object
+state, the desired object motion and its own F_i^d: no other arm's signal.
+
+Faults (optional, off unless given; the rules and why in
+systems/hardware/fault_handling.py):
+
+- with a ``monitor`` of its own wrist sensor, while the sensor is faulty the
+  arm pauses sigma_i^ and eta_i and takes no term of the reading into K 23
+  ("hold_integral": Psi_i eta_i held, Omega_i dF_i dropped; "sensorless":
+  both dropped);
+- with ``torque_limit``, on a clipped tick K 28 adapts on
+  s~_i = s_i + K_i^-1 J^-T (tau_i - sat(tau_i)) and K 24 integrates
+  dF_i - J^-T (tau_i - sat(tau_i)): the errors of the torque delivered
+  (back-calculation), so a clip is not learnt as a parameter error.
+"""
+
+import dataclasses as dc
+import math
+from typing import NamedTuple
+
+import numpy as np
+from pydrake.common.value import Value
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from coopmanip.systems.common.task_space import PLANAR, object_state_size, split_object_state
+from coopmanip.systems.hardware.fault_handling import FALLBACKS, HOLD_INTEGRAL, NO_FALLBACK
+from coopmanip.systems.kawasaki.planar import adaptive_law, arm_reference, inverse_3x3
+from coopmanip.systems.kawasaki.terms import (
+    MIN_RECIPROCAL_CONDITION,
+    AdaptiveLaw,
+    ArmReference,
+    adaptive_law_terms,
+    arm_reference_terms,
+)
+
+# The pure functions of the tick and their results, importable from here as
+# before they moved (tests, benchmarks/structure_floor.py patches the
+# functions on this module).
+__all__ = [
+    "MIN_RECIPROCAL_CONDITION", "AdaptiveArmController", "AdaptiveArmGains", "AdaptiveLaw", "ArmControlTerms",
+    "ArmReference", "adaptive_law", "arm_reference", "inverse_3x3",
+]
+
+
+class ArmControlTerms(NamedTuple):
+    """What the outputs and the update of one tick share (the cache entry)."""
+
+    s: np.ndarray  # s_i (K 26)
+    dF: np.ndarray  # F_i^d - F_i (what K 24 integrates)
+    dF_rate: np.ndarray  # filtered dF_i'
+    tau: np.ndarray  # tau_i (K 29)
+    adaptation_rate: np.ndarray  # -Gamma_i Y_i^T s_i (K 28)
+    # Fault handling (all None/True without a monitor or torque limits).
+    monitor: object = None  # systems.sensor_monitor.MonitorResult
+    force_terms: bool = True  # Omega dF + Psi eta in K 23 this tick
+    saturated: bool = False  # a joint of tau beyond its limit
+
+
+@dc.dataclass(frozen=True)
+class AdaptiveArmGains:
+    """Gains of one arm (K 23, 26, 28); diagonals as vectors in the task
+    space's order: planar (x, z, theta), 3; spatial (v, omega), 6.
+
+    Raises:
+        ValueError: a diagonal is not 3 or 6 finite numbers, the three
+            differ in size, K_i, rho or the filter time constant is not
+            positive, Omega_i or Psi_i has a negative entry, or Gamma is not
+            finite.
+    """
+
+    K: np.ndarray  # K_i
+    rho: float
+    Omega: np.ndarray  # Omega_i
+    Psi: np.ndarray  # Psi_i
+    Gamma: float  # every diagonal element of Gamma_i
+    filter_time_constant: float
+
+    def __post_init__(self):
+        size = np.shape(self.K)
+        for name, positive in (("K", True), ("Omega", False), ("Psi", False)):
+            value = np.array(getattr(self, name), dtype=float)
+            if value.shape not in ((3,), (6,)) or not np.all(np.isfinite(value)):
+                raise ValueError(f"AdaptiveArmGains.{name} must be 3 finite numbers (planar) or 6 (spatial), "
+                                 f"not {getattr(self, name)!r}")
+            if value.shape != size:
+                raise ValueError(f"AdaptiveArmGains.{name} has {value.size} entries, K has {size}")
+            if np.any(value <= 0.0) if positive else np.any(value < 0.0):
+                raise ValueError(
+                    f"AdaptiveArmGains.{name} must be {'positive' if positive else '>= 0'}: {value}")
+            value.flags.writeable = False
+            object.__setattr__(self, name, value)
+        for name in ("rho", "filter_time_constant"):
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"AdaptiveArmGains.{name} must be finite and positive, not {value}")
+            object.__setattr__(self, name, value)
+        # Gamma's sign is left free: scenario validation requires it positive,
+        # and the negative case of the Theorem 1 test runs the law with it
+        # flipped (tests/test_kawasaki_closed_loop.py).
+        if not math.isfinite(float(self.Gamma)):
+            raise ValueError(f"AdaptiveArmGains.Gamma must be finite, not {self.Gamma}")
+        object.__setattr__(self, "Gamma", float(self.Gamma))
+
+    @property
+    def size(self):
+        """m, the task dimension of the diagonals (3 or 6)."""
+        return len(self.K)
+
+
+class AdaptiveArmController(LeafSystem):
+    """K 20-29 for one arm, discrete at the control period.
+
+    .. pydrake_system::
+
+        name: AdaptiveArmController
+        input_ports:
+        - estimated_state
+        - wrench_measured
+        - object_state
+        - desired_state
+        - desired_acceleration
+        - wrench_desired
+        output_ports:
+        - actuation
+        - residual
+        - parameter_estimate
+        - force_integral
+
+    Sizes with m = task_space.m and n = m joints: ``estimated_state``
+    (q, q') 2n; ``wrench_measured``, ``wrench_desired`` (F_i, F_i^d: planar
+    (f_x, f_z, n), spatial (f, n), applied by the arm to the object, world
+    frame) m; ``object_state``, ``desired_state`` object states in the
+    layout of systems/kawasaki/terms.py (planar 6, spatial 12);
+    ``desired_acceleration`` m; ``actuation`` n; ``residual`` (s_i) m;
+    ``force_integral`` (eta_i) m.
+
+    State: sigma_i^ (``parameter_estimate``), eta_i (``force_integral``) and
+    the force filter z_i; explicit Euler at the control period.
+
+    Args:
+        kinematics: the arm's grasp-frame kinematics with ``jacobian(q)`` and
+            ``jacobian_dot(q, v)`` (m x n, twists linear first in the world)
+            and ``num_joints`` or ``num_velocities``: planar a PlanarArm
+            (whose ``jacobian_and_derivative`` the fast path uses), spatial
+            e.g. systems.pinocchio_kinematics.PinocchioArmKinematics.
+        regressor: the arm's joint-space regressor with
+            ``joint_regressor(q, v, v_r, a_r)`` and ``num_parameters``
+            (ArmRegressor, PinocchioArmRegressor).
+        grasp_point: p_oci^O of this arm (planar 2 entries, spatial 3).
+        gains: AdaptiveArmGains.
+        period: the control period h (s).
+        initial_estimate: sigma_i^(0), one entry per regressor parameter.
+        adapt: update sigma_i^ (False: K §4/§5, sigma known).
+        use_force: keep the force terms of K 23 (False: force-sensorless).
+        robust: a systems.robust_adaptation.RobustAdaptation modifying K 28,
+            or None for the paper's law.
+        monitor: a systems.sensor_monitor.WristSensorMonitor of this arm's
+            wrist sensor, or None. Adds the state group ``monitor`` and the
+            outputs ``sensor_healthy`` (1 healthy, 0 faulty: the fallback),
+            ``sensor_checks`` (the bits of the checks failed at the last
+            tick) and ``sensor_check_counts`` (ticks each has failed).
+        fallback: with a monitor, what the arm does while its sensor is
+            faulty: "hold_integral", "sensorless" or "none" (FALLBACKS).
+        torque_limit: the arm's joint torque limits (N m; 0 or inf: none),
+            or None: K 24 and K 28 integrate the errors of the delivered
+            torque (back-calculation). Adds the output ``saturated`` (1 on
+            a tick that clips).
+        task_space: systems.task_space.PLANAR (default) or SPATIAL.
+
+    Raises:
+        ValueError: the arm is not non-redundant in the task space (m
+            joints, K A1), the gains, the grasp point or a monitor do not
+            have the task space's size, or sigma_i^(0) does not have one
+            entry per parameter.
+    """
+
+    def __init__(self, *, kinematics, regressor, grasp_point, gains, period, initial_estimate,
+                 adapt=True, use_force=True, robust=None, monitor=None, fallback="hold_integral",
+                 torque_limit=None, task_space=PLANAR):
+        super().__init__()
+        m = task_space.m
+        n = getattr(kinematics, "num_joints", None) or kinematics.num_velocities
+        if n != m:
+            raise ValueError(f"the {task_space.name} task space needs a {m}-joint arm (square J, K A1), "
+                             f"not {n} joints")
+        if regressor.num_velocities != n:
+            raise ValueError(f"the regressor models {regressor.num_velocities} joints; the arm has {n}")
+        if np.shape(initial_estimate) != (regressor.num_parameters,):
+            raise ValueError(f"initial_estimate has shape {np.shape(initial_estimate)}; the regressor has "
+                             f"{regressor.num_parameters} parameters")
+        if gains.size != m:
+            raise ValueError(f"the gains have {gains.size} entries per diagonal; the {task_space.name} task "
+                             f"space has {m}")
+        grasp_size = 2 if task_space is PLANAR else 3
+        if np.shape(grasp_point) != (grasp_size,):
+            raise ValueError(f"the {task_space.name} grasp point has {grasp_size} entries, not {grasp_point!r}")
+        self._task_space = task_space
+        self._m = m
+        self._robust = robust
+        self._kin = kinematics
+        self._regressor = regressor
+        self._p_object = tuple(float(c) for c in grasp_point)
+        self._gains = gains
+        self._period = float(period)
+        self._adapt = bool(adapt)
+        self._use_force = bool(use_force)
+        self._n = n
+        self._state = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self._wrench = self.DeclareVectorInputPort("wrench_measured", m)
+        self._object_state = self.DeclareVectorInputPort("object_state", object_state_size(task_space))
+        self._desired_state = self.DeclareVectorInputPort("desired_state", object_state_size(task_space))
+        self._desired_acceleration = self.DeclareVectorInputPort("desired_acceleration", m)
+        self._wrench_desired = self.DeclareVectorInputPort("wrench_desired", m)
+        self._sigma = self.DeclareDiscreteState(np.asarray(initial_estimate, dtype=float))
+        self._eta = self.DeclareDiscreteState(m)
+        self._filter = self.DeclareDiscreteState(m)
+        self._monitor = monitor
+        if fallback not in FALLBACKS:
+            raise ValueError(f"fallback {fallback!r} is not one of {FALLBACKS}")
+        self._fallback = fallback
+        if monitor is not None:
+            if monitor.size != m:
+                raise ValueError(f"the monitor checks {monitor.size} wrench entries; the wrench has {m}")
+            self._monitor_state = self.DeclareDiscreteState(monitor.initial_state())
+        self._limit = None
+        if torque_limit is not None:
+            limit = np.asarray(torque_limit, dtype=float)
+            if limit.shape != (n,) or np.any(limit < 0):
+                raise ValueError(f"torque_limit must be {n} numbers >= 0, not {torque_limit!r}")
+            limit = np.where(limit > 0, limit, np.inf)
+            self._limit = limit if np.any(np.isfinite(limit)) else None
+        self._terms = self.DeclareCacheEntry(
+            "arm control terms",
+            ValueProducer(allocate=Value[object]().Clone, calc=self._calc_terms),
+            {self.all_input_ports_ticket(), self.xd_ticket()},
+        )
+        self.DeclareVectorOutputPort("actuation", BasicVector(n), self._output("tau"),
+                                     prerequisites_of_calc={self._terms.ticket()})
+        self.DeclareVectorOutputPort("residual", BasicVector(m), self._output("s"),
+                                     prerequisites_of_calc={self._terms.ticket()})
+        self.DeclareStateOutputPort("parameter_estimate", self._sigma)
+        self.DeclareStateOutputPort("force_integral", self._eta)
+        if monitor is not None:
+            # The verdicts of the last tick, from the state: what the arm
+            # acted on (systems/hardware/sensor_monitor.py).
+            def verdict(entry):
+                def calc(context, output):
+                    output.SetAtIndex(0, float(self._monitor.last_verdict(
+                        context.get_discrete_state().get_value(self._monitor_state))[entry]))
+                return calc
+
+            self.DeclareVectorOutputPort("sensor_healthy", BasicVector(1), verdict(0),
+                                         prerequisites_of_calc={self.xd_ticket()})
+            self.DeclareVectorOutputPort("sensor_checks", BasicVector(1), verdict(1),
+                                         prerequisites_of_calc={self.xd_ticket()})
+            self.DeclareVectorOutputPort(
+                "sensor_check_counts", BasicVector(3),
+                lambda context, output: output.SetFromVector(self._monitor.counts(
+                    context.get_discrete_state().get_value(self._monitor_state))),
+                prerequisites_of_calc={self.xd_ticket()})
+        if self._limit is not None:
+            self.DeclareVectorOutputPort(
+                "saturated", BasicVector(1),
+                lambda context, output: output.SetAtIndex(0, float(self._terms.Eval(context).saturated)),
+                prerequisites_of_calc={self._terms.ticket()})
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+
+    def regressor(self):
+        """The arm model (Y_q and its true parameters) this controller uses."""
+        return self._regressor
+
+    def task_space(self):
+        """The task space (PLANAR or SPATIAL) of the ports."""
+        return self._task_space
+
+    def gains(self):
+        """The AdaptiveArmGains (K_i, rho, Omega_i, Psi_i, Gamma_i, tau_f) this
+        controller runs with: what a report (V of K 35) must use."""
+        return self._gains
+
+    def _calc_terms(self, context, value):
+        g = self._gains
+        x = self._state.Eval(context)
+        q, v = x[: self._n], x[self._n :]
+        x_o = self._object_state.Eval(context)
+        x_d = self._desired_state.Eval(context)
+        F_d = self._wrench_desired.Eval(context)
+        F = self._wrench.Eval(context)
+        dF = F_d - F
+        state = context.get_discrete_state()
+        z = state.get_value(self._filter)
+        dF_rate = (dF - z) / g.filter_time_constant
+        force_term = force_term_rate = None
+        monitor = None
+        force_terms = self._use_force
+        if self._monitor is not None:
+            monitor = self._monitor.evaluate(state.get_value(self._monitor_state), F)
+            force_terms = force_terms and (monitor.healthy or self._fallback == NO_FALLBACK)
+        if force_terms:
+            eta = state.get_value(self._eta)
+            force_term = g.Omega * dF + g.Psi * eta
+            force_term_rate = g.Omega * dF_rate + g.Psi * dF
+        elif self._use_force and self._fallback == HOLD_INTEGRAL:
+            # The force correction held at its value (eta_i paused), with
+            # no term of the faulty reading: no step in r'_ir at the switch.
+            force_term = g.Psi * state.get_value(self._eta)
+            force_term_rate = np.zeros(self._m)
+        if self._task_space is PLANAR:
+            ref = arm_reference(
+                x_o[:3], x_o[3:], x_d[:3], x_d[3:], self._desired_acceleration.Eval(context), self._p_object,
+                rho=g.rho, force_term=force_term, force_term_rate=force_term_rate,
+            )
+            law = adaptive_law(self._kin, self._regressor, q, v, ref, F_d,
+                               state.get_value(self._sigma), K=g.K, Gamma=g.Gamma, torque_limit=self._limit)
+        else:
+            ts = self._task_space
+            ref = arm_reference_terms(
+                ts, split_object_state(ts, x_o), split_object_state(ts, x_d),
+                self._desired_acceleration.Eval(context), self._p_object,
+                rho=g.rho, force_term=force_term, force_term_rate=force_term_rate,
+            )
+            law = adaptive_law_terms(self._kin, self._regressor, q, v, ref, F_d, state.get_value(self._sigma),
+                                     K=g.K, Gamma=g.Gamma, torque_limit=self._limit)
+        saturated = law.undelivered is not None
+        # K 24 integrates the measured force error as it is: the wrist sensor
+        # already measures what the clipped torque delivered (systems/
+        # fault_handling.py: taking the undelivered wrench off it again
+        # counted the clip twice).
+        value.set_value(ArmControlTerms(s=law.s, dF=dF, dF_rate=dF_rate, tau=law.tau,
+                                        adaptation_rate=law.adaptation_rate, monitor=monitor,
+                                        force_terms=force_terms, saturated=saturated))
+
+    def _output(self, field):
+        def calc(context, output):
+            output.SetFromVector(getattr(self._terms.Eval(context), field))
+        return calc
+
+    def _update(self, context, discrete_state):
+        terms = self._terms.Eval(context)
+        h = self._period
+        # Whole groups through DiscreteValues.get_value / set_value: the
+        # fewest calls into Drake (benchmarks/README.md).
+        state = context.get_discrete_state()
+        # A faulty sensor (with the fallback) pauses K 28 and K 24
+        # (systems/hardware/fault_handling.py says why).
+        paused = terms.monitor is not None and self._fallback != NO_FALLBACK and not terms.monitor.healthy
+        if terms.monitor is not None:
+            discrete_state.set_value(self._monitor_state, terms.monitor.next_state)
+        if self._adapt and not paused:
+            sigma = state.get_value(self._sigma)
+            if self._robust is None:
+                sigma_next = sigma + h * terms.adaptation_rate
+            else:
+                sigma_next = self._robust.step(sigma, h * terms.adaptation_rate, h)
+            discrete_state.set_value(self._sigma, sigma_next)
+        if self._use_force and not paused:
+            discrete_state.set_value(self._eta, state.get_value(self._eta) + h * terms.dF)
+        discrete_state.set_value(self._filter, state.get_value(self._filter) + h * terms.dF_rate)

@@ -1,0 +1,260 @@
+"""Kawasaki et al.'s control terms written once against the task space (K 13–16, K 21–29).
+
+Pure functions of one instant, for either instance of systems/common/task_space.py
+(``PLANAR``, m = 3, or ``SPATIAL``, m = 6); the LeafSystems of
+object_reference_model.py and adaptive_arm_controller.py call them (the
+planar systems keep their hand-unrolled fast paths, which
+tests/test_kawasaki_spatial_systems.py checks against these to 1e-12).
+
+Object reference model (K 13–16):
+
+    e_o    = r_o^d ⊖ r_o                    (task_space.pose_error)
+    ṙ_or   = ṙ_o^d + ρ e_o                  (K 13)
+    r̈_or   = r̈_o^d + ρ ė_o                  (its rate along the measured motion)
+    s_o    = ṙ_o − ṙ_or                     (K 16)
+    F_o^d  = Y_o(R_o, ω_o, ṙ_or, r̈_or) σ̂_o − K_o s_o   (K 14; K 40 drops K_o s_o)
+    σ̂_o'   = −Γ_o Y_oᵀ s_o                  (K 15)
+
+ė_o: in the plane ṙ_o^d − ṙ_o exactly. Spatially the orientation error is
+e_R = log(E), E = R_d R_oᵀ, whose rate is not ω_d − ω_o away from e_R = 0:
+Ė Eᵀ = S(ω_d − E ω_o), so
+
+    ė_R = J_l⁻¹(e_R) (ω_d − E ω_o),
+    J_l⁻¹(φ) = I − ½ S(φ) + (1 − (θ/2) cot(θ/2)) / θ² S(φ)²,  θ = |φ|,
+
+with J_l the left Jacobian of SO(3). This exact form is what r̈_or uses, so
+r̈_or = d/dt ṙ_or along the measured motion and the error equation K 33 (and
+V̇ of K 36) hold with no extra term; it is valid for |e_R| < π (J_l⁻¹ grows
+without bound at π; the errors of a tracking run are milliradians). The
+first-order form ω_d − ω_o differs by O(|e_R| |ω|).
+
+Arm reference (K 21–24), with p_oci = R_o p_oci^O and W_i = W_i(p_oci) (K 4):
+
+    ṙ_ir = W_iᵀ ṙ_or + Ω ΔF + Ψ η                                   (K 23)
+    r̈_ir = W_iᵀ r̈_or + Ẇ_iᵀ ṙ_or + Ω ΔḞ_filtered + Ψ ΔF
+
+(ṙ_or = ṙ_o^d + ρ e_o is W_iᵀ's argument in K 21–23; Ẇ_i from
+task_space.grasp_block_dot at the measured ω_o.)
+
+Adaptive law (K 25–29): q̇_r = J⁻¹ ṙ_ir, q̈_r = J⁻¹(r̈_ir − J̇ q̇_r),
+Y_i = J⁻ᵀ Y_q(q, q̇, q̇_r, q̈_r), s_i = J q̇ − ṙ_ir, u_i = Y_i σ̂ + F_i^d − K_i s_i,
+τ = Jᵀ u_i = Y_q σ̂ + Jᵀ(F_i^d − K_i s_i), σ̂' = −Γ_i Y_iᵀ s_i = −Γ_i Y_qᵀ J⁻¹ s_i.
+
+Object state layouts (the ``object_state`` and ``desired_state`` ports):
+planar (x, z, θ, ẋ, ż, θ̇), 6 numbers; spatial (p (3), roll, pitch, yaw of
+R_WO (3), v (3), ω (3)), 12 numbers: the pose vector of the spatial station
+(systems/arms/spatial_ik.py: R = R_z(yaw) R_y(pitch) R_x(roll), Drake's
+RollPitchYaw) followed by the twist (v, ω) of the object frame in the world,
+linear first (docs/conventions.md), not the angles' rates. The angles only
+carry R; every error is taken on rotation matrices (the angles' singularity
+at pitch = ±π/2 is far from the reference motion, a yaw).
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from coopmanip.systems.common.object_model import STANDARD_GRAVITY
+from coopmanip.systems.common.task_space import (
+    PLANAR,
+    hat,
+)
+
+# Below this reciprocal condition number (Frobenius) an inverse keeps fewer
+# than about four correct digits (relative error ~ cond · eps); for a
+# Jacobian it means the arm is at a singularity, which K A1 excludes.
+MIN_RECIPROCAL_CONDITION = 1e-12
+# Below this angle the coefficient of S(φ)² in J_l⁻¹ is its series
+# 1/12 + θ²/720 + θ⁴/30240 (next term θ⁶/1209600 < 1e-18): the closed form
+# cancels two 1/θ² terms there.
+_SERIES_ANGLE = 1e-2
+
+
+class ObjectReferenceTerms(NamedTuple):
+    """K 13–16 at one instant."""
+
+    e_o: np.ndarray
+    s_o: np.ndarray
+    rd_or: np.ndarray
+    rdd_or: np.ndarray
+    Y_o: np.ndarray
+    F_o_desired: np.ndarray
+
+
+class ArmReference(NamedTuple):
+    """The task-space reference motion of one arm (K 23)."""
+
+    rd_r: np.ndarray  # ṙ_ir (K 23)
+    rdd_r: np.ndarray  # r̈_ir
+
+
+class AdaptiveLaw(NamedTuple):
+    """K 26–29 of one arm at one instant."""
+
+    s: np.ndarray  # s_i = ṙ_i − ṙ_ir (K 26)
+    tau: np.ndarray  # τ_i = Jᵀ u_i (K 26, K 29)
+    adaptation_rate: np.ndarray  # −Γ_i Y_iᵀ s_i (K 28), of s̃_i when clipped
+    # J⁻ᵀ (τ − sat(τ)): the task-space wrench the actuators do not deliver
+    # (None without limits or when nothing is clipped).
+    undelivered: object = None
+
+
+# --- K 13–16 --------------------------------------------------------------------
+
+
+def left_jacobian_inverse(phi):
+    """J_l⁻¹(φ) of SO(3): φ̇ = J_l⁻¹(φ) w for exp(S(φ))' exp(S(φ))ᵀ = S(w)."""
+    phi = np.asarray(phi, dtype=float)
+    theta = float(np.linalg.norm(phi))
+    if theta < _SERIES_ANGLE:
+        t2 = theta * theta
+        c = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
+    else:
+        half = 0.5 * theta
+        c = (1.0 - half / np.tan(half)) / (theta * theta)
+    P = hat(phi)
+    return np.eye(3) - 0.5 * P + c * (P @ P)
+
+
+def pose_error_rate(task_space, e_o, desired, measured):
+    """ė_o along the measured motion (module docstring): planar ṙ_o^d − ṙ_o;
+    spatial (v_d − v, J_l⁻¹(e_R)(ω_d − R_d R_oᵀ ω_o)).
+
+    Args:
+        e_o: the pose error (task_space.pose_error(desired.pose, measured.pose)).
+        desired, measured: ObjectMotion of the desired and measured states.
+    """
+    if task_space is PLANAR:
+        return desired.twist - measured.twist
+    E = desired.R @ measured.R.T
+    rate = desired.twist - measured.twist
+    rate[3:] = left_jacobian_inverse(e_o[3:]) @ (desired.twist[3:] - E @ measured.twist[3:])
+    return rate
+
+
+def object_reference_motion(task_space, measured, desired, desired_acceleration, *, rho):
+    """(e_o, ṙ_or, r̈_or) of K 13 and its rate along the measured motion."""
+    e_o = task_space.pose_error(desired.pose, measured.pose)
+    rd_or = desired.twist + rho * e_o
+    rdd_or = np.asarray(desired_acceleration, dtype=float) + rho * pose_error_rate(task_space, e_o, desired,
+                                                                                   measured)
+    return e_o, rd_or, rdd_or
+
+
+def object_reference_terms(task_space, measured, desired, desired_acceleration, sigma_hat, *, rho, K_o,
+                           gravity=STANDARD_GRAVITY, feedback=True):
+    """K 13–16 at one instant, for either task space.
+
+    Args:
+        measured, desired: ObjectMotion of the measured and desired object
+            states (split_object_state).
+        desired_acceleration: r̈_o^d (m).
+        sigma_hat: σ̂_o (planar (m, I); spatial (m, Ixx, Iyy, Izz, Ixy, Ixz, Iyz)).
+        rho: the scalar of K 13.  K_o: diagonal of the object gain (K 14).
+        feedback: False for K 40 (known parameters: no K_o s_o term).
+    """
+    e_o, rd_or, rdd_or = object_reference_motion(task_space, measured, desired, desired_acceleration, rho=rho)
+    s_o = measured.twist - rd_or
+    Y_o = task_space.object_regressor(measured.R, measured.omega, rd_or, rdd_or, gravity)
+    F = Y_o @ sigma_hat
+    if feedback:
+        F = F - K_o * s_o
+    return ObjectReferenceTerms(e_o=e_o, s_o=s_o, rd_or=rd_or, rdd_or=rdd_or, Y_o=Y_o, F_o_desired=F)
+
+
+def object_adaptation_rate(Gamma_o, terms):
+    """−Γ_o Y_oᵀ s_o (K 15), Γ_o the diagonal."""
+    return -np.asarray(Gamma_o) * (terms.Y_o.T @ terms.s_o)
+
+
+# --- K 21–24 --------------------------------------------------------------------
+
+
+def arm_reference_terms(task_space, measured, desired, desired_acceleration, p_oc_object, *, rho,
+                        force_term=None, force_term_rate=None):
+    """ṙ_ir and r̈_ir of K 23 (module docstring), for either task space.
+
+    Args:
+        measured, desired: ObjectMotion of the measured and desired object.
+        desired_acceleration: r̈_o^d (m).
+        p_oc_object: p_oci^O, the grasp point in the object frame (2 or 3).
+        rho: the scalar of K 13.
+        force_term: Ω ΔF + Ψ η (None for the force-sensorless variant).
+        force_term_rate: its time derivative, Ω ΔḞ + Ψ ΔF.
+    """
+    _, rd_or, rdd_or = object_reference_motion(task_space, measured, desired, desired_acceleration, rho=rho)
+    p = task_space.grasp_vector(measured.R, p_oc_object)
+    W_T = task_space.grasp_block(p).T
+    rd_r = W_T @ rd_or
+    rdd_r = W_T @ rdd_or + task_space.grasp_block_dot(p, measured.omega).T @ rd_or
+    if force_term is not None:
+        rd_r = rd_r + force_term
+        rdd_r = rdd_r + force_term_rate
+    return ArmReference(rd_r=rd_r, rdd_r=rdd_r)
+
+
+# --- K 25–29 --------------------------------------------------------------------
+
+
+def checked_inverse(A):
+    """A⁻¹ of a square matrix, refused when it is singular to working precision.
+
+    Raises:
+        ValueError: A is not square.
+        numpy.linalg.LinAlgError: an entry is not finite, or the reciprocal
+            condition number 1 / (|A|_F |A⁻¹|_F) is below
+            MIN_RECIPROCAL_CONDITION (a relative test: scaling A does not
+            change the verdict).
+    """
+    A = np.asarray(A, dtype=float)
+    if A.ndim != 2 or A.shape[0] != A.shape[1]:
+        raise ValueError(f"checked_inverse needs a square matrix, not shape {A.shape}")
+    if not np.all(np.isfinite(A)):
+        raise np.linalg.LinAlgError(f"{A.shape[0]} x {A.shape[0]} matrix with entries that are not finite: {A}")
+    try:
+        A_inv = np.linalg.inv(A)
+    except np.linalg.LinAlgError:
+        A_inv = None
+    rcond = 0.0 if A_inv is None else 1.0 / (np.linalg.norm(A) * np.linalg.norm(A_inv))
+    if not rcond >= MIN_RECIPROCAL_CONDITION:
+        raise np.linalg.LinAlgError(
+            f"{A.shape[0]} x {A.shape[0]} matrix singular to working precision: reciprocal condition number "
+            f"{rcond:.3g} < {MIN_RECIPROCAL_CONDITION:g} (|A|_F {np.linalg.norm(A):.3g})")
+    return A_inv
+
+
+def adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma, torque_limit=None):
+    """K 25–29 in joint space for one arm at one instant, any square J (module docstring).
+
+    Args:
+        kinematics: has ``jacobian(q)`` and ``jacobian_dot(q, v)`` (m × n, n = m,
+            twists linear first in the world): PlanarArm or
+            systems.pinocchio_kinematics.PinocchioArmKinematics.
+        regressor: has ``joint_regressor(q, v, v_r, a_r)`` (n × p).
+        q, v: joint positions and velocities.
+        reference: ArmReference (ṙ_ir, r̈_ir).
+        F_d: F_i^d.  sigma: σ̂_i.
+        K: diagonal of K_i.  Gamma: the scalar of Γ_i.
+        torque_limit: the joints' limits (inf: none), or None. When τ is
+            clipped, the adaptation rate is that of the error the delivered
+            torque answers, s̃ = s + K⁻¹ J⁻ᵀ (τ − sat(τ)) (back-calculation,
+            systems/kawasaki/arm_controller.py).
+    """
+    J = np.asarray(kinematics.jacobian(q), dtype=float)
+    J_dot = np.asarray(kinematics.jacobian_dot(q, v), dtype=float)
+    # One inverse serves the three solves (J, J and Jᵀ); K A1 makes J square.
+    J_inv = checked_inverse(J)
+    s = J @ v - reference.rd_r
+    qd_r = J_inv @ reference.rd_r
+    qdd_r = J_inv @ (reference.rdd_r - J_dot @ qd_r)
+    Y_q = regressor.joint_regressor(q, v, qd_r, qdd_r)
+    tau = Y_q @ sigma + J.T @ (F_d - K * s)
+    if torque_limit is not None:
+        excess = tau - np.clip(tau, -np.asarray(torque_limit), np.asarray(torque_limit))
+        if excess.any():
+            undelivered = J_inv.T @ excess
+            s_delivered = s + undelivered / K
+            return AdaptiveLaw(s=s, tau=tau, adaptation_rate=-Gamma * (Y_q.T @ (J_inv @ s_delivered)),
+                               undelivered=undelivered)
+    return AdaptiveLaw(s=s, tau=tau, adaptation_rate=-Gamma * (Y_q.T @ (J_inv @ s)))
+
