@@ -40,9 +40,9 @@ from coopmanip.systems.arms.arm_regressor import ArmRegressor
 # (owner, attribute) of every pure function the Kawasaki systems call per tick.
 NUMERICS = {
     "Y_q": (ArmRegressor, "joint_regressor"),
-    "adaptive law": (arm, "adaptive_law"),
-    "arm reference (K 23)": (arm, "arm_reference"),
-    "object reference (K 13-16)": (reference, "object_reference"),
+    "adaptive law": (arm, "adaptive_law_terms"),
+    "arm reference (K 23)": (arm, "arm_reference_terms"),
+    "object reference (K 13-16)": (reference, "object_reference_terms"),
     "distribution (K 17-18)": (distributor.ObjectFrameDistribution, "__call__"),
     "desired motion": (trajectory.CircleReference, "__call__"),
     "wrist wrench rotation": (sensor, "planar_wrench"),

@@ -90,7 +90,7 @@ def main():
     # x = (q_1, q_2, x_0): the object's desired pose is entries 6-8.
     error = log["object.state_estimated"][:, :3] - log["desired_state"][:, 6:9]
     position_error = np.linalg.norm(error[:, :2], axis=1)
-    violation = max(d.max() for d, _ in grasp_violation(log, scenario, model.arm_kinematics).values())
+    violation = max(d.max() for d, _ in grasp_violation(log, scenario, model).values())
     print(f"simulated {args.duration:.3f} s; replay in {args.out / 'recording.html'}")
     print(f"max object position error (mm): {1e3 * position_error.max():.4f}")
     print(f"final object position error (mm): {1e3 * position_error[-1]:.4f}")

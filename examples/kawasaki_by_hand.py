@@ -31,7 +31,7 @@ from coopmanip.diagrams.station.viewer import StartMeshcat
 from coopmanip.systems.common.desired_trajectory import CircleReference, DesiredObjectTrajectory
 from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
 from coopmanip.systems.kawasaki.force_distributor import ForceDistributor
-from coopmanip.systems.kawasaki.object_reference_model import ObjectReferenceModel
+from coopmanip.systems.kawasaki.object_reference_model import ObjectGains, ObjectReferenceModel
 
 
 def main():
@@ -56,18 +56,18 @@ def main():
     trajectory = builder.AddNamedSystem("trajectory", DesiredObjectTrajectory(reference))
     # K 13-16, the object estimate sigma_o^ = (m^, I^) starting from zero.
     object_model = builder.AddNamedSystem("object.reference_model", ObjectReferenceModel(
-        period=h, rho=g.rho, object_gain=g.object_gain, adaptation_gain=g.object_adaptation_gain,
+        period=h, gains=ObjectGains(rho=g.rho, K=g.object_gain, Gamma=g.object_adaptation_gain),
         initial_estimate=np.zeros(2), gravity=gravity))
     builder.Connect(trajectory.GetOutputPort("desired_state"), object_model.GetInputPort("desired_state"))
     builder.Connect(trajectory.GetOutputPort("desired_acceleration"), object_model.GetInputPort("desired_acceleration"))
-    builder.Connect(object_state, object_model.GetInputPort("object_state"))
+    builder.Connect(object_state, object_model.GetInputPort("object.estimated_state"))
     # K 17-18 with no internal force.
     distributor = builder.AddNamedSystem("force_distributor", ForceDistributor(
         arm_names=names, grasp_points=[arm.grasp.position for arm in scenario.arms]))
     no_internal_force = builder.AddSystem(ConstantVectorSource(np.zeros(3 * len(names))))
     builder.Connect(no_internal_force.get_output_port(), distributor.GetInputPort("internal_force"))
     builder.Connect(object_model.GetOutputPort("wrench_desired"), distributor.GetInputPort("wrench_desired"))
-    builder.Connect(object_state, distributor.GetInputPort("object_state"))
+    builder.Connect(object_state, distributor.GetInputPort("object.estimated_state"))
 
     gains = AdaptiveArmGains(K=np.asarray(g.arm_gain), rho=g.rho, Omega=np.asarray(g.force_gain),
                              Psi=np.asarray(g.force_integral_gain), Gamma=g.arm_adaptation_gain,
@@ -84,7 +84,7 @@ def main():
                         controller.GetInputPort("estimated_state"))
         builder.Connect(station.GetOutputPort(f"{arm.name}.wrench_measured"),
                         controller.GetInputPort("wrench_measured"))
-        builder.Connect(object_state, controller.GetInputPort("object_state"))
+        builder.Connect(object_state, controller.GetInputPort("object.estimated_state"))
         builder.Connect(trajectory.GetOutputPort("desired_state"), controller.GetInputPort("desired_state"))
         builder.Connect(trajectory.GetOutputPort("desired_acceleration"),
                         controller.GetInputPort("desired_acceleration"))
@@ -114,7 +114,7 @@ def main():
     r_d = np.array([reference(ti)[0] for ti in t])
     error = np.linalg.norm(log["object.state_estimated"][:, :2] - r_d[:, :2], axis=1)
     per_revolution = per_cycle(t, error, traj.period, traj.revolutions)
-    violation = max(d.max() for d, _ in grasp_violation(log, scenario, model.arm_kinematics).values())
+    violation = max(d.max() for d, _ in grasp_violation(log, scenario, model).values())
     print(f"simulated {t[-1]:.3f} s; replay in {args.out / 'recording.html'}")
     print("rms position error per revolution (mm): " + " ".join(f"{1e3 * e:.4f}" for e in per_revolution))
     print(f"final position error (mm): {1e3 * error[-1]:.4f}")

@@ -11,15 +11,22 @@ from coopmanip.diagrams.config.scenario import Scenario
 from coopmanip.diagrams.station.station import MakeArmPlant
 from coopmanip.systems.arms.arm_regressor import ArmRegressor
 from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
-from coopmanip.systems.kawasaki.arm_controller import (
-    MIN_RECIPROCAL_CONDITION,
-    AdaptiveArmController,
-    AdaptiveArmGains,
-    ArmReference,
-    adaptive_law,
-    arm_reference,
-    inverse_3x3,
-)
+from coopmanip.systems.common.linear_algebra import MIN_RECIPROCAL_CONDITION, inverse_3x3
+from coopmanip.systems.common.task_space import PLANAR
+from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
+from coopmanip.systems.kawasaki.terms import ArmReference, adaptive_law_terms, arm_reference_terms
+
+
+def arm_reference(r_o, rd_o, r_d, rd_d, rdd_d, p_O, **options):
+    """K 23 of planar states: the generic terms with the planar task space."""
+    return arm_reference_terms(PLANAR, PLANAR.split_object_state(np.r_[r_o, rd_o]),
+                               PLANAR.split_object_state(np.r_[r_d, rd_d]), np.asarray(rdd_d, dtype=float), p_O,
+                               **options)
+
+
+def adaptive_law(*args, **options):
+    """K 25-29 with a planar arm's kinematics (its closed-form inverse)."""
+    return adaptive_law_terms(*args, **options)
 
 H = 5e-4  # the paper's control period
 # Gains unlike the paper's round numbers, and Gamma large enough that one
@@ -110,7 +117,7 @@ def make_controller(arm, *, adapt=True, use_force=True):
 
 
 def fix(controller, context, inputs):
-    for port, key in [("estimated_state", "x"), ("wrench_measured", "F"), ("object_state", "x_o"),
+    for port, key in [("estimated_state", "x"), ("wrench_measured", "F"), ("object.estimated_state", "x_o"),
                       ("desired_state", "x_d"), ("desired_acceleration", "a_d"), ("wrench_desired", "F_d")]:
         controller.GetInputPort(port).FixValue(context, inputs[key])
     state = context.get_mutable_discrete_state()
@@ -121,7 +128,7 @@ def fix(controller, context, inputs):
 def test_ports_and_state(arm):
     controller = make_controller(arm)
     p = arm.regressor.num_parameters
-    inputs = [("estimated_state", 6), ("wrench_measured", 3), ("object_state", 6), ("desired_state", 6),
+    inputs = [("estimated_state", 6), ("wrench_measured", 3), ("object.estimated_state", 6), ("desired_state", 6),
               ("desired_acceleration", 3), ("wrench_desired", 3)]
     outputs = [("actuation", 3), ("residual", 3), ("parameter_estimate", p), ("force_integral", 3)]
     assert [(controller.get_input_port(i).get_name(), controller.get_input_port(i).size())

@@ -297,7 +297,7 @@ def test_the_run_s_controller_models_the_object_it_carries(mass, inertia):
     root = built.diagram.CreateDefaultContext()
     terms = controller.chain_terms(controller.GetMyContextFromRoot(root))
     np.testing.assert_allclose(np.diag(terms.M[6:, 6:]),
-                               [mass, mass, scenario.object.rotational_inertia()], rtol=1e-12)
+                               [mass, mass, scenario.object.inertia_tensor()[1, 1]], rtol=1e-12)
     plant = built.model.plant
     station_M = plant.CalcMassMatrix(plant.GetMyContextFromRoot(root))
     # The station's velocities in Choi's order x = (q_1, q_2, x_0).

@@ -99,7 +99,7 @@ def test_mass_matrix_and_bias(scenario, chain):
     T = terms_at(chain, x, np.zeros(9))
     assert np.all(T.M[:3, 3:] == 0) and np.all(T.M[3:6, 6:] == 0)
     m, g = scenario.object.mass, 9.81
-    np.testing.assert_allclose(np.diag(T.M[6:, 6:]), [m, m, scenario.object.rotational_inertia()], rtol=1e-12)
+    np.testing.assert_allclose(np.diag(T.M[6:, 6:]), [m, m, scenario.object.inertia_tensor()[1, 1]], rtol=1e-12)
     # At rest C is the weight: the object's is (0, m g, 0) (C 1c, Drake's gravity).
     np.testing.assert_allclose(T.C[6:], [0, m * g, 0], atol=1e-12)
     # Reflected rotor inertia 0.02 kg m^2 is on the diagonal of H_i.

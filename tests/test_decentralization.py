@@ -13,7 +13,7 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 
 from coopmanip.diagrams.config.scenario import load_scenario
-from coopmanip.diagrams.controllers.kawasaki.wiring import AddKawasakiControllers
+from coopmanip.diagrams.controllers.kawasaki.wiring import AddKawasakiControllers, arm_gains, object_gains
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.station.hardware import AddSensorLayer
 from coopmanip.diagrams.station.station import OBJECT_NAME, MakeStation
@@ -89,7 +89,7 @@ def test_no_arm_controller_reads_another_arm(scenario_name, text):
         assert len(reads) == controller.num_input_ports() == 6
         assert set(reads["estimated_state"]) == {f"{arm}.state_estimated"}
         assert set(reads["wrench_measured"]) == {f"{arm}.wrench_measured"}
-        assert set(reads["object_state"]) == {OBJECT_STATE}
+        assert set(reads["object.estimated_state"]) == {OBJECT_STATE}
         assert set(reads["wrench_desired"]) == {OBJECT_STATE}
         assert set(reads["desired_state"]) == set()  # the trajectory reads nothing
     assert foreign_reads(built.diagram, names) == []
@@ -119,7 +119,8 @@ def _miswired(swap):
 
     builder.Connect = connect
     interface = AddSensorLayer(builder, scenario, station, model)
-    AddKawasakiControllers(builder, scenario, interface, model)
+    AddKawasakiControllers(builder, scenario, interface, model, object_gains=object_gains(scenario),
+                           arm_gains=arm_gains(scenario))
     builder.Connect = original_connect
     return builder.Build(), scenario
 
@@ -154,5 +155,5 @@ def test_the_walk_catches_a_foreign_signal_several_systems_upstream():
     # wrench (distributor <- reference model <- delayed object state);
     # arm_b's own state is allowed to it.
     assert len(violations) == 2 and all(v.startswith("arm_a.controller.") for v in violations), violations
-    assert any("object_state" in v and "object.pose_delay" in v and v.endswith("station.arm_b.state_estimated")
+    assert any("object.estimated_state" in v and "object.pose_delay" in v and v.endswith("station.arm_b.state_estimated")
                for v in violations), violations

@@ -1,8 +1,10 @@
 """The hand-unrolled code of the control tick against plain numpy twins.
 
-Each fast path the controllers run (K 17-18, K 23, K 25-29) is kept only
-because it measurably pays (benchmarks/README.md); its twin here is the
-textbook form, in matrices, and the two agree to rounding at random inputs.
+Each fast path the controllers run (K 13, K 17-18, K 23, K 25-29) is an
+implementation the planar task space or the planar arm gives to the one
+generic code path (systems/kawasaki/terms.py), kept only because it
+measurably pays (benchmarks/README.md); its twin here is the textbook form,
+in matrices, and the two agree to rounding at random inputs.
 """
 
 import math
@@ -14,9 +16,11 @@ from coopmanip.diagrams.config.scenario import Scenario
 from coopmanip.diagrams.station.station import MakeArmPlant
 from coopmanip.systems.arms.arm_regressor import ArmRegressor
 from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
-from coopmanip.systems.common.grasp import distribute_wrench, grasp_block, rotate_planar
-from coopmanip.systems.kawasaki.arm_controller import ArmReference, adaptive_law, arm_reference, inverse_3x3
+from coopmanip.systems.common.grasp import distribute_wrench, rotate_planar
+from coopmanip.systems.common.linear_algebra import inverse_3x3
+from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.kawasaki.force_distributor import ObjectFrameDistribution
+from coopmanip.systems.kawasaki.terms import ArmReference, adaptive_law_terms, arm_reference_terms
 
 SAMPLES = 50
 
@@ -34,10 +38,12 @@ def arm_reference_twin(r_o, rd_o, r_d, rd_d, rdd_d, p_O, rho, force_term=None, f
     R = np.array([[c, -s], [s, c]])
     p = R @ np.asarray(p_O)
     p_dot = rd_o[2] * np.array([[0.0, -1.0], [1.0, 0.0]]) @ p
-    W_T = grasp_block(p).T
+    W_T = np.array([[1.0, 0.0, -p[1]], [0.0, 1.0, p[0]], [0.0, 0.0, 1.0]])
     W_T_dot = np.zeros((3, 3))
     W_T_dot[0, 2], W_T_dot[1, 2] = -p_dot[1], p_dot[0]
-    v = rd_d + rho * (r_d - r_o)
+    e = r_d - r_o
+    e[2] = np.angle(np.exp(1j * e[2]))  # e_o with the angle wrapped (K 13)
+    v = rd_d + rho * e
     a = rdd_d + rho * (rd_d - rd_o)
     rd_r, rdd_r = W_T @ v, W_T @ a + W_T_dot @ v
     if force_term is not None:
@@ -63,7 +69,8 @@ def test_arm_reference(forced):
         r_o[2] = rng.uniform(-math.pi, math.pi)
         p_O = tuple(rng.uniform(-0.05, 0.05, 2))
         extra = {"force_term": rng.normal(size=3), "force_term_rate": rng.normal(size=3)} if forced else {}
-        fast = arm_reference(r_o, rd_o, r_d, rd_d, rdd_d, p_O, rho=100.0, **extra)
+        fast = arm_reference_terms(PLANAR, PLANAR.split_object_state(np.r_[r_o, rd_o]),
+                                   PLANAR.split_object_state(np.r_[r_d, rd_d]), rdd_d, p_O, rho=100.0, **extra)
         rd_r, rdd_r = arm_reference_twin(r_o, rd_o, r_d, rd_d, rdd_d, p_O, 100.0, **extra)
         assert_twin(fast.rd_r, rd_r)
         assert_twin(fast.rdd_r, rdd_r)
@@ -84,9 +91,7 @@ def arm(request):
     config = Scenario().arms[request.param]
     plant = MakeArmPlant(config)
     kinematics = PlanarArm(*link_lengths_from_plant(plant, plant.GetModelInstanceByName(config.name)))
-    # The lead is moving construction to ArmRegressor.from_plant(plant).
-    from_plant = getattr(ArmRegressor, "from_plant", None)
-    regressor = from_plant(plant) if from_plant else ArmRegressor(plant)
+    regressor = ArmRegressor(plant)
     start = [config.grasp.position[0], 0.12, config.grasp.angle]  # the experiment's start pose
     q0 = kinematics.inverse_kinematics(start, elbow=config.elbow)
     return kinematics, regressor, q0
@@ -100,7 +105,7 @@ def test_adaptive_law(arm):
         q, v = q0 + rng.uniform(-0.2, 0.2, 3), rng.normal(size=3)
         reference = ArmReference(rng.normal(size=3), rng.normal(0, 10, 3))
         F_d, sigma = rng.normal(size=3), rng.normal(0, 0.05, regressor.num_parameters)
-        law = adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, K=K, Gamma=1e-3)
+        law = adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, K=K, Gamma=1e-3)
         s, tau, rate = adaptive_law_twin(kinematics, regressor, q, v, reference, F_d, sigma, K, 1e-3)
         assert_twin(law.s, s)
         assert_twin(law.tau, tau)
@@ -116,6 +121,23 @@ def test_object_frame_distribution(k):
     for _ in range(SAMPLES):
         theta = rng.uniform(-math.pi, math.pi)
         F_o, f_int = rng.normal(size=3), rng.normal(size=3 * k)
-        p = [rotate_planar(theta, g) for g in grasps]
-        assert_twin(distribution(theta, F_o, f_int), distribute_wrench(F_o, p, f_int))
-        assert_twin(distribution(theta, F_o), distribute_wrench(F_o, p))
+        W = np.hstack([PLANAR.grasp_block(rotate_planar(theta, g)) for g in grasps])
+        assert_twin(distribution(theta, F_o, f_int), distribute_wrench(W, F_o, f_int))
+        assert_twin(distribution(theta, F_o), distribute_wrench(W, F_o))
+
+
+@pytest.mark.parametrize("k", [2, 3])
+def test_batched_net_and_internal_wrench(k):
+    """W F and (I - W^+ W) F of a whole log at once (the reports') against W
+    built at every sample."""
+    rng = np.random.default_rng(10 + k)
+    grasps = rng.uniform(-0.05, 0.05, (k, 2))
+    distribution = ObjectFrameDistribution(grasps)
+    poses = rng.normal(size=(SAMPLES, 3))
+    F = rng.normal(size=(SAMPLES, k, 3))
+    net, internal = distribution.net_and_internal(PLANAR.wrench_rotations(poses), F)
+    for j in range(SAMPLES):
+        W = np.hstack([PLANAR.grasp_block(rotate_planar(poses[j, 2], g)) for g in grasps])
+        f = F[j].ravel()
+        assert_twin(net[j], W @ f)
+        assert_twin(internal[j], f - np.linalg.pinv(W) @ (W @ f))

@@ -462,7 +462,8 @@ def test_on_a_clipped_tick_the_arm_integrates_the_error_of_the_delivered_torque(
     ("{guard: {max_position_error: 1.0e-5}}", "object.position",
      r"object [0-9.]+ mm from its desired position exceeds guard.max_position_error = 0.01 mm"),
     ("{guard: {max_angle_error: 1.0e-6}}", "object.angle",
-     r"object [0-9.e-]+ rad from its desired angle exceeds guard.max_angle_error = 1e-06 rad"),
+     (r"object [0-9.e-]+ rad from its desired orientation \(the rotation angle between them\) exceeds "
+      r"guard.max_angle_error = 1e-06 rad")),
     ("{guard: {max_mass_estimate_ratio: 0.001}}", "object.mass_estimate",
      r"mass estimate [0-9.]+ g exceeds guard.max_mass_estimate_ratio = 0.001 times the object's 50 g"),
     ("{guard: {max_torque: 0.05}}", r"arm_[ab].actuation",
@@ -476,6 +477,26 @@ def test_each_guard_limit_stops_the_run_with_its_reason(text, signal, reason):
     assert re.search(reason, str(caught.value)), str(caught.value)
     # Stopped at a check (every guard.check_period), the log kept to there.
     assert caught.value.log["time"][-1] == pytest.approx(caught.value.time, abs=1e-3)
+
+
+@pytest.mark.parametrize("text, signal, reason", [
+    ("{guard: {max_position_error: 1.0e-6}}", "object.position",
+     r"object [0-9.e-]+ mm from its desired position exceeds guard.max_position_error = 0.001 mm"),
+    ("{guard: {max_angle_error: 1.0e-7}}", "object.angle",
+     (r"object [0-9.e-]+ rad from its desired orientation \(the rotation angle between them\) exceeds "
+      r"guard.max_angle_error = 1e-07 rad")),
+    ("{guard: {max_mass_estimate_ratio: 0.001}}", "object.mass_estimate",
+     r"mass estimate [0-9.]+ g exceeds guard.max_mass_estimate_ratio = 0.001 times the object's 2000 g"),
+])
+def test_each_spatial_guard_limit_stops_the_run_with_its_reason(text, signal, reason):
+    """The same limits on the spatial scenario (the pose read through the
+    task space: tests/test_guard.py checks the values it reports)."""
+    scenario = load_scenario(name="spatial_kawasaki",
+                             text=[text, "{duration: 0.1, visualization: {record: false}, trajectory: {revolutions: 1}}"])
+    with pytest.raises(DivergenceError) as caught:
+        run(scenario)
+    assert caught.value.signal == signal, caught.value.signal
+    assert re.search(reason, str(caught.value)), str(caught.value)
 
 
 def test_the_tracking_check_waits_for_its_start():

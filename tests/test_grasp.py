@@ -3,35 +3,31 @@
 import numpy as np
 import pytest
 
-from coopmanip.systems.common.grasp import (
-    distribute_wrench,
-    grasp_block,
-    grasp_matrix,
-    grasp_pseudo_inverse,
-    internal_force_projector,
-)
+from coopmanip.systems.common.grasp import distribute_wrench, grasp_pseudo_inverse, internal_force_projector
+from coopmanip.systems.common.task_space import PLANAR, SPATIAL
 
 
 def test_planar_block_by_hand():
     # A force (f_x, f_z) = (0, 1) at p = (0.1, 0) turns the object by +0.1 N m
     # about -y (counter-clockwise in the x-z view); (1, 0) at p = (0, 0.1), -0.1.
-    np.testing.assert_allclose(grasp_block([0.1, 0.0]) @ [0, 1, 0], [0, 1, 0.1])
-    np.testing.assert_allclose(grasp_block([0.0, 0.1]) @ [1, 0, 0], [1, 0, -0.1])
+    np.testing.assert_allclose(PLANAR.grasp_block([0.1, 0.0]) @ [0, 1, 0], [0, 1, 0.1])
+    np.testing.assert_allclose(PLANAR.grasp_block([0.0, 0.1]) @ [1, 0, 0], [1, 0, -0.1])
 
 
 def test_spatial_block_is_cross_product():
     p, f = np.array([0.1, -0.2, 0.3]), np.array([1.0, 2.0, -0.5])
-    F = grasp_block(p) @ np.concatenate([f, [0, 0, 0]])
+    F = SPATIAL.grasp_block(p) @ np.concatenate([f, [0, 0, 0]])
     np.testing.assert_allclose(F[3:], np.cross(p, f))
 
 
-@pytest.mark.parametrize("dim", [2, 3], ids=["planar", "spatial"])
+@pytest.mark.parametrize("space", [PLANAR, SPATIAL], ids=["planar", "spatial"])
 @pytest.mark.parametrize("k", [2, 3])
-def test_identities(k, dim):
+def test_identities(k, space):
+    dim = space.grasp_point_size
     rng = np.random.default_rng(k * 10 + dim)
     p = rng.uniform(-0.05, 0.05, (k, dim))
-    W = grasp_matrix(p)
-    n = 3 if dim == 2 else 6
+    W = space.grasp_matrix(p)
+    n = space.m
     assert W.shape == (n, n * k)
     W_pinv = grasp_pseudo_inverse(W)
     np.testing.assert_allclose(W @ W_pinv, np.eye(n), atol=1e-12)
@@ -39,9 +35,9 @@ def test_identities(k, dim):
     np.testing.assert_allclose(W @ projector, 0, atol=1e-12)
     F_o = rng.normal(size=n)
     f_int = rng.normal(size=n * k)
-    F = distribute_wrench(F_o, p, f_int)
+    F = distribute_wrench(W, F_o, f_int)
     assert F.shape == (k, n)
-    rebuilt = sum(grasp_block(p[i]) @ F[i] for i in range(k))
+    rebuilt = sum(space.grasp_block(p[i]) @ F[i] for i in range(k))
     np.testing.assert_allclose(rebuilt, F_o, atol=1e-12)
     # The internal part alone makes no net wrench, and the projector is idempotent.
     np.testing.assert_allclose(W @ (projector @ f_int), 0, atol=1e-12)

@@ -17,7 +17,7 @@ import pytest
 
 import coopmanip.systems.kawasaki.arm_controller as aac
 from coopmanip.diagrams.config.errors import DivergenceError, ScenarioError
-from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.config.scenario import load_scenario, task_space_of
 from coopmanip.diagrams.controllers.hold import Hold
 from coopmanip.diagrams.controllers.registry import controller_for
 from coopmanip.diagrams.results.writer import INCOMPLETE_MARKER, finite_or_null, write_results
@@ -214,6 +214,91 @@ def test_the_guard_is_silent_on_a_healthy_run_and_its_threshold_acts():
     simulator = Simulator(built.diagram)
     simulator.AdvanceTo(0.01)
     assert DivergenceGuard(scenario, built).check(simulator.get_context()) is None
+
+
+# --- The tracking checks read a pose through the task space, in the plane and in 3-D ---
+
+# Only the tracking checks speak: the grasp and command checks would trip
+# first on a displaced object.
+_TRACKING_ONLY = "{guard: {max_grasp_violation: 10.0, max_torque: 0, max_torque_over_limit: 0}}"
+
+
+@pytest.fixture(scope="module", params=["kawasaki_experiment", "spatial_kawasaki"])
+def displaced(request):
+    """(scenario, check(offset)): the guard's verdict with the true object
+    moved by ``offset`` (a pose-vector increment) from its start, at t = 0,
+    where the desired pose is the start."""
+    from pydrake.systems.analysis import Simulator
+
+    scenario = load_scenario(name=request.param, text=_TRACKING_ONLY)
+    built = MakeCooperativeDiagram(scenario)
+    simulator = Simulator(built.diagram)
+    root = simulator.get_mutable_context()
+    model = built.model
+    plant_context = model.plant.GetMyMutableContextFromRoot(root)
+    start = model.object_pose(plant_context)
+    joint_positions = model.plant.GetPositions(plant_context, model.object_instance)
+    guard = DivergenceGuard(scenario, built)
+
+    def check(offset):
+        pose = start + np.asarray(offset, dtype=float)
+        # The object joint's own order: planar (x, z, theta); the spatial
+        # RpyFloatingJoint's (roll, pitch, yaw, x, y, z).
+        q = pose if len(pose) == 3 else np.concatenate([pose[3:], pose[:3]])
+        model.plant.SetPositions(plant_context, model.object_instance, q)
+        try:
+            return guard.check(root)
+        finally:
+            model.plant.SetPositions(plant_context, model.object_instance, joint_positions)
+
+    return scenario, check
+
+
+def test_the_guard_sees_the_position_off_along_every_axis(displaced):
+    """A 100 mm (planar 20 mm) offset along z, the axis the first spatial
+    guard read as an angle, is a position error of that size."""
+    scenario, check = displaced
+    names = list(task_space_of(scenario).pose_names)
+    size = 0.02 if len(names) == 3 else 0.1
+    for axis in [a for a in ("x", "y", "z") if a in names]:
+        offset = np.zeros(len(names))
+        offset[names.index(axis)] = size
+        signal, reason = check(offset)
+        assert signal == "object.position", (axis, signal, reason)
+        assert f"{size * 1e3:.3g} mm" in reason, (axis, reason)
+
+
+def test_the_guard_reports_the_rotation_angle(displaced):
+    """Turned by 0.3 rad (spatially about a tilted axis, by roll-pitch-yaw
+    increments of 0.2, -0.4, 0.5 rad): the reported value is the rotation angle between the
+    orientations (the norm of the rotation vector), not an entry of the pose."""
+    scenario, check = displaced
+    planar = scenario.task_space == "planar"
+    offset = np.array([0, 0, 0.3]) if planar else np.array([0, 0, 0, 0.2, -0.4, 0.5])
+    signal, reason = check(offset)
+    assert signal == "object.angle", (signal, reason)
+    if planar:
+        expected = 0.3
+    else:
+        from pydrake.math import RollPitchYaw
+
+        from coopmanip.systems.common.rotations import rotation_vector
+
+        start = np.asarray(scenario.object.initial_pose, dtype=float)
+        R0 = RollPitchYaw(start[3:]).ToRotationMatrix().matrix()
+        R1 = RollPitchYaw(start[3:] + offset[3:]).ToRotationMatrix().matrix()
+        expected = np.linalg.norm(rotation_vector(R1 @ R0.T))
+        assert abs(expected - np.linalg.norm(offset[3:])) > 0.01  # not the norm of the angle increments
+    assert re.search(rf"object {expected:.3g} rad from its desired orientation", reason), reason
+    # A yaw of 1 rad alone (what the first spatial guard missed) is seen too.
+    if not planar:
+        signal, reason = check([0, 0, 0, 0, 0, 1.0])
+        assert signal == "object.angle" and "object 1 rad" in reason, reason
+
+
+def test_the_guard_is_silent_on_the_start_pose(displaced):
+    _, check = displaced
+    assert check(np.zeros(3 if displaced[0].task_space == "planar" else 6)) is None
 
 
 # --- SIGINT ---------------------------------------------------------------------

@@ -12,20 +12,23 @@ a system wired with other gains than the scenario's is then a loop V does
 not describe, and the check fails.
 """
 
+import dataclasses as dc
 import itertools
 
 import numpy as np
 import pytest
 
-import coopmanip.diagrams.controllers.kawasaki.wiring
 from coopmanip.diagrams.config.scenario import KAWASAKI_VARIANTS, load_scenario
 from coopmanip.diagrams.controllers.kawasaki.report import task_space_inertia, true_object_parameters
+from coopmanip.diagrams.controllers.kawasaki.wiring import Kawasaki
+from coopmanip.diagrams.controllers.registry import controller_for, register
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.station import MakeArmPlant, arm_regressor
-from coopmanip.systems.common.object_model import STANDARD_GRAVITY, object_mass_matrix
-from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmGains
+from coopmanip.systems.common.object_model import STANDARD_GRAVITY
+from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.kawasaki.lyapunov import kawasaki_lyapunov, quadratic
+from coopmanip.systems.kawasaki.object_reference_model import ObjectGains
 
 # The wrist sensor reads zero until the plant's first step (a discrete plant's
 # sampled reaction forces start at zero), so the force terms of K 23 kick the
@@ -57,7 +60,7 @@ def scenario_lyapunov(log, scenario, built):
             "Psi": np.asarray(k.force_integral_gain),
         })
     return kawasaki_lyapunov(
-        s_o=log["object.reference_model.residual"], M_o=object_mass_matrix(sigma_o),
+        s_o=log["object.reference_model.residual"], M_o=PLANAR.object_mass_matrix(sigma_o),
         dsigma_o=log["object.reference_model.parameter_estimate"] - sigma_o if variant.adapt_object else None,
         Gamma_o=np.asarray(k.object_adaptation_gain), arms=arms)
 
@@ -177,25 +180,36 @@ def test_lyapunov_function_of_the_known_variant_does_not_grow_after_its_start(ka
     assert V[log["time"] > AFTER_STARTUP_S].max() < 0.5 * V.max()  # measured 1.2e-7 against 3.1e-7
 
 
-def _flip_object_sign(monkeypatch):
-    import coopmanip.systems.kawasaki.object_reference_model as orm
+class _WrongGains(Kawasaki):
+    """The Kawasaki controller with explicitly wrong gains: Gamma_o times
+    ``object_factor``, every Gamma_i times ``arm_factor``."""
 
-    original = orm.ObjectReferenceModel.__init__
+    def __init__(self, *, object_factor=1.0, arm_factor=1.0):
+        self._object_factor, self._arm_factor = object_factor, arm_factor
 
-    def flipped_init(self, *, adaptation_gain, **kwargs):
-        original(self, adaptation_gain=-np.asarray(adaptation_gain), **kwargs)
+    def object_gains(self, scenario):
+        g = super().object_gains(scenario)
+        return ObjectGains(rho=g.rho, K=g.K, Gamma=self._object_factor * g.Gamma)
 
-    monkeypatch.setattr(orm.ObjectReferenceModel, "__init__", flipped_init)
+    def arm_gains(self, scenario):
+        return dc.replace(super().arm_gains(scenario), Gamma=self._arm_factor * super().arm_gains(scenario).Gamma)
+
+
+def _wired(controller):
+    """Runs the test with ``controller`` registered as "kawasaki" (the shipped
+    one back afterwards)."""
+    def plant(request):
+        shipped = controller_for(load_scenario(text="{controller: {type: kawasaki}}"))
+        register("kawasaki", controller)
+        request.addfinalizer(lambda: register("kawasaki", shipped))
+    return plant
+
+
+_flip_object_sign = _wired(_WrongGains(object_factor=-1.0))
 
 
 def _scale_arm_gain(factor):
-    def plant(monkeypatch):
-        def scaled_gains(**kwargs):
-            kwargs["Gamma"] = factor * kwargs["Gamma"]
-            return AdaptiveArmGains(**kwargs)
-
-        monkeypatch.setattr(coopmanip.diagrams.controllers.kawasaki.wiring, "AdaptiveArmGains", scaled_gains)
-    return plant
+    return _wired(_WrongGains(arm_factor=factor))
 
 
 @pytest.mark.slow
@@ -212,10 +226,10 @@ def _scale_arm_gain(factor):
     ],
     ids=["object-sign-flipped", "arm-sign-flipped", "arm-gain-times-10"],
 )
-def test_the_theorem_1_check_catches_a_wrong_adaptation_law(plant, fails, monkeypatch):
+def test_the_theorem_1_check_catches_a_wrong_adaptation_law(plant, fails, request):
     """The negative cases: the same check on runs whose adaptation law is
     wired wrong must fail, or the check above proves nothing."""
-    plant(monkeypatch)
+    plant(request)
     # The divergence guard off: the flipped object law takes the mass
     # estimate to -49 g by 3 s, near the guard's bound of -1 times the mass,
     # and what is judged here is V, not the guard.
@@ -236,15 +250,15 @@ def test_the_theorem_1_check_catches_a_wrong_adaptation_law(plant, fails, monkey
     ],
     ids=["as-wired", "arm-gain-times-10", "object-sign-flipped"],
 )
-def test_every_system_holds_the_scenarios_gains(plant, wrong, monkeypatch):
+def test_every_system_holds_the_scenarios_gains(plant, wrong, request):
     """The wiring hands each system the scenario's gains (those Theorem 1
     is stated with); a wiring that scales one is found without running."""
     if plant is not None:
-        plant(monkeypatch)
+        plant(request)
     scenario = load_scenario(text="{duration: 0.1}")
     built = MakeCooperativeDiagram(scenario)
     k = scenario.controller.kawasaki
-    held = {"object.reference_model.Gamma_o": built.controllers["object.reference_model"].adaptation_gain()}
+    held = {"object.reference_model.Gamma_o": built.controllers["object.reference_model"].gains().Gamma}
     expected = {"object.reference_model.Gamma_o": k.object_adaptation_gain}
     for arm in scenario.arm_names():
         gains = built.controllers[f"{arm}.controller"].gains()

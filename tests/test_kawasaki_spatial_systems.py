@@ -22,33 +22,22 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from coopmanip.diagrams.config.scenario import Scenario, load_scenario
-from coopmanip.diagrams.station.station import MakeArmPlant, MakeStation, arm_regressor
+from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.station.station import MakeStation, arm_regressor
 from coopmanip.systems.arms import ur5_model
-from coopmanip.systems.arms.arm_regressor import ArmRegressor
 from coopmanip.systems.arms.pinocchio_kinematics import PinocchioArmKinematics
 from coopmanip.systems.arms.pinocchio_regressor import PinocchioArmRegressor
-from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
-from coopmanip.systems.common import task_space as task_space_module
+from coopmanip.systems.arms.planar_arm import PlanarArm
+from coopmanip.systems.common import rotations
 from coopmanip.systems.common.desired_trajectory import DesiredObjectTrajectory, SpatialCircleReference
 from coopmanip.systems.common.grasp import distribute_wrench
+from coopmanip.systems.common.linear_algebra import checked_inverse
 from coopmanip.systems.common.task_space import PLANAR, SPATIAL
 from coopmanip.systems.kawasaki import terms as kt
-from coopmanip.systems.kawasaki.arm_controller import (
-    AdaptiveArmController,
-    AdaptiveArmGains,
-    ArmReference,
-    adaptive_law,
-    arm_reference,
-)
+from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
 from coopmanip.systems.kawasaki.force_distributor import ForceDistributor, ObjectFrameDistribution
-from coopmanip.systems.kawasaki.lyapunov import (
-    kawasaki_lyapunov,
-    object_inertias,
-    quadratic,
-    task_space_inertias,
-)
-from coopmanip.systems.kawasaki.object_reference_model import ObjectReferenceModel, object_reference
+from coopmanip.systems.kawasaki.lyapunov import kawasaki_lyapunov, quadratic, task_space_inertias
+from coopmanip.systems.kawasaki.object_reference_model import ObjectGains, ObjectReferenceModel
 
 G = 9.81
 H = 1e-3  # the spatial scenario's control period (the spatial reference scenario (docs/scenarios.md))
@@ -103,15 +92,15 @@ def test_object_state_layout():
     rng = np.random.default_rng(0)
     for _ in range(SAMPLES):
         x_o, _, _ = random_spatial_motion(rng)
-        motion = task_space_module.split_object_state(SPATIAL, x_o)
+        motion = SPATIAL.split_object_state(x_o)
         np.testing.assert_allclose(motion.R, drake_R(x_o[3:6]), atol=1e-15)
         np.testing.assert_array_equal(motion.twist, x_o[6:])
         np.testing.assert_array_equal(motion.omega, x_o[9:])
         np.testing.assert_array_equal(motion.pose[0], x_o[:3])
-        np.testing.assert_allclose(task_space_module.object_state_vector(SPATIAL, motion.pose, motion.twist), x_o, atol=1e-14)
-    assert task_space_module.object_state_size(SPATIAL) == 12 and task_space_module.object_state_size(PLANAR) == 6
+        np.testing.assert_allclose(SPATIAL.object_state(motion.pose, motion.twist), x_o, atol=1e-14)
+    assert SPATIAL.object_state_size == 12 and PLANAR.object_state_size == 6
     with pytest.raises(ValueError, match="12 entries"):
-        task_space_module.split_object_state(SPATIAL, np.zeros(13))
+        SPATIAL.split_object_state(np.zeros(13))
 
 
 @pytest.mark.parametrize("angle", [1e-5, 5e-3, 1.5e-2, 0.3, 1.5, 2.8])
@@ -122,13 +111,13 @@ def test_left_jacobian_inverse(angle):
     rng = np.random.default_rng(int(angle * 1e5))
     phi = rng.normal(size=3)
     phi *= angle / np.linalg.norm(phi)
-    np.testing.assert_allclose(kt.left_jacobian_inverse(phi) @ left_jacobian(phi), np.eye(3), atol=1e-13)
+    np.testing.assert_allclose(rotations.left_jacobian_inverse(phi) @ left_jacobian(phi), np.eye(3), atol=1e-13)
     w = rng.normal(size=3)
     E = AngleAxis(angle, phi / angle).rotation()
     eps = 1e-6
     rate = (log_R(AngleAxis(eps * np.linalg.norm(w), w / np.linalg.norm(w)).rotation() @ E)
             - log_R(AngleAxis(-eps * np.linalg.norm(w), w / np.linalg.norm(w)).rotation() @ E)) / (2 * eps)
-    np.testing.assert_allclose(kt.left_jacobian_inverse(phi) @ w, rate, atol=1e-8)
+    np.testing.assert_allclose(rotations.left_jacobian_inverse(phi) @ w, rate, atol=1e-8)
 
 
 def smooth_motion(t, c):
@@ -157,7 +146,7 @@ def test_reference_acceleration_is_the_rate_of_the_reference_velocity():
     def terms(t):
         x_o, x_d = smooth_motion(t, measured_c), smooth_motion(t, desired_c)
         a_d = (smooth_motion(t + eps, desired_c)[6:] - smooth_motion(t - eps, desired_c)[6:]) / (2 * eps)
-        m, d = task_space_module.split_object_state(SPATIAL, x_o), task_space_module.split_object_state(SPATIAL, x_d)
+        m, d = SPATIAL.split_object_state(x_o), SPATIAL.split_object_state(x_d)
         obj = kt.object_reference_terms(SPATIAL, m, d, a_d, SIGMA_HAT, rho=7.0, K_o=K_O)
         arm = kt.arm_reference_terms(SPATIAL, m, d, a_d, p_O, rho=7.0)
         return obj, arm
@@ -176,7 +165,7 @@ def test_reference_acceleration_is_the_rate_of_the_reference_velocity():
 
 
 def make_object_model(**options):
-    kwargs = {"period": H, "rho": 20.0, "object_gain": K_O, "adaptation_gain": GAMMA_O,
+    kwargs = {"period": H, "gains": ObjectGains(rho=20.0, K=K_O, Gamma=GAMMA_O),
               "initial_estimate": SIGMA_HAT, "task_space": SPATIAL}
     return ObjectReferenceModel(**{**kwargs, **options})
 
@@ -184,7 +173,7 @@ def make_object_model(**options):
 def fix_object_model(system, context, x_o, x_d, a_d):
     system.GetInputPort("desired_state").FixValue(context, x_d)
     system.GetInputPort("desired_acceleration").FixValue(context, a_d)
-    system.GetInputPort("object_state").FixValue(context, x_o)
+    system.GetInputPort("object.estimated_state").FixValue(context, x_o)
 
 
 def newton_euler(sigma, R, omega, rd_r, rdd_r):
@@ -218,7 +207,7 @@ def test_spatial_object_model_ports():
     system = make_object_model()
     assert [(system.get_input_port(i).get_name(), system.get_input_port(i).size())
             for i in range(system.num_input_ports())] == [
-        ("desired_state", 12), ("desired_acceleration", 6), ("object_state", 12)]
+        ("desired_state", 12), ("desired_acceleration", 6), ("object.estimated_state", 12)]
     assert [(system.get_output_port(i).get_name(), system.get_output_port(i).size())
             for i in range(system.num_output_ports())] == [
         ("wrench_desired", 6), ("residual", 6), ("reference_velocity", 6), ("reference_acceleration", 6),
@@ -226,7 +215,8 @@ def test_spatial_object_model_ports():
     assert system.num_discrete_state_groups() == 1 and system.task_space() is SPATIAL
     timing = system.GetUniquePeriodicDiscreteUpdateAttribute()
     assert (timing.period_sec(), timing.offset_sec()) == (H, 0.0)
-    for wrong in [{"object_gain": K_O[:3]}, {"adaptation_gain": GAMMA_O[:2]}, {"initial_estimate": [0.0, 0.0]}]:
+    for wrong in [{"gains": ObjectGains(rho=20.0, K=K_O[:3], Gamma=GAMMA_O)},
+                  {"gains": ObjectGains(rho=20.0, K=K_O, Gamma=GAMMA_O[:2])}, {"initial_estimate": [0.0, 0.0]}]:
         with pytest.raises(ValueError, match="entries"):
             make_object_model(**wrong)
 
@@ -353,7 +343,7 @@ def random_arm_inputs(ur5, rng):
 
 
 def fix_arm(controller, context, inputs):
-    for port, key in [("estimated_state", "x"), ("wrench_measured", "F"), ("object_state", "x_o"),
+    for port, key in [("estimated_state", "x"), ("wrench_measured", "F"), ("object.estimated_state", "x_o"),
                       ("desired_state", "x_d"), ("desired_acceleration", "a_d"), ("wrench_desired", "F_d")]:
         controller.GetInputPort(port).FixValue(context, inputs[key])
     state = context.get_mutable_discrete_state()
@@ -366,7 +356,7 @@ def test_spatial_arm_controller_ports(ur5):
     p = ur5.regressor.num_parameters
     assert [(controller.get_input_port(i).get_name(), controller.get_input_port(i).size())
             for i in range(controller.num_input_ports())] == [
-        ("estimated_state", 12), ("wrench_measured", 6), ("object_state", 12), ("desired_state", 12),
+        ("estimated_state", 12), ("wrench_measured", 6), ("object.estimated_state", 12), ("desired_state", 12),
         ("desired_acceleration", 6), ("wrench_desired", 6)]
     assert [(controller.get_output_port(i).get_name(), controller.get_output_port(i).size())
             for i in range(controller.num_output_ports())] == [
@@ -422,7 +412,7 @@ def test_spatial_adaptive_law_at_the_actual_motion_is_the_ur5_dynamics(ur5):
     for _ in range(5):
         q, v, a = Q_ELBOW_UP + rng.uniform(-0.3, 0.3, 6), rng.normal(0, 1, 6), rng.normal(0, 3, 6)
         J, J_dot = ur5.kinematics.jacobian(q), ur5.kinematics.jacobian_dot(q, v)
-        law = kt.adaptive_law_terms(ur5.kinematics, ur5.regressor, q, v, ArmReference(J @ v, J @ a + J_dot @ v),
+        law = kt.adaptive_law_terms(ur5.kinematics, ur5.regressor, q, v, kt.ArmReference(J @ v, J @ a + J_dot @ v),
                                     np.zeros(6), sigma, K=SPATIAL_GAINS.K, Gamma=SPATIAL_GAINS.Gamma)
         plant.SetPositions(context, q)
         plant.SetVelocities(context, v)
@@ -455,7 +445,7 @@ def test_spatial_distributor(k):
     system = ForceDistributor(arm_names=names, grasp_points=grasps, task_space=SPATIAL)
     assert [(system.get_input_port(i).get_name(), system.get_input_port(i).size())
             for i in range(system.num_input_ports())] == [
-        ("wrench_desired", 6), ("object_state", 12), ("internal_force", 6 * k)]
+        ("wrench_desired", 6), ("object.estimated_state", 12), ("internal_force", 6 * k)]
     assert [(system.get_output_port(i).get_name(), system.get_output_port(i).size())
             for i in range(system.num_output_ports())] == [(f"{n}.wrench_desired", 6) for n in names]
     rng = np.random.default_rng(20 + k)
@@ -469,7 +459,7 @@ def test_spatial_distributor(k):
         np.testing.assert_allclose(W @ W_pinv, np.eye(6), atol=1e-12)
         np.testing.assert_allclose(W @ (np.eye(6 * k) - W_pinv @ W), 0.0, atol=1e-12)
         F_o, f_int = rng.normal(0, 10, 6), rng.normal(0, 10, 6 * k)
-        system.GetInputPort("object_state").FixValue(context, x_o)
+        system.GetInputPort("object.estimated_state").FixValue(context, x_o)
         system.GetInputPort("wrench_desired").FixValue(context, F_o)
 
         def distributed(f):
@@ -481,7 +471,7 @@ def test_spatial_distributor(k):
         np.testing.assert_allclose(F_external, W_pinv @ F_o, atol=1e-11)
         np.testing.assert_allclose(F - F_external, (np.eye(6 * k) - W_pinv @ W) @ f_int, atol=1e-11)
         assert np.linalg.norm(F - F_external) > 0.1 * np.linalg.norm(f_int)
-        np.testing.assert_allclose(F, distribute_wrench(F_o, [R @ p for p in grasps], f_int).ravel(), atol=1e-11)
+        np.testing.assert_allclose(F, distribute_wrench(W, F_o, f_int).ravel(), atol=1e-11)
 
 
 def test_planar_distribution_is_the_generic_one():
@@ -493,8 +483,8 @@ def test_planar_distribution_is_the_generic_one():
     for _ in range(SAMPLES):
         theta = rng.uniform(-math.pi, math.pi)
         F_o, f_int = rng.normal(size=3), rng.normal(size=6)
-        p = [PLANAR.grasp_vector(theta, g) for g in grasps]
-        np.testing.assert_allclose(distribution(theta, F_o, f_int), distribute_wrench(F_o, p, f_int),
+        W = PLANAR.grasp_matrix_at(theta, grasps)
+        np.testing.assert_allclose(distribution(theta, F_o, f_int), distribute_wrench(W, F_o, f_int),
                                    rtol=1e-12, atol=1e-12)
 
 
@@ -569,15 +559,16 @@ def test_spatial_lyapunov_terms():
     sample; V sums them as K 35 says."""
     rng = np.random.default_rng(41)
     N = 8
-    rotations = np.array([drake_R(rng.uniform(-3, 3, 3)) for _ in range(N)])
+    poses = np.column_stack([rng.normal(size=(N, 3)), rng.uniform(-3, 3, (N, 3))])
+    rotations = np.array([drake_R(pose[3:]) for pose in poses])
     s_o = rng.normal(size=(N, 6))
-    M_o = object_inertias(SPATIAL, SIGMA_O, rotations)
+    M_o = SPATIAL.object_mass_matrices(SIGMA_O, poses)
     assert M_o.shape == (N, 6, 6)
     I_b = np.diag(SIGMA_O[1:4])
     energy = [0.5 * SIGMA_O[0] * s[:3] @ s[:3] + 0.5 * (R.T @ s[3:]) @ I_b @ (R.T @ s[3:])
               for s, R in zip(s_o, rotations)]
     np.testing.assert_allclose(0.5 * quadratic(s_o, M_o), energy, rtol=1e-13)
-    np.testing.assert_allclose(object_inertias(PLANAR, [0.05, 7.5e-6], np.zeros(N)),
+    np.testing.assert_allclose(PLANAR.object_mass_matrices([0.05, 7.5e-6], np.zeros((N, 3))),
                                np.broadcast_to(np.diag([0.05, 0.05, 7.5e-6]), (N, 3, 3)))
     J = rng.normal(size=(N, 6, 6))
     A = rng.normal(size=(N, 6, 6))
@@ -596,106 +587,24 @@ def test_spatial_lyapunov_terms():
     np.testing.assert_allclose(V, by_hand, rtol=1e-12)
 
 
-# --- the generic path equals the planar fast path on planar inputs -------------------
-
-
-def twin(fast, generic):
-    """Equal to 1e-12 relative to the largest entry: the two round differently
-    (the generic e_o wraps θ, the fast one does not)."""
-    generic = np.asarray(generic)
-    np.testing.assert_allclose(fast, generic, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(generic).max()))
-
-
-def planar_inputs(rng):
-    r_o, rd_o, r_d, rd_d, rdd_d = rng.normal(size=(5, 3))
-    r_o[2] = rng.uniform(-math.pi, math.pi)
-    r_d[2] = r_o[2] + rng.uniform(-1.0, 1.0)
-    measured = task_space_module.split_object_state(PLANAR, np.concatenate([r_o, rd_o]))
-    desired = task_space_module.split_object_state(PLANAR, np.concatenate([r_d, rd_d]))
-    return (r_o, rd_o, r_d, rd_d, rdd_d), measured, desired
-
-
-@pytest.mark.parametrize("feedback", [True, False])
-def test_generic_object_reference_is_the_planar_one(feedback):
-    rng = np.random.default_rng(int(feedback))
-    K_o = np.array([3.0, 3.0, 0.03])
-    for _ in range(SAMPLES):
-        (r_o, rd_o, r_d, rd_d, rdd_d), measured, desired = planar_inputs(rng)
-        sigma = rng.uniform(0.0, 0.1, 2)
-        fast = object_reference(r_o, rd_o, r_d, rd_d, rdd_d, sigma, rho=100.0, K_o=K_o, feedback=feedback)
-        generic = kt.object_reference_terms(PLANAR, measured, desired, rdd_d, sigma, rho=100.0, K_o=K_o,
-                                            feedback=feedback)
-        for field in fast._fields:
-            twin(getattr(fast, field), getattr(generic, field))
-
-
-@pytest.mark.parametrize("forced", [False, True])
-def test_generic_arm_reference_is_the_planar_one(forced):
-    rng = np.random.default_rng(10 + int(forced))
-    for _ in range(SAMPLES):
-        (r_o, rd_o, r_d, rd_d, rdd_d), measured, desired = planar_inputs(rng)
-        p_O = tuple(rng.uniform(-0.05, 0.05, 2))
-        extra = {"force_term": rng.normal(size=3), "force_term_rate": rng.normal(size=3)} if forced else {}
-        fast = arm_reference(r_o, rd_o, r_d, rd_d, rdd_d, p_O, rho=100.0, **extra)
-        generic = kt.arm_reference_terms(PLANAR, measured, desired, rdd_d, p_O, rho=100.0, **extra)
-        twin(fast.rd_r, generic.rd_r)
-        twin(fast.rdd_r, generic.rdd_r)
-
-
-@pytest.fixture(scope="module", params=[0, 1], ids=["arm_a", "arm_b"])
-def planar_arm(request):
-    config = Scenario().arms[request.param]
-    plant = MakeArmPlant(config)
-    kinematics = PlanarArm(*link_lengths_from_plant(plant, plant.GetModelInstanceByName(config.name)))
-    from_plant = getattr(ArmRegressor, "from_plant", None)
-    regressor = from_plant(plant) if from_plant else ArmRegressor(plant)
-    q0 = kinematics.inverse_kinematics([config.grasp.position[0], 0.12, config.grasp.angle], elbow=config.elbow)
-    return kinematics, regressor, q0
-
-
-@pytest.mark.parametrize("limited", [False, True])
-def test_generic_adaptive_law_is_the_planar_one(planar_arm, limited):
-    """K 25-29 generic (Jacobian and its rate through the kinematics'
-    interface, a relative-conditioning inverse) against the planar path
-    (jacobian_and_derivative, inverse_3x3), with and without a torque limit
-    that clips (back-calculation)."""
-    kinematics, regressor, q0 = planar_arm
-    rng = np.random.default_rng(6)
-    K = np.array([500.0, 500.0, 5.0])
-    limit = np.array([0.3, 0.3, 0.05]) if limited else None
-    clipped = 0
-    for _ in range(SAMPLES):
-        q, v = q0 + rng.uniform(-0.2, 0.2, 3), rng.normal(size=3)
-        reference = ArmReference(rng.normal(size=3), rng.normal(0, 10, 3))
-        F_d, sigma = rng.normal(size=3), rng.normal(0, 0.05, regressor.num_parameters)
-        fast = adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, K=K, Gamma=1e-3, torque_limit=limit)
-        generic = kt.adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, K=K, Gamma=1e-3,
-                                        torque_limit=limit)
-        twin(fast.s, generic.s)
-        twin(fast.tau, generic.tau)
-        twin(fast.adaptation_rate, generic.adaptation_rate)
-        assert (fast.undelivered is None) == (generic.undelivered is None)
-        if fast.undelivered is not None:
-            clipped += 1
-            twin(fast.undelivered, generic.undelivered)
-    assert clipped > SAMPLES // 2 if limited else clipped == 0
+# --- inverses that check their conditioning ------------------------------------
 
 
 def test_checked_inverse():
     rng = np.random.default_rng(2)
     for n in (3, 6):
         A = rng.normal(size=(n, n))
-        np.testing.assert_allclose(kt.checked_inverse(A) @ A, np.eye(n), atol=1e-13 * np.linalg.cond(A))
+        np.testing.assert_allclose(checked_inverse(A) @ A, np.eye(n), atol=1e-13 * np.linalg.cond(A))
     # Relative: the verdict does not change with the scale.
     nearly = np.diag([1.0, 1.0, 1.0, 1.0, 1.0, 1e-13])
     for A in [nearly, 1e-9 * nearly, 1e9 * nearly, np.zeros((6, 6)), np.ones((6, 6))]:
         with pytest.raises(np.linalg.LinAlgError, match="singular to working precision"):
-            kt.checked_inverse(A)
-    np.testing.assert_allclose(kt.checked_inverse(1e-10 * np.eye(6)), 1e10 * np.eye(6))
+            checked_inverse(A)
+    np.testing.assert_allclose(checked_inverse(1e-10 * np.eye(6)), 1e10 * np.eye(6))
     with pytest.raises(np.linalg.LinAlgError, match="not finite"):
-        kt.checked_inverse(np.diag([1.0, np.inf, 1.0]))
+        checked_inverse(np.diag([1.0, np.inf, 1.0]))
     with pytest.raises(ValueError, match="square"):
-        kt.checked_inverse(np.ones((6, 3)))
+        checked_inverse(np.ones((6, 3)))
 
 
 # --- the spatial loop closes on the spatial station ----------------------------------
@@ -722,12 +631,12 @@ def spatial_loop(arm_gains, duration):
     station_diagram, model = MakeStation(scenario)
     station = builder.AddNamedSystem("station", station_diagram)
     box = scenario.object
-    sigma_o = np.array([box.mass, *box.box_inertia(), 0.0, 0.0, 0.0])
+    sigma_o = SPATIAL.object_parameters(box.mass, box.inertia_tensor())
     reference = SpatialCircleReference(start_position=tuple(box.initial_pose[:3]), radius=0.05, period=4.0,
                                        revolutions=3, start_rpy=tuple(box.initial_pose[3:]))
     trajectory = builder.AddSystem(DesiredObjectTrajectory(reference, task_space=SPATIAL))
     object_model = builder.AddSystem(ObjectReferenceModel(
-        period=H, rho=arm_gains.rho, object_gain=K_O, adaptation_gain=GAMMA_O, initial_estimate=sigma_o,
+        period=H, gains=ObjectGains(rho=arm_gains.rho, K=K_O, Gamma=GAMMA_O), initial_estimate=sigma_o,
         adapt=False, feedback=False, task_space=SPATIAL))
     names = scenario.arm_names()
     distributor = builder.AddSystem(ForceDistributor(arm_names=names, task_space=SPATIAL,
@@ -758,9 +667,9 @@ def spatial_loop(arm_gains, duration):
         connect(controller.GetOutputPort("actuation"), station.GetInputPort(f"{arm.name}.actuation"))
         log(f"{arm.name}.F", station.GetOutputPort(f"{arm.name}.wrench_measured"))
         log(f"{arm.name}.F_d", distributor.GetOutputPort(f"{arm.name}.wrench_desired"))
-    connect(x_o, distributor.GetInputPort("object_state"))
+    connect(x_o, distributor.GetInputPort("object.estimated_state"))
     for system in consumers:
-        connect(x_o, system.GetInputPort("object_state"))
+        connect(x_o, system.GetInputPort("object.estimated_state"))
         connect(desired[0], system.GetInputPort("desired_state"))
         connect(desired[1], system.GetInputPort("desired_acceleration"))
     log("x_o", x_o)

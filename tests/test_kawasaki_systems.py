@@ -9,12 +9,11 @@ import pytest
 
 from coopmanip.systems.common.desired_trajectory import CircleReference, DesiredObjectTrajectory, minimum_jerk
 from coopmanip.systems.common.grasp import (
-    grasp_block,
     grasp_pseudo_inverse,
     internal_force_projector,
     rotate_planar,
 )
-from coopmanip.systems.common.object_model import object_regressor
+from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.kawasaki.force_distributor import ForceDistributor
 
 G = 9.81
@@ -72,7 +71,7 @@ def test_desired_trajectory_contract():
 def test_object_regressor_is_the_object_dynamics():
     m, inertia = 0.05, 7.5e-6
     a = np.array([0.3, -0.2, 4.0])
-    np.testing.assert_allclose(object_regressor(a) @ [m, inertia], [m * a[0], m * (a[1] + G), inertia * a[2]])
+    np.testing.assert_allclose(PLANAR.object_regressor(0.0, 0.0, np.zeros(3), a) @ [m, inertia], [m * a[0], m * (a[1] + G), inertia * a[2]])
 
 
 @pytest.mark.parametrize("k", [2, 3])
@@ -82,7 +81,7 @@ def test_force_distributor_contract(k):
     system = ForceDistributor(arm_names=names, grasp_points=grasps)
     assert [(system.get_input_port(i).get_name(), system.get_input_port(i).size())
             for i in range(system.num_input_ports())] == [
-        ("wrench_desired", 3), ("object_state", 6), ("internal_force", 3 * k)]
+        ("wrench_desired", 3), ("object.estimated_state", 6), ("internal_force", 3 * k)]
     assert [(system.get_output_port(i).get_name(), system.get_output_port(i).size())
             for i in range(system.num_output_ports())] == [(f"{n}.wrench_desired", 3) for n in names]
     assert system.num_continuous_states() == 0 and system.num_discrete_state_groups() == 0
@@ -91,18 +90,18 @@ def test_force_distributor_contract(k):
     F_o = np.array([0.1, 0.49, 0.002])
     f_int = np.random.default_rng(k).normal(size=3 * k)
     system.GetInputPort("wrench_desired").FixValue(context, F_o)
-    system.GetInputPort("object_state").FixValue(context, [0.0, 0.12, theta, 0, 0, 0])
+    system.GetInputPort("object.estimated_state").FixValue(context, [0.0, 0.12, theta, 0, 0, 0])
     system.GetInputPort("internal_force").FixValue(context, f_int)
     F = [system.GetOutputPort(f"{n}.wrench_desired").Eval(context) for n in names]
     c, s = math.cos(theta), math.sin(theta)
     p = [np.array([c * x - s * z, s * x + c * z]) for x, z in grasps]
-    np.testing.assert_allclose(sum(grasp_block(p[i]) @ F[i] for i in range(k)), F_o, atol=1e-12)
+    np.testing.assert_allclose(sum(PLANAR.grasp_block(p[i]) @ F[i] for i in range(k)), F_o, atol=1e-12)
     if k == 2:
         # Two arms on a horizontal axis, f_int = 0 and no moment: each takes
         # half the force and no moment.
         system.GetInputPort("wrench_desired").FixValue(context, [0.1, 0.49, 0.0])
         system.GetInputPort("internal_force").FixValue(context, np.zeros(6))
-        system.GetInputPort("object_state").FixValue(context, [0, 0.12, 0.0, 0, 0, 0])
+        system.GetInputPort("object.estimated_state").FixValue(context, [0, 0.12, 0.0, 0, 0, 0])
         F = [system.GetOutputPort(f"{n}.wrench_desired").Eval(context) for n in names]
         np.testing.assert_allclose(F[0], [0.05, 0.245, 0.0], atol=1e-12)
         np.testing.assert_allclose(F[1], [0.05, 0.245, 0.0], atol=1e-12)
@@ -111,7 +110,7 @@ def test_force_distributor_contract(k):
 def distribute(system, names, theta, F_o, f_int):
     context = system.CreateDefaultContext()
     system.GetInputPort("wrench_desired").FixValue(context, F_o)
-    system.GetInputPort("object_state").FixValue(context, [0.0, 0.12, theta, 0.1, -0.2, 0.3])
+    system.GetInputPort("object.estimated_state").FixValue(context, [0.0, 0.12, theta, 0.1, -0.2, 0.3])
     system.GetInputPort("internal_force").FixValue(context, f_int)
     return np.concatenate([system.GetOutputPort(f"{n}.wrench_desired").Eval(context) for n in names])
 
@@ -127,7 +126,7 @@ def test_force_distributor_invariants(k):
     rng = np.random.default_rng(10 + k)
     theta = 0.4
     p = [rotate_planar(theta, g) for g in grasps]
-    W = np.hstack([grasp_block(pi) for pi in p])
+    W = np.hstack([PLANAR.grasp_block(pi) for pi in p])
     # K 18 written out here, independent of grasp.py.
     projector = np.eye(3 * k) - W.T @ np.linalg.inv(W @ W.T) @ W
     for _ in range(5):

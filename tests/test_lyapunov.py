@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from coopmanip.systems.common.object_model import object_mass_matrix
+from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.kawasaki.lyapunov import kawasaki_lyapunov, quadratic
 
-M_O = object_mass_matrix([0.05, 7.5e-6])
+M_O = PLANAR.object_mass_matrix([0.05, 7.5e-6])
 GAMMA_O = np.array([0.01, 0.001])
 
 

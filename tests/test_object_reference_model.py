@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from coopmanip.systems.common.object_model import object_mass_matrix, object_regressor
-from coopmanip.systems.kawasaki.object_reference_model import ObjectReferenceModel, object_reference
+from coopmanip.systems.common.task_space import PLANAR
+from coopmanip.systems.kawasaki.object_reference_model import ObjectGains, ObjectReferenceModel
 from coopmanip.systems.kawasaki.robust_adaptation import PROJECTION, RobustAdaptation
+from coopmanip.systems.kawasaki.terms import object_reference_terms
 
 G = 9.81
 H = 5e-4
@@ -14,22 +15,46 @@ GAMMA_O = [0.01, 0.001]
 
 
 def make_model(**options):
-    kwargs = {"period": H, "rho": 100.0, "object_gain": K_O, "adaptation_gain": GAMMA_O,
-              "initial_estimate": [0.04, 1e-5]}
+    kwargs = {"period": H, "gains": ObjectGains(rho=100.0, K=K_O, Gamma=GAMMA_O), "initial_estimate": [0.04, 1e-5]}
     return ObjectReferenceModel(**{**kwargs, **options})
+
+
+def object_reference(r_o, rd_o, r_d, rd_d, rdd_d, sigma, **options):
+    """K 13-16 of planar states (the pure function the model wraps)."""
+    return object_reference_terms(PLANAR, PLANAR.split_object_state(np.r_[r_o, rd_o]),
+                                  PLANAR.split_object_state(np.r_[r_d, rd_d]), np.asarray(rdd_d, dtype=float),
+                                  sigma, **options)
+
+
+def test_gains_check_themselves():
+    gains = ObjectGains(rho=100, K=K_O, Gamma=GAMMA_O)
+    assert gains.rho == 100.0 and gains.K.tolist() == K_O and not gains.K.flags.writeable
+    for bad in ({"rho": 0.0}, {"rho": float("nan")}, {"K": [5.0, -1.0, 0.05]}, {"K": []},
+                {"Gamma": [0.01, float("inf")]}, {"K": [[1.0, 2.0, 3.0]]}):
+        with pytest.raises(ValueError, match="ObjectGains"):
+            ObjectGains(**{"rho": 100.0, "K": K_O, "Gamma": GAMMA_O, **bad})
+    with pytest.raises(ValueError, match="K_o must have 3 entries"):
+        make_model(gains=ObjectGains(rho=100.0, K=[1.0] * 6, Gamma=GAMMA_O))
+    with pytest.raises(ValueError, match="Gamma_o must have 2 entries"):
+        make_model(gains=ObjectGains(rho=100.0, K=K_O, Gamma=[0.01] * 7))
+
+
+def test_the_system_holds_its_gains():
+    gains = ObjectGains(rho=100.0, K=K_O, Gamma=GAMMA_O)
+    assert make_model(gains=gains).gains() is gains
 
 
 def fix(system, context, r_d, rd_d, rdd_d, r_o, rd_o):
     system.GetInputPort("desired_state").FixValue(context, np.concatenate([r_d, rd_d]))
     system.GetInputPort("desired_acceleration").FixValue(context, rdd_d)
-    system.GetInputPort("object_state").FixValue(context, np.concatenate([r_o, rd_o]))
+    system.GetInputPort("object.estimated_state").FixValue(context, np.concatenate([r_o, rd_o]))
 
 
 def test_ports_and_state():
     system = make_model()
     assert [(system.get_input_port(i).get_name(), system.get_input_port(i).size())
             for i in range(system.num_input_ports())] == [
-        ("desired_state", 6), ("desired_acceleration", 3), ("object_state", 6)]
+        ("desired_state", 6), ("desired_acceleration", 3), ("object.estimated_state", 6)]
     assert [(system.get_output_port(i).get_name(), system.get_output_port(i).size())
             for i in range(system.num_output_ports())] == [
         ("wrench_desired", 3), ("residual", 3), ("reference_velocity", 3), ("reference_acceleration", 3),
@@ -90,7 +115,7 @@ def test_on_target_it_is_newtons_law():
         terms = object_reference(np.zeros(3), np.ones(3), np.zeros(3), np.ones(3), a, sigma, rho=100.0,
                                  K_o=np.array(K_O), gravity=gravity)
         np.testing.assert_allclose(terms.s_o, 0.0, atol=0)
-        np.testing.assert_allclose(terms.F_o_desired, object_mass_matrix(sigma) @ a + [0, 0.05 * gravity, 0],
+        np.testing.assert_allclose(terms.F_o_desired, PLANAR.object_mass_matrix(sigma) @ a + [0, 0.05 * gravity, 0],
                                    rtol=1e-14)
 
 
@@ -100,7 +125,7 @@ def test_known_variant_has_no_object_feedback():
                              np.array([0.05, 7.5e-6]), rho=100.0, K_o=np.ones(3), feedback=False)
     assert np.all(terms.s_o != 0)
     np.testing.assert_allclose(terms.F_o_desired, terms.Y_o @ [0.05, 7.5e-6])
-    np.testing.assert_allclose(terms.Y_o, object_regressor(terms.rdd_or))
+    np.testing.assert_allclose(terms.Y_o, PLANAR.object_regressor(0.0, 0.0, terms.rd_or, terms.rdd_or))
 
 
 def test_the_robust_modification_is_applied_to_the_step():
@@ -108,7 +133,7 @@ def test_the_robust_modification_is_applied_to_the_step():
                   "r_o": [0.0, 0.121, 0.001], "rd_o": [0.05, 0.01, 0.0]}
     # The paper's step raises m^ (Y_o^T s_o < 0, see the hand computation
     # above); a box whose upper bound is the current estimate clips it back.
-    box = RobustAdaptation(type=PROJECTION, Gamma=np.array(GAMMA_O), sigma_0=np.array([0.04, 1e-5]),
+    box = RobustAdaptation(type=PROJECTION, sigma_0=np.array([0.04, 1e-5]),
                            sigma_gain=0.0, lower=np.zeros(2), upper=np.array([0.04, 1.0]))
     system = make_model(robust=box)
     context = system.CreateDefaultContext()

@@ -21,8 +21,9 @@ import pytest
 from coopmanip.diagrams.config.scenario import load_scenario, per_arm, stacked_per_arm
 from coopmanip.diagrams.run.simulate import run, simulate
 from coopmanip.diagrams.station.hardware import noise_seed, saturation_report
-from coopmanip.systems.common.grasp import grasp_matrix, grasp_pseudo_inverse
+from coopmanip.systems.common.grasp import grasp_pseudo_inverse
 from coopmanip.systems.common.object_model import STANDARD_GRAVITY
+from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.hardware.coulomb_friction import CoulombJointFriction, coulomb_torque
 from coopmanip.systems.hardware.encoder import QuantizedEncoder, quantize
 from coopmanip.systems.kawasaki.robust_adaptation import (
@@ -112,7 +113,7 @@ def bias_wrench(scenario):
     """W b and the internal part |(I - W+ W) b| of the wrench biases, at the
     start pose (the circle does not turn the block)."""
     b = stacked_per_arm(scenario.sensors.wrench_bias, scenario.arm_names(), 3)
-    W = grasp_matrix([np.asarray(a.grasp.position) for a in scenario.arms])
+    W = PLANAR.grasp_matrix([np.asarray(a.grasp.position) for a in scenario.arms])
     return W @ b, float(np.linalg.norm(b - grasp_pseudo_inverse(W) @ (W @ b)))
 
 
@@ -172,7 +173,7 @@ def test_without_the_robust_option_noise_drives_the_inertia_estimate_up(runs):
     0.63e-6 kg m^2/s, five times the true 7.5e-6 by 60 s). The bias alone
     does not do it (README)."""
     _, log = runs["noise"]
-    I_true = load_scenario(name="reliability_noise").object.rotational_inertia()
+    I_true = load_scenario(name="reliability_noise").object.inertia_tensor()[1, 1]
     key = "object.reference_model.parameter_estimate"
     I_20, I_40, I_60 = (sample(log, key, t)[1] for t in (20.0, 40.0, 60.0))
     assert I_60 > 4 * I_true
@@ -422,8 +423,7 @@ def test_sigma_modification_leaks_towards_the_prior():
     Gamma = np.array([0.01, 0.001])
     rate = sigma_modification_rate(np.zeros(2), np.array([0.1, 1e-3]), np.zeros(2), Gamma, np.array([1.0, 10.0]))
     np.testing.assert_allclose(rate, [-0.01 * 0.1, -0.001 * 10 * 1e-3])
-    robust = RobustAdaptation(type="sigma_modification", Gamma=Gamma, sigma_0=np.zeros(2),
-                              sigma_gain=np.array([1.0, 10.0]))
+    robust = RobustAdaptation(type="sigma_modification", sigma_0=np.zeros(2), sigma_gain=np.array([1.0, 10.0]))
     # A constant push -Gamma c is balanced where Gamma (c + sigma_gain sigma) = 0:
     # bounded at -c / sigma_gain, where the paper's law grows without end.
     c = np.array([0.5, 0.5])
@@ -431,7 +431,7 @@ def test_sigma_modification_leaks_towards_the_prior():
     h, steps = 0.01, 20000
     sigma = np.zeros(2)
     for _ in range(steps):
-        sigma = robust.step(sigma, -h * Gamma * c, h)
+        sigma = robust.step(sigma, -h * Gamma * c, h, Gamma=Gamma)
     # Explicit Euler of sigma' = -lambda (sigma + c / sigma_gain), lambda = Gamma sigma_gain.
     expected = -c / sigma_gain * (1 - (1 - h * Gamma * sigma_gain) ** steps)
     np.testing.assert_allclose(sigma, expected, rtol=1e-9)
@@ -441,8 +441,8 @@ def test_sigma_modification_leaks_towards_the_prior():
 
 def test_projection_clips_into_the_box_and_is_the_identity_inside():
     robust = RobustAdaptation(type="projection", lower=np.zeros(2), upper=np.array([1.0, 2.0]))
-    assert np.array_equal(robust.step(np.array([0.5, 1.0]), np.array([0.125, -0.25]), 0.1), [0.625, 0.75])
-    assert np.array_equal(robust.step(np.array([0.99, 0.01]), np.array([0.1, -0.1]), 0.1), [1.0, 0.0])
+    assert np.array_equal(robust.step(np.array([0.5, 1.0]), np.array([0.125, -0.25]), 0.1, Gamma=1.0), [0.625, 0.75])
+    assert np.array_equal(robust.step(np.array([0.99, 0.01]), np.array([0.1, -0.1]), 0.1, Gamma=1.0), [1.0, 0.0])
     assert np.array_equal(project_box([-1.0, 3.0], [0, 0], [1, 2]), [0.0, 2.0])
     with pytest.raises(ValueError):
         RobustAdaptation(type="projection")

@@ -37,9 +37,9 @@ from coopmanip.systems.choi.controller import (
     gain_matrices,
     object_gain,
 )
-from coopmanip.systems.choi.spatial_chain_kinematics import ProductOfExponentials, rpy_matrix
+from coopmanip.systems.choi.spatial_chain_kinematics import ProductOfExponentials
 from coopmanip.systems.common.desired_trajectory import minimum_jerk
-from coopmanip.systems.common.task_space import rotation_vector
+from coopmanip.systems.common.rotations import rotation_vector, rpy_matrix
 
 
 @pytest.fixture(scope="module")
@@ -271,7 +271,7 @@ def effective_object_inertia(scenario, x, *, maps=False):
     R = RollPitchYaw(x[15:18]).ToRotationMatrix().matrix()
     M_eff = np.zeros((6, 6))
     M_eff[:3, :3] = o.mass * np.eye(3)
-    M_eff[3:, 3:] = R @ np.diag(o.box_inertia()) @ R.T
+    M_eff[3:, 3:] = R @ o.inertia_tensor() @ R.T
     Gs = []
     for arm in scenario.arms:
         instance = model.arm_instances[arm.name]

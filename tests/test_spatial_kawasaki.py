@@ -20,14 +20,13 @@ from coopmanip.diagrams.config.scenario import (
 )
 from coopmanip.diagrams.controllers.kawasaki.report import (
     arm_model_plant,
-    object_inertia_samples,
     task_space_inertia,
     true_object_parameters,
 )
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.simulate import run, run_built
 from coopmanip.diagrams.station.station import arm_regressor
-from coopmanip.systems.arms.spatial_ik import rotation_matrices
+from coopmanip.systems.common.rotations import rpy_matrix
 from coopmanip.systems.common.task_space import SPATIAL
 from coopmanip.systems.kawasaki.force_distributor import ObjectFrameDistribution
 from coopmanip.systems.kawasaki.lyapunov import kawasaki_lyapunov
@@ -75,7 +74,7 @@ def scenario_lyapunov(log, scenario, built):
             "Psi": np.asarray(k.force_integral_gain),
         })
     return kawasaki_lyapunov(
-        s_o=log["object.reference_model.residual"], M_o=object_inertia_samples(log, scenario, sigma_o),
+        s_o=log["object.reference_model.residual"], M_o=SPATIAL.object_mass_matrices(sigma_o, SPATIAL.poses(log["object.state_estimated"])),
         dsigma_o=log["object.reference_model.parameter_estimate"] - sigma_o if variant.adapt_object else None,
         Gamma_o=np.asarray(k.object_adaptation_gain), arms=arms)
 
@@ -101,7 +100,7 @@ def test_no_spatial_arm_controller_reads_another_arm(name):
         assert len(reads) == controller.num_input_ports() == 6
         assert set(reads["estimated_state"]) == {f"{arm}.state_estimated"}
         assert set(reads["wrench_measured"]) == {f"{arm}.wrench_measured"}
-        assert set(reads["object_state"]) == {OBJECT_STATE}
+        assert set(reads["object.estimated_state"]) == {OBJECT_STATE}
         assert set(reads["wrench_desired"]) == {OBJECT_STATE}
         assert set(reads["desired_state"]) == set()
     assert foreign_reads(built.diagram, names) == []
@@ -114,7 +113,7 @@ def test_the_spatial_wiring_holds_the_scenarios_gains_and_the_paper_s_initial_es
     context = built.diagram.CreateDefaultContext()
     model = built.controllers["object.reference_model"]
     assert model.task_space() is SPATIAL
-    np.testing.assert_array_equal(model.adaptation_gain(), k.object_adaptation_gain)
+    np.testing.assert_array_equal(model.gains().Gamma, k.object_adaptation_gain)
     # K §3: every estimate starts at zero, sigma_o with its 7 entries.
     sigma_o_0 = model.GetOutputPort("parameter_estimate").Eval(model.GetMyContextFromRoot(context))
     np.testing.assert_array_equal(sigma_o_0, np.zeros(7))
@@ -204,7 +203,7 @@ def test_three_arms_carry_the_box_through_the_same_wiring():
     assert summary["complete"]
     assert summary["max_grasp_violation_m"] < GRASP_LIMIT_M  # measured 0.10 um
     F_d = np.stack([log[f"force_distributor.{arm}.wrench_desired"] for arm in scenario.arm_names()], axis=1)
-    R = rotation_matrices(log["object.state_estimated"][:, 3:6])
+    R = rpy_matrix(log["object.state_estimated"][:, 3:6])
     for j in range(0, len(R), 50):
         W = SPATIAL.grasp_matrix([SPATIAL.grasp_vector(R[j], arm.grasp.position) for arm in scenario.arms])
         np.testing.assert_allclose(W @ F_d[j].ravel(), log["object.reference_model.wrench_desired"][j],
@@ -305,7 +304,7 @@ def test_an_internal_force_step_is_followed_and_leaves_the_pose_alone(spatial_ru
     # what acts (K 18, 9.80 to 10 N along the box's y axis): followed to
     # 0.14 N (measured) from 0.1 s after the step.
     distribute = ObjectFrameDistribution([arm.grasp.position for arm in scenario.arms], SPATIAL)
-    R = rotation_matrices(log["object.state_estimated"][:, 3:6])
+    R = rpy_matrix(log["object.state_estimated"][:, 3:6])
     window = np.flatnonzero(t > STEP_S + 0.1)
     desired = np.array([distribute(R[j], np.zeros(6), f_int).ravel() for j in window])
     assert np.linalg.norm(log["object.wrench_internal"][window] - desired, axis=1).max() < 0.2
@@ -327,7 +326,7 @@ def test_the_motion_alone_makes_little_internal_force(spatial_runs):
 def squeeze_force(log):
     """The internal force along the grasp axis (the box's y axis), positive
     squeezing: (F_a - F_b) / 2 along it, from the measured wrenches."""
-    axis = rotation_matrices(log["object.state_estimated"][:, 3:6])[:, :, 1]
+    axis = rpy_matrix(log["object.state_estimated"][:, 3:6])[:, :, 1]
     f_a, f_b = log["arm_a.wrench_measured"][:, :3], log["arm_b.wrench_measured"][:, :3]
     return 0.5 * np.einsum("ni,ni->n", f_a - f_b, axis)
 

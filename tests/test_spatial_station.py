@@ -13,7 +13,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from coopmanip.diagrams.config.errors import DivergenceError, ScenarioError
-from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.config.scenario import load_scenario, task_space_of
 from coopmanip.diagrams.controllers.hold import static_wrench_distribution
 from coopmanip.diagrams.run.simulate import run, simulate
 from coopmanip.diagrams.station.spatial_scene import arm_urdf
@@ -22,11 +22,11 @@ from coopmanip.diagrams.station.station import (
     MakeStation,
     arm_regressor,
     grasp_errors,
-    task_space_of,
 )
-from coopmanip.systems.arms.spatial_ik import UR5_ELBOW_UP_GUESS, rotation_matrices
+from coopmanip.systems.arms.spatial_ik import UR5_ELBOW_UP_GUESS
 from coopmanip.systems.common.errors import KinematicsError
-from coopmanip.systems.common.task_space import SPATIAL, rotation_vector
+from coopmanip.systems.common.rotations import rotation_vector, rpy_matrix
+from coopmanip.systems.common.task_space import SPATIAL
 from coopmanip.systems.hold.controller import HoldController
 
 G = 9.81
@@ -109,7 +109,7 @@ def test_object_state_is_position_rpy_then_the_twist_linear_first(station):
     np.testing.assert_allclose(state[3:6], RollPitchYaw(X.rotation()).vector(), atol=1e-15)
     np.testing.assert_allclose(state[6:], SPATIAL.from_drake_spatial_velocity(V), atol=1e-15)
     np.testing.assert_allclose(model.object_pose(plant_context), state[:6], atol=0)
-    np.testing.assert_allclose(rotation_matrices(state[3:6]), X.rotation().matrix(), atol=1e-15)
+    np.testing.assert_allclose(rpy_matrix(state[3:6]), X.rotation().matrix(), atol=1e-15)
 
 
 def test_hold_keeps_the_box_still_and_each_wrist_carries_half_its_weight(hold_run):
@@ -166,13 +166,13 @@ def test_grasp_errors_see_a_displaced_and_turned_sensor(station):
     kin = model.arm_kinematics[arm.name]
     q0 = model.initial_positions[arm.name][None]
     pose = np.asarray(scenario.object.initial_pose, dtype=float)
-    distance, angle = grasp_errors(SPATIAL, kin, arm.grasp, q0, pose[None])
+    distance, angle = grasp_errors(SPATIAL, kin, model.grasp_frames[arm.name], q0, pose[None])
     assert distance[0] < 1e-12 and angle[0] < 1e-12
     shifted = pose + [0.003, -0.004, 0.0, 0.0, 0.0, 0.0]
-    distance, angle = grasp_errors(SPATIAL, kin, arm.grasp, q0, shifted[None])
+    distance, angle = grasp_errors(SPATIAL, kin, model.grasp_frames[arm.name], q0, shifted[None])
     assert distance[0] == pytest.approx(0.005, abs=1e-12) and angle[0] < 1e-12
     turned = pose + [0, 0, 0, 0, 0, 0.01]
-    distance, angle = grasp_errors(SPATIAL, kin, arm.grasp, q0, turned[None])
+    distance, angle = grasp_errors(SPATIAL, kin, model.grasp_frames[arm.name], q0, turned[None])
     # The grasp point 0.15 m from the centre moves 0.15 * 2 sin(0.005).
     assert distance[0] == pytest.approx(0.15 * 2 * np.sin(0.005), rel=1e-9)
     assert angle[0] == pytest.approx(0.01, rel=1e-9)
@@ -248,7 +248,8 @@ def test_spatial_arm_inverse_kinematics_refuses_limits_and_singularity(station):
 @pytest.mark.parametrize("text, field", [
     ("{arms: [{name: arm_a, base: [0, -0.55]}, {name: arm_b}]}", r"arms\[0\]\.base.*6 entries in the spatial"),
     ("{object: {initial_pose: [0, 0.4, 0]}}", r"object\.initial_pose.*6 entries"),
-    ("{object: {inertia: 0.01}}", r"object\.inertia"),
+    # The box's y moment may be set (it is 0.0217 kg m^2), within its triangle inequality.
+    ("{object: {inertia: 0.05}}", r"object\.inertia.*triangle inequality"),
     # Kawasaki runs in 3-D, but not with the planar experiment's 3-entry gains.
     ("{controller: {type: kawasaki}}", r"controller\.kawasaki\.arm_gain.*must have 6 entries"),
     ("{controller: {internal_force: {all: [1, 0, 0]}}}", r"controller\.internal_force\.all.*6 entries"),

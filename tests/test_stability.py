@@ -104,7 +104,7 @@ def effective_object_inertia(scenario, pose):
     plant.SetPositions(context, model.object_instance, np.asarray(pose))
     M = plant.CalcMassMatrix(context)
     o = scenario.object
-    M_eff = np.diag([o.mass, o.mass, o.rotational_inertia()])
+    M_eff = np.diag([o.mass, o.mass, o.inertia_tensor()[1, 1]])
     theta = pose[2]
     for arm, v in zip(scenario.arms, layout.arm_v):
         frame = plant.GetFrameByName("wrist_sensor", model.arm_instances[arm.name])

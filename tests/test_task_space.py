@@ -4,21 +4,24 @@ Grasp duality K 20 against a finite difference of a rigid motion; the internal
 projector of K 17; the object regressor (K 7, K 14) against Newton–Euler by
 hand and against Drake's inverse dynamics of a free body; Ṁ_o − 2C_o skew
 (K P2); the pose error of K 13; the conversion to Drake's angular-first
-vectors; the planar instance against systems/common/grasp.py and object_model.py and
-as the spatial instance restricted to the x–z plane.
+vectors; the planar instance by hand and as the spatial instance restricted
+to the x–z plane; what each instance owns beyond the equations: its sizes and
+entry names, the object-state layout, the batched pose errors of the reports
+and the guard, the world poses, the fast W_iᵀ products of the control tick.
 """
 
 import numpy as np
 import pytest
 from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces, RotationalInertia, SpatialInertia
 
 from coopmanip.diagrams.station.station import X_planar
-from coopmanip.systems.common import grasp, object_model
-from coopmanip.systems.common.task_space import PLANAR, SPATIAL, hat, rotation_vector
+from coopmanip.systems.common import grasp
+from coopmanip.systems.common.rotations import hat, rotation_vector
+from coopmanip.systems.common.task_space import PLANAR, SPATIAL
 from coopmanip.systems.hardware.wrist_sensor import planar_wrench
 
 G = 9.81
@@ -49,21 +52,24 @@ def random_sigma(rng):
 # --- The planar instance is today's planar code --------------------------------
 
 
-def test_planar_agrees_with_grasp_and_object_model():
+def test_planar_by_hand():
     rng = np.random.default_rng(1)
     for _ in range(10):
         ps = rng.uniform(-0.05, 0.05, (3, 2))
-        np.testing.assert_allclose(PLANAR.grasp_matrix(ps), grasp.grasp_matrix(ps), atol=1e-12, rtol=0)
+        (p_x, p_z) = ps[0]
+        np.testing.assert_array_equal(PLANAR.grasp_block(ps[0]), [[1, 0, 0], [0, 1, 0], [-p_z, p_x, 1]])
+        np.testing.assert_array_equal(PLANAR.grasp_matrix(ps), np.hstack([PLANAR.grasp_block(p) for p in ps]))
         theta = rng.uniform(-3, 3)
-        np.testing.assert_allclose(
-            PLANAR.grasp_vector(theta, ps[0]), grasp.rotate_planar(theta, ps[0]), atol=1e-12, rtol=0)
+        np.testing.assert_allclose(PLANAR.grasp_vector(theta, ps[0]),
+                                   [np.cos(theta) * p_x - np.sin(theta) * p_z,
+                                    np.sin(theta) * p_x + np.cos(theta) * p_z], atol=1e-15)
         sigma = rng.uniform(0.01, 1, 2)
         rd_r, rdd_r = rng.normal(size=3), rng.normal(size=3)
-        np.testing.assert_allclose(
-            PLANAR.object_regressor(theta, rd_r[2], rd_r, rdd_r), object_model.object_regressor(rdd_r),
-            atol=1e-12, rtol=0)
-        np.testing.assert_allclose(
-            PLANAR.object_mass_matrix(sigma, theta), object_model.object_mass_matrix(sigma), atol=1e-12)
+        # Y_o σ = M_o r̈ + g_o: (m a_x, m (a_z + g), I a_θ).
+        np.testing.assert_allclose(PLANAR.object_regressor(theta, rd_r[2], rd_r, rdd_r) @ sigma,
+                                   [sigma[0] * rdd_r[0], sigma[0] * (rdd_r[1] + G), sigma[1] * rdd_r[2]],
+                                   rtol=1e-14)
+        np.testing.assert_array_equal(PLANAR.object_mass_matrix(sigma, theta), np.diag([*sigma[[0, 0]], sigma[1]]))
     with pytest.raises(ValueError, match="2 entries"):
         PLANAR.grasp_block([0.1, 0.0, 0.2])
 
@@ -287,3 +293,147 @@ def test_drake_conversion_round_trip():
     p2, R2 = SPATIAL.from_drake_pose(SPATIAL.to_drake_pose((p, R)))
     np.testing.assert_allclose(p2, p, atol=0)
     np.testing.assert_allclose(R2, R, atol=1e-15)
+
+
+# --- What each instance owns: sizes, names, layout, batched errors -------------
+
+
+@pytest.mark.parametrize("space", [PLANAR, SPATIAL], ids=["planar", "spatial"])
+def test_sizes_and_names_agree(space):
+    assert space.object_state_size == space.pose_size + space.m
+    assert space.pose_size == space.position_size + space.orientation_size
+    assert len(space.pose_names) == space.pose_size and len(space.position_names) == space.position_size
+    assert len(space.twist_names) == len(space.wrench_names) == space.m
+    assert len(space.object_parameter_names) == space.sigma_o_size
+    assert space.selection.shape == (space.m, 6)
+    assert {PLANAR: (3, 2, 2, 2), SPATIAL: (6, 3, 3, 6)}[space] == (
+        space.m, space.position_size, space.grasp_point_size, space.base_size)
+
+
+def test_object_state_layouts():
+    x = np.array([0.1, 0.2, 0.3, 1.0, 2.0, 3.0])
+    motion = PLANAR.split_object_state(x)
+    assert motion.R == 0.3 and motion.omega == 3.0
+    np.testing.assert_array_equal(PLANAR.object_state(motion.pose, motion.twist), x)
+    rng = np.random.default_rng(7)
+    R = random_rotation(rng)
+    p, twist = rng.normal(size=3), rng.normal(size=6)
+    x = SPATIAL.object_state((p, R), twist)
+    motion = SPATIAL.split_object_state(x)
+    np.testing.assert_allclose(motion.R, R, atol=1e-14)
+    np.testing.assert_array_equal(motion.omega, twist[3:])
+    np.testing.assert_allclose(SPATIAL.object_state(motion.pose, motion.twist), x, atol=1e-14)
+    for space in (PLANAR, SPATIAL):
+        with pytest.raises(ValueError, match=f"{space.object_state_size} entries"):
+            space.split_object_state(np.zeros(space.object_state_size + 1))
+
+
+@pytest.mark.parametrize("space", [PLANAR, SPATIAL], ids=["planar", "spatial"])
+def test_world_poses_are_drakes(space):
+    """world_pose / world_positions / world_rotations of a pose vector are the
+    RigidTransform the station's plant has (planar: θ about −y at y = 0)."""
+    rng = np.random.default_rng(8)
+    poses = rng.uniform(-1, 1, (20, space.pose_size))
+    P, R = space.world_positions(poses), space.world_rotations(poses)
+    for j, pose in enumerate(poses):
+        X = space.world_pose(pose)
+        if space is PLANAR:
+            X_drake = PLANAR.to_drake_pose(pose)
+        else:
+            X_drake = RigidTransform(RotationMatrix(RollPitchYaw(pose[3:])), pose[:3])
+        np.testing.assert_allclose(X.GetAsMatrix4(), X_drake.GetAsMatrix4(), atol=1e-15)
+        np.testing.assert_allclose(P[j], X_drake.translation(), atol=1e-15)
+        np.testing.assert_allclose(R[j], X_drake.rotation().matrix(), atol=1e-15)
+
+
+@pytest.mark.parametrize("space", [PLANAR, SPATIAL], ids=["planar", "spatial"])
+def test_batched_pose_errors_are_the_norms_of_the_pose_error(space):
+    """pose_errors (a whole log at once, the reports' and the guard's) is the
+    norm of K 13's position part and the rotation angle of its orientation
+    part, sample by sample; angles wrapped (a turn of 2π is no error)."""
+    rng = np.random.default_rng(9)
+    desired = rng.uniform(-2, 2, (30, space.pose_size))
+    actual = desired + rng.normal(0, 0.3, desired.shape)
+    distance, angle = space.pose_errors(desired, actual)
+    for j in range(len(desired)):
+        if space is PLANAR:
+            e = PLANAR.pose_error(desired[j], actual[j])
+        else:
+            e = SPATIAL.pose_error(*(SPATIAL.split_object_state(np.r_[pose, np.zeros(6)]).pose
+                                     for pose in (desired[j], actual[j])))
+        p = space.position_size
+        np.testing.assert_allclose(distance[j], np.linalg.norm(e[:p]), rtol=1e-13)
+        np.testing.assert_allclose(angle[j], np.linalg.norm(e[p:]), rtol=1e-9, atol=1e-14)
+    turned = desired.copy()
+    turned[:, space.position_size] += 2 * np.pi
+    np.testing.assert_allclose(space.pose_errors(desired, turned)[1], 0.0, atol=1e-12)
+    # A z offset and a yaw: what the spatial guard has to see (issue 17).
+    if space is SPATIAL:
+        off = desired[0].copy()
+        off[2] += 0.1
+        off[5] += 1.0
+        d, a = SPATIAL.pose_errors(desired[0], off)
+        assert d == pytest.approx(0.1) and a == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("space", [PLANAR, SPATIAL], ids=["planar", "spatial"])
+def test_fast_grasp_products_are_the_matrices(space):
+    """grasp_twist and grasp_twist_rate (K 20, K 23's rate, on the control
+    tick) are W_iᵀ and d/dt(W_iᵀ) applied to a twist."""
+    rng = np.random.default_rng(10)
+    for _ in range(20):
+        p, twist = rng.normal(size=space.grasp_point_size), rng.normal(size=space.m)
+        omega = rng.normal() if space is PLANAR else rng.normal(size=3)
+        np.testing.assert_allclose(space.grasp_twist(p, twist), space.grasp_block(p).T @ twist, atol=1e-15)
+        np.testing.assert_allclose(space.grasp_twist_rate(p, omega, twist),
+                                   space.grasp_block_dot(p, omega).T @ twist, atol=1e-14)
+
+
+@pytest.mark.parametrize("space", [PLANAR, SPATIAL], ids=["planar", "spatial"])
+def test_wrench_rotation_turns_the_grasp_matrix(space):
+    """W(R) = Q W^O B^T (the distributor's object frame), single and batched."""
+    rng = np.random.default_rng(11)
+    grasps = rng.uniform(-0.1, 0.1, (3, space.grasp_point_size))
+    poses = rng.uniform(-1, 1, (10, space.pose_size))
+    Q_all = space.wrench_rotations(poses)
+    W_O = space.grasp_matrix(grasps)
+    for pose, Q in zip(poses, Q_all):
+        R = space.orientation(pose)
+        np.testing.assert_allclose(Q, space.wrench_rotation(R), atol=1e-15)
+        B = np.kron(np.eye(3), Q)
+        np.testing.assert_allclose(space.grasp_matrix_at(R, grasps), Q @ W_O @ B.T, atol=1e-14)
+
+
+def test_object_parameters_and_inertias():
+    I_body = np.array([[0.02, 0.001, 0.0], [0.001, 0.03, -0.002], [0.0, -0.002, 0.04]])
+    np.testing.assert_array_equal(PLANAR.object_parameters(2.0, I_body), [2.0, 0.03])
+    sigma = SPATIAL.object_parameters(2.0, I_body)
+    np.testing.assert_array_equal(SPATIAL.inertia_tensor(sigma), I_body)
+    assert set(PLANAR.object_parameter_entries([2.0, 0.03])) == {"mass_kg", "inertia_kg_m2"}
+    rng = np.random.default_rng(12)
+    poses = rng.uniform(-1, 1, (5, 6))
+    for pose, M in zip(poses, SPATIAL.object_mass_matrices(sigma, poses)):
+        np.testing.assert_allclose(M, SPATIAL.object_mass_matrix(sigma, SPATIAL.orientation(pose)), atol=1e-15)
+    np.testing.assert_array_equal(PLANAR.object_mass_matrices([2.0, 0.03], np.zeros((4, 3)))[3],
+                                  PLANAR.object_mass_matrix([2.0, 0.03]))
+
+
+def test_planar_reference_motion_on_floats_is_the_spatial_one_in_the_plane():
+    """The planar K 13 fast path (Python floats) equals the spatial one's
+    exact form restricted to the plane (e_R about −y; J_l⁻¹ acts as 1 on a
+    rotation vector parallel to the rate)."""
+    rng = np.random.default_rng(13)
+    E = SPATIAL.selection @ PLANAR.selection.T  # planar twist -> spatial twist
+    for _ in range(20):
+        r, r_d = rng.uniform(-1, 1, (2, 3))
+        v, v_d, a_d = rng.normal(size=(3, 3))
+        planar = PLANAR.object_reference_motion(PLANAR.split_object_state(np.r_[r, v]),
+                                                PLANAR.split_object_state(np.r_[r_d, v_d]), a_d, 100.0)
+
+        def spatial_state(pose, twist):
+            X = PLANAR.to_drake_pose(pose)
+            return SPATIAL.split_object_state(SPATIAL.object_state(X, E @ twist))
+
+        spatial = SPATIAL.object_reference_motion(spatial_state(r, v), spatial_state(r_d, v_d), E @ a_d, 100.0)
+        for a, b in zip(planar, spatial):
+            np.testing.assert_allclose(E @ a, b, atol=1e-12)

@@ -31,6 +31,7 @@ from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.config.faults import FAULT_KINDS, FaultsConfig
 from coopmanip.diagrams.config.validation import EVERY_ARM
 from coopmanip.diagrams.config.validation import validate as _validate
+from coopmanip.systems.common.task_space import TASK_SPACES
 
 SCENARIO_DIR = Path(str(resources.files("coopmanip.diagrams.scenarios")))
 DEFAULT_SCENARIO = "kawasaki_experiment"
@@ -98,29 +99,27 @@ class ObjectConfig:
     model: str = "package://coop/objects/block.sdf"
     # Mass (kg) of the object; overrides the model file.
     mass: float = 0.05
-    # Planar: rotational inertia (kg m^2) about the in-plane axis through
-    # the centre of mass; zero or less means that of a solid box of `size`
-    # and `mass`. Spatial: must be 0, the inertia is the solid box's.
+    # Moment of inertia (kg m^2) about the object frame's y axis through the
+    # centre of mass (in the plane: the axis of the object's rotations);
+    # 0 means that of the solid box of `size` and `mass`.
     inertia: float = 0.0
-    # Box size in metres: planar (x, z, depth along y), used for the default
-    # inertia; spatial (x, y, z), the box's inertia and its picture.
-    size: list[float] = dc.field(default_factory=lambda: [0.03, 0.03, 0.02])
-    # Initial object pose, at rest: planar r_o = (x, z, theta); spatial
-    # (x, y, z, roll, pitch, yaw) of the centre of mass, metres and radians.
+    # Box size (x, y, z) in metres, in the object frame: the solid box's
+    # inertia and its picture (the planar block: 30 x 20 x 30 mm, 20 mm
+    # deep along y).
+    size: list[float] = dc.field(default_factory=lambda: [0.03, 0.02, 0.03])
+    # Initial object pose, at rest: a pose vector of the task space, planar
+    # r_o = (x, z, theta), spatial (x, y, z, roll, pitch, yaw) of the centre
+    # of mass, metres and radians.
     initial_pose: list[float] = dc.field(default_factory=lambda: [0.0, 0.12, 0.0])
 
-    def rotational_inertia(self):
-        if self.inertia > 0.0:
-            return self.inertia
-        a, c = self.size[0], self.size[1]
-        return self.mass * (a * a + c * c) / 12.0
-
-    def box_inertia(self):
-        """Spatial: (Ixx, Iyy, Izz) about the centre of mass, in the object
-        frame, of a solid box of `size` (x, y, z) and `mass`."""
-        a, b, c = self.size
+    def inertia_tensor(self):
+        """The inertia tensor (3 x 3) about the centre of mass, in the object
+        frame: the solid box of ``size`` and ``mass``, its y moment replaced
+        by ``inertia`` when that is given."""
+        x, y, z = self.size
         m = self.mass
-        return m * (b * b + c * c) / 12.0, m * (a * a + c * c) / 12.0, m * (a * a + b * b) / 12.0
+        I_yy = self.inertia if self.inertia > 0.0 else m * (x * x + z * z) / 12.0
+        return np.diag([m * (y * y + z * z) / 12.0, I_yy, m * (x * x + y * y) / 12.0])
 
 
 @dc.dataclass
@@ -288,6 +287,12 @@ _PER_ARM_MAPS = (
     "controller.internal_force", "controller.choi.schedule.approach_offset", "sensors.wrench_noise_std",
     "sensors.wrench_bias", "actuators.torque_limit", "plant_friction.coulomb",
 )
+
+
+def task_space_of(scenario):
+    """The task-space object (systems/common/task_space.py: PLANAR or
+    SPATIAL) that ``scenario.task_space`` names."""
+    return TASK_SPACES[scenario.task_space]
 
 
 def per_arm(mapping, arm_names):

@@ -15,13 +15,14 @@ import numpy as np
 
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.systems.choi.controller import DECOUPLINGS
+from coopmanip.systems.common.task_space import TASK_SPACES as TASK_SPACE_OBJECTS
 from coopmanip.systems.hardware.fault_handling import FALLBACKS
 from coopmanip.systems.hardware.sensor_monitor import CHECK_NAMES
 from coopmanip.systems.kawasaki.robust_adaptation import TYPES as ROBUST_ADAPTATION_TYPES
 
 TRAJECTORY_TYPES = ("circle", "hold")
-# The values of ``task_space`` (systems/common/task_space.py's PLANAR and SPATIAL).
-TASK_SPACES = ("planar", "spatial")
+# The values of ``task_space``: the names of systems/common/task_space.py's instances.
+TASK_SPACES = tuple(TASK_SPACE_OBJECTS)
 # Per task space: m (pose, twist and wrench entries), n (joints of its arms:
 # the planar models and the UR5; the station checks the models), and the
 # lengths of the arm and object fields.
@@ -111,19 +112,16 @@ def _validate_object(o, task_space):
     _finite_positive("object.mass", o.mass)
     _require(math.isfinite(o.inertia) and o.inertia >= 0, "object.inertia", o.inertia,
              "must be >= 0 (0: a solid box of object.size)")
-    _vector("object.size", o.size, 3, positive=True)
-    _vector("object.initial_pose", o.initial_pose, _SIZES[task_space]["pose"], why=f"in the {task_space} task space")
-    if task_space == "spatial":
-        _require(o.inertia == 0, "object.inertia", o.inertia,
-                 "must be 0 in the spatial task space (the inertia is the solid box of object.size)")
-        return
+    _vector("object.size", o.size, 3, positive=True, why="(x, y, z)")
+    _vector("object.initial_pose", o.initial_pose, TASK_SPACE_OBJECTS[task_space].pose_size,
+            why=f"in the {task_space} task space")
     # A rigid body's principal moments obey the triangle inequality: the
-    # in-plane one is at most the sum of the box's other two.
-    a, c, depth = o.size
-    bound = o.mass * (depth**2 + c**2) / 12.0 + o.mass * (a**2 + depth**2) / 12.0
+    # one about y is at most the sum of the box's other two.
+    x, y, z = o.size
+    bound = o.mass * (y**2 + z**2) / 12.0 + o.mass * (x**2 + y**2) / 12.0
     _require(o.inertia <= bound, "object.inertia", o.inertia,
              f"a {o.mass:g} kg body of object.size {list(o.size)} has at most {bound:.3g} kg m^2 "
-             "(triangle inequality of its principal moments)")
+             "about y (triangle inequality of its principal moments)")
 
 
 def _validate_trajectory(t):

@@ -10,9 +10,9 @@ ArmRegressor, UR5 PinocchioArmRegressor: ``station.arm_regressor``), its
 kinematics J (m x n).
 """
 
-from coopmanip.diagrams.config.scenario import stacked_per_arm
+from coopmanip.diagrams.config.scenario import stacked_per_arm, task_space_of
 from coopmanip.diagrams.controllers.base import Controller
-from coopmanip.diagrams.station.station import arm_regressor, object_orientation, task_space_of
+from coopmanip.diagrams.station.station import arm_regressor
 from coopmanip.systems.common.grasp import distribute_wrench
 from coopmanip.systems.hold.controller import HoldController
 
@@ -20,12 +20,12 @@ from coopmanip.systems.hold.controller import HoldController
 def static_wrench_distribution(scenario, gravity):
     """F_i^d (k x m) holding the object still at its start pose: K 17 with F_o^d = g_o."""
     task_space = task_space_of(scenario)
-    R_o = object_orientation(task_space, scenario.object.initial_pose)
-    p_ocs = [task_space.grasp_vector(R_o, arm.grasp.position) for arm in scenario.arms]
+    W = task_space.grasp_matrix_at(task_space.orientation(scenario.object.initial_pose),
+                                   [arm.grasp.position for arm in scenario.arms])
     # g_o reads the mass alone of sigma_o.
     F_o = task_space.object_gravity([scenario.object.mass], gravity)
     f_int = stacked_per_arm(scenario.controller.internal_force, scenario.arm_names(), task_space.m)
-    return distribute_wrench(F_o, p_ocs, f_int)
+    return distribute_wrench(W, F_o, f_int)
 
 
 class Hold(Controller):

@@ -5,22 +5,23 @@ import math
 
 import numpy as np
 
+from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.station.hardware import saturation_report
-from coopmanip.diagrams.station.station import grasp_errors, position_size, task_space_of
-from coopmanip.systems.common.grasp import grasp_matrix, grasp_pseudo_inverse, rotate_planar
+from coopmanip.diagrams.station.station import grasp_errors
+from coopmanip.systems.kawasaki.force_distributor import ObjectFrameDistribution
 
 
-def grasp_violation(log, scenario, arm_kinematics):
+def grasp_violation(log, scenario, model):
     """Per arm, the distance (m) and angle (rad) between the wrist sensor
     frame and its grasp frame on the object, at every log sample
-    (``station.grasp_errors``, both task spaces)."""
+    (``station.grasp_errors``; ``model`` the run's StationModel)."""
     task_space = task_space_of(scenario)
-    r_o = log["object.state_estimated"][:, :task_space.m]
+    r_o = task_space.poses(log["object.state_estimated"])
     result = {}
     for arm in scenario.arms:
-        kin = arm_kinematics[arm.name]
+        kin = model.arm_kinematics[arm.name]
         q = log[f"{arm.name}.state_estimated"][:, :kin.num_joints]
-        result[arm.name] = grasp_errors(task_space, kin, arm.grasp, q, r_o)
+        result[arm.name] = grasp_errors(task_space, kin, model.grasp_frames[arm.name], q, r_o)
     return result
 
 
@@ -42,36 +43,26 @@ def per_cycle(time, values, period, cycles, reduce=rms):
 
 
 def measured_wrenches(log, scenario):
-    """(N, k, 3) wrist wrenches F_i, in arm order."""
+    """(N, k, m) wrist wrenches F_i, in arm order."""
     return np.stack([log[f"{name}.wrench_measured"] for name in scenario.arm_names()], axis=1)
 
 
 def external_and_internal_forces(log, scenario):
-    """F_o = W F and the internal part (I - W^+ W) F of the measured wrenches.
-
-    Returns (F_o (N, 3), F_int (N, 3k)).
-    """
-    F = measured_wrenches(log, scenario)
-    theta = log["object.state_estimated"][:, 2]
-    N, k, _ = F.shape
-    F_o = np.empty((N, 3))
-    F_int = np.empty((N, 3 * k))
-    for j in range(N):
-        p = [rotate_planar(theta[j], arm.grasp.position) for arm in scenario.arms]
-        W = grasp_matrix(p)
-        Fj = F[j].ravel()
-        F_o[j] = W @ Fj
-        F_int[j] = Fj - grasp_pseudo_inverse(W) @ (W @ Fj)
-    return F_o, F_int
+    """F_o = W F (K 5) and the internal part (I - W^+ W) F (K 18) of the
+    measured wrenches at every sample: (N, m) and (N, m k)."""
+    task_space = task_space_of(scenario)
+    distribution = ObjectFrameDistribution([arm.grasp.position for arm in scenario.arms], task_space)
+    Q = task_space.wrench_rotations(task_space.poses(log["object.state_estimated"]))
+    return distribution.net_and_internal(Q, measured_wrenches(log, scenario))
 
 
 def run_summary(scenario, built, log, wall_time):
     """The summary entries of every run: timing, grasp, object motion,
     final wrist wrenches and, with torque limits, the saturation report."""
-    violations = grasp_violation(log, scenario, built.model.arm_kinematics)
+    violations = grasp_violation(log, scenario, built.model)
     task_space = task_space_of(scenario)
-    r_o = log["object.state_estimated"][:, :task_space.m]
-    p_o = r_o[:, :position_size(task_space)]
+    r_o = task_space.poses(log["object.state_estimated"])
+    p_o = r_o[:, : task_space.position_size]
     summary = {
         "scenario": scenario.name,
         "controller": built.controller.label(scenario),

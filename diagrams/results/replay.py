@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.geometry import Cylinder, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 
-from coopmanip.systems.arms.spatial_ik import rotation_matrices
+from coopmanip.systems.common.rotations import rpy_matrix
 
 # Arrow length per newton of wrist force (m/N); the spatial cell's forces
 # are ten times the planar ones, its arrows a tenth as long per newton.
@@ -61,7 +61,7 @@ def _grasp_points_and_forces(log, arm, spatial):
     state = log["object.state_estimated"]
     F = log[f"{arm.name}.wrench_measured"]
     if spatial:
-        R = rotation_matrices(state[:, 3:6])
+        R = rpy_matrix(state[:, 3:6])
         return state[:, :3] + R @ np.asarray(arm.grasp.position, dtype=float), F[:, :3]
     c, s = np.cos(state[:, 2]), np.sin(state[:, 2])
     px, pz = arm.grasp.position

@@ -72,7 +72,7 @@ class DivergenceGuard:
         self._instances = [(f"{a.name}.state", model.arm_instances[a.name]) for a in scenario.arms]
         self._instances.append((f"{OBJECT_NAME}.state", model.object_instance))
         self._arms = [(a.name, model.arm_kinematics[a.name], model.arm_instances[a.name],
-                       a.grasp, model.weld_constraints[a.name]) for a in scenario.arms]
+                       model.grasp_frames[a.name], model.weld_constraints[a.name]) for a in scenario.arms]
         self._model = model
         self._systems = [(name, s) for name, s in _leaf_systems(built.diagram) if s is not self._plant]
         self._guard = g
@@ -113,11 +113,11 @@ class DivergenceGuard:
         if found is not None:
             return found
         r_o = self._model.object_pose(plant_context)
-        for name, kin, instance, grasp, weld in self._arms:
+        for name, kin, instance, X_OC, weld in self._arms:
             if not self._plant.GetConstraintActiveStatus(plant_context, weld):
                 continue  # an open hand (Choi's "open" and "switch" modes)
             q = self._plant.GetPositions(plant_context, instance)
-            distance = float(grasp_errors(self._model.task_space, kin, grasp, q[None], r_o[None])[0][0])
+            distance = float(grasp_errors(self._model.task_space, kin, X_OC, q[None], r_o[None])[0][0])
             if distance > self._limit:
                 return f"{name}.grasp", (f"grasp violation {distance * 1e3:.3f} mm exceeds "
                                          f"guard.max_grasp_violation = {self._limit * 1e3:g} mm")
@@ -162,15 +162,15 @@ class DivergenceGuard:
         g = self._guard
         if self._desired is None or root_context.get_time() < g.tracking_check_start:
             return None
-        r_d = np.asarray(self._eval(self._desired, root_context), dtype=float)[:3]
-        error = float(np.linalg.norm(r_d[:2] - r_o[:2]))
-        if g.max_position_error > 0 and error > g.max_position_error:
-            return "object.position", (f"object {error * 1e3:.3g} mm from its desired position exceeds "
+        task_space = self._model.task_space
+        r_d = task_space.poses(np.asarray(self._eval(self._desired, root_context), dtype=float))
+        distance, angle = (float(e) for e in task_space.pose_errors(r_d, r_o))
+        if g.max_position_error > 0 and distance > g.max_position_error:
+            return "object.position", (f"object {distance * 1e3:.3g} mm from its desired position exceeds "
                                        f"guard.max_position_error = {g.max_position_error * 1e3:g} mm")
-        angle = abs(float(r_d[2] - r_o[2]))
         if g.max_angle_error > 0 and angle > g.max_angle_error:
-            return "object.angle", (f"object {angle:.3g} rad from its desired angle exceeds "
-                                    f"guard.max_angle_error = {g.max_angle_error:g} rad")
+            return "object.angle", (f"object {angle:.3g} rad from its desired orientation (the rotation "
+                                    f"angle between them) exceeds guard.max_angle_error = {g.max_angle_error:g} rad")
         return None
 
     def monitor(self, root_context):

@@ -33,6 +33,7 @@ from coopmanip.diagrams.config.errors import (
     RunStopped,
     ScenarioError,
 )
+from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.results.log_metrics import run_summary
 from coopmanip.diagrams.results.log_store import LogSpool
 from coopmanip.diagrams.results.replay import animate_wrench_arrows, draw_paths
@@ -44,7 +45,6 @@ from coopmanip.diagrams.results.writer import (
 )
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.guard import DivergenceGuard
-from coopmanip.diagrams.station.station import position_size, task_space_of
 from coopmanip.diagrams.station.viewer import StartMeshcat
 
 # Simulated time advanced between progress checks.
@@ -152,7 +152,7 @@ def _run(scenario, built, simulator, guard, spool, *, meshcat, record, progress,
     if record and built.visualizer is not None:
         built.visualizer.StopRecording()
         desired = log.get("object.position_desired")
-        positions = position_size(task_space_of(scenario))
+        positions = task_space_of(scenario).position_size
         draw_paths(meshcat, log, None if desired is None else desired[:, :positions])
         animate_wrench_arrows(meshcat, built.visualizer.get_mutable_recording(), log, scenario,
                               scenario.visualization.publish_period)

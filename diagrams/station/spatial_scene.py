@@ -28,8 +28,9 @@ from pydrake.multibody.tree import FixedOffsetFrame, RpyFloatingJoint
 
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.systems.arms import ur5_model
-from coopmanip.systems.arms.spatial_ik import UR5_ELBOW_UP_GUESS, UR5_MODEL_URL, SpatialArm, X_from_vector
+from coopmanip.systems.arms.spatial_ik import UR5_ELBOW_UP_GUESS, UR5_MODEL_URL, SpatialArm
 from coopmanip.systems.common.errors import KinematicsError, ModelNotFoundError
+from coopmanip.systems.common.rotations import X_from_vector
 
 OBJECT_JOINT = "object_free"
 # The wrist sensor is massless (module docstring).

@@ -58,15 +58,16 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import MatrixGain
 
 from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.station import spatial_scene as spatial_station
 from coopmanip.systems.arms import ur5_model
 from coopmanip.systems.arms.arm_regressor import ArmRegressor
 from coopmanip.systems.arms.pinocchio_regressor import PinocchioArmRegressor
 from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
-from coopmanip.systems.arms.spatial_ik import UR5_MODEL_URL, rotation_matrices
+from coopmanip.systems.arms.spatial_ik import UR5_MODEL_URL
 from coopmanip.systems.common.errors import KinematicsError
-from coopmanip.systems.common.grasp import rotate_planar
-from coopmanip.systems.common.task_space import PLANAR, SPATIAL, rotation_vector
+from coopmanip.systems.common.rotations import rotation_angles
+from coopmanip.systems.common.task_space import PLANAR, SPATIAL
 from coopmanip.systems.hardware.wrist_sensor import WristWrenchSensor
 
 # Installed unzipped (as pip installs every wheel), so a real folder.
@@ -78,26 +79,6 @@ SENSOR_JOINT = "wrist_ft"
 # Smallest singular value of an arm's task Jacobian accepted at the start
 # pose (units of J: m and 1; the UR5's at the spatial reference start is 0.197).
 MIN_JACOBIAN_SINGULAR_VALUE = 0.01
-TASK_SPACES = {"planar": PLANAR, "spatial": SPATIAL}
-
-
-def task_space_of(scenario):
-    """systems/common/task_space.py's PLANAR or SPATIAL, as the scenario says."""
-    return TASK_SPACES[scenario.task_space]
-
-
-def position_size(task_space):
-    """Entries of a position in a pose vector: 2 (x, z) or 3 (x, y, z)."""
-    return 2 if task_space is PLANAR else 3
-
-
-def object_orientation(task_space, pose):
-    """The object's orientation as the task space takes it (``grasp_vector``,
-    ``object_mass_matrix``): planar the angle theta, spatial R (3 x 3), of a
-    pose vector (x, z, theta) or (x, y, z, roll, pitch, yaw)."""
-    if task_space is PLANAR:
-        return pose[2]
-    return rotation_matrices(pose[3:6])
 
 
 def X_planar(x, z, theta):
@@ -116,25 +97,19 @@ def resolve_url(parser, url):
     return parser.package_map().ResolveUrl(url)
 
 
-def _object_sdf(parser, config, task_space=PLANAR):
-    """The object's model text with the scenario's mass and inertia; spatial:
-    the inertia of the solid box of ``size`` (x, y, z), and its geometry
-    resized to it."""
+def _object_sdf(parser, config):
+    """The object's model text with the scenario's mass and inertia
+    (``ObjectConfig.inertia_tensor``, principal axes along the object
+    frame's), its box geometry resized to ``size``."""
     tree = ET.parse(resolve_url(parser, config.model))
     inertial = tree.find(".//link/inertial")
     if inertial is None:
         raise ScenarioError("object.model", config.model, "has no <inertial> to set the mass on")
     inertial.find("mass").text = repr(float(config.mass))
-    m = config.mass
-    if task_space is PLANAR:
-        a, c, depth = config.size
-        moments = (m * (depth**2 + c**2) / 12.0, config.rotational_inertia(), m * (a**2 + depth**2) / 12.0)
-    else:
-        moments = config.box_inertia()
-        for size in tree.findall(".//link/*/geometry/box/size"):
-            size.text = " ".join(repr(float(v)) for v in config.size)
+    for size in tree.findall(".//link/*/geometry/box/size"):
+        size.text = " ".join(repr(float(v)) for v in config.size)
     inertia = inertial.find("inertia")
-    for tag, value in zip(("ixx", "iyy", "izz"), moments):
+    for tag, value in zip(("ixx", "iyy", "izz"), np.diag(config.inertia_tensor())):
         inertia.find(tag).text = repr(float(value))
     return ET.tostring(tree.getroot(), encoding="unicode")
 
@@ -216,40 +191,28 @@ class StationModel:
         return np.concatenate([q[3:], q[:3]])
 
 
-def grasp_errors(task_space, kinematics, grasp, q, object_pose):
+def grasp_errors(task_space, kinematics, X_OC, q, object_pose):
     """Distance (m) and angle (rad) between an arm's wrist sensor frame and
     its grasp frame on the object, at every sample.
 
     Args:
-        task_space: PLANAR or SPATIAL.
+        task_space: the station's task space (systems/common/task_space.py).
         kinematics: the arm's (``StationModel.arm_kinematics``).
-        grasp: the arm's GraspConfig.
+        X_OC: the arm's grasp frame in the object frame
+            (``StationModel.grasp_frames``).
         q: joint positions (N x n).
-        object_pose: object pose vectors (N x m), the first half of
+        object_pose: object pose vectors (N x pose size), the first part of
             ``object.state_estimated``.
 
     Returns:
         (distance (N), angle (N)).
     """
-    q = np.asarray(q, dtype=float)
     r_o = np.asarray(object_pose, dtype=float)
-    if task_space is PLANAR:
-        r_i = kinematics.forward(q)
-        p_oc = rotate_planar(r_o[:, 2], grasp.position).T
-        distance = np.linalg.norm(r_i[:, :2] - (r_o[:, :2] + p_oc), axis=1)
-        angle = np.angle(np.exp(1j * (r_i[:, 2] - r_o[:, 2] - grasp.angle)))
-        return distance, np.abs(angle)
-    R_o = rotation_matrices(r_o[:, 3:6])
-    R_OC = RollPitchYaw(grasp.orientation).ToRotationMatrix().matrix()
-    p_C = r_o[:, :3] + R_o @ np.asarray(grasp.position, dtype=float)
-    R_C = R_o @ R_OC
-    distance = np.empty(len(q))
-    angle = np.empty(len(q))
-    for j, qj in enumerate(q):
-        X = kinematics.pose(qj)
-        distance[j] = np.linalg.norm(X.translation() - p_C[j])
-        angle[j] = np.linalg.norm(rotation_vector(R_C[j].T @ X.rotation().matrix()))
-    return distance, angle
+    p_O, R_O = task_space.world_positions(r_o), task_space.world_rotations(r_o)
+    p_C = p_O + R_O @ X_OC.translation()
+    R_C = R_O @ X_OC.rotation().matrix()
+    p_W, R_W = kinematics.world_poses(q)
+    return np.linalg.norm(p_W - p_C, axis=1), rotation_angles(np.swapaxes(R_C, -1, -2) @ R_W)
 
 
 def AddPlantWithArmsAndObject(builder, scenario):
@@ -266,7 +229,7 @@ def AddPlantWithArmsAndObject(builder, scenario):
     task_space = task_space_of(scenario)
     if task_space is SPATIAL:
         arm_instances, object_instance, welds, grasps = spatial_station.add_scene(
-            plant, parser, scenario, _object_sdf(parser, scenario.object, SPATIAL),
+            plant, parser, scenario, _object_sdf(parser, scenario.object),
             object_body=OBJECT_BODY, sensor_body=SENSOR_BODY)
         plant.Finalize()
         kinematics, initial = spatial_station.solve_start(

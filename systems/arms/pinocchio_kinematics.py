@@ -21,6 +21,7 @@ import pinocchio
 from pydrake.math import RigidTransform, RotationMatrix
 
 from coopmanip.systems.arms.ur5_model import SENSOR_BODY
+from coopmanip.systems.common.linear_algebra import checked_inverse
 
 _LWA = pinocchio.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -58,11 +59,33 @@ class PinocchioArmKinematics:
         X_BG = self._data.oMf[self._frame]
         return self._X_WB @ RigidTransform(RotationMatrix(X_BG.rotation), X_BG.translation)
 
+    def world_poses(self, q):
+        """The grasp frame in the world at every configuration of q (N x n):
+        positions (N, 3) and rotations (N, 3, 3)."""
+        poses = [self.pose(row) for row in np.atleast_2d(np.asarray(q, dtype=float))]
+        return (np.array([X.translation() for X in poses]).reshape(-1, 3),
+                np.array([X.rotation().matrix() for X in poses]).reshape(-1, 3, 3))
+
     def jacobian(self, q):
         """J (6 × n): ṙ_i = (v, ω) of the grasp frame in the world = J q̇."""
         J_B = pinocchio.computeFrameJacobian(
             self._model, self._data, np.asarray(q, dtype=float), self._frame, _LWA)
         return self._R6 @ J_B
+
+    def jacobian_and_derivative(self, q, v):
+        """(J, J̇) at (q, q̇), from one pass (Pinocchio's Jacobians and their
+        time variation are computed together)."""
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        pinocchio.computeJointJacobiansTimeVariation(self._model, self._data, q, v)
+        pinocchio.updateFramePlacements(self._model, self._data)
+        J = pinocchio.getFrameJacobian(self._model, self._data, self._frame, _LWA)
+        J_dot = pinocchio.getFrameJacobianTimeVariation(self._model, self._data, self._frame, _LWA)
+        return self._R6 @ J, self._R6 @ J_dot
+
+    @staticmethod
+    def inverse(J):
+        """J⁻¹, refused near a singularity (``checked_inverse``)."""
+        return checked_inverse(J)
 
     def jacobian_dot(self, q, v):
         """J̇(q, q̇) (6 × n), the time derivative of ``jacobian`` along q̇."""

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from coopmanip.systems.common.errors import KinematicsError
+from coopmanip.systems.common.linear_algebra import inverse_3x3
 
 
 @dc.dataclass(frozen=True)
@@ -50,11 +51,26 @@ class PlanarArm:
             phi[..., -1],
         ], axis=-1)
 
+    def world_poses(self, q):
+        """The wrist sensor frame in the world at every configuration of q
+        (N x n): positions (N, 3), (x, 0, z), and rotations (N, 3, 3), phi
+        about -y."""
+        r = self.forward(np.atleast_2d(np.asarray(q, dtype=float)))
+        c, s = np.cos(r[:, 2]), np.sin(r[:, 2])
+        R = np.zeros((len(r), 3, 3))
+        R[:, 0, 0], R[:, 0, 2], R[:, 1, 1], R[:, 2, 0], R[:, 2, 2] = c, -s, 1.0, s, c
+        return np.column_stack([r[:, 0], np.zeros(len(r)), r[:, 1]]), R
+
     def joint_positions(self, q):
         """(x, z) of every joint and of the wrist, shape (n + 1, 2)."""
         phi = self._angles(q)
         steps = np.asarray(self.lengths)[:, None] * np.column_stack([np.cos(phi), np.sin(phi)])
         return np.vstack([self.base, self.base + np.cumsum(steps, axis=0)])
+
+    @staticmethod
+    def inverse(J):
+        """J^-1 in closed form, refused near a singularity (``inverse_3x3``)."""
+        return inverse_3x3(J)
 
     def jacobian(self, q):
         """J with r' = J q' (3 x n): column j is (-(z_t - z_j), x_t - x_j, 1)."""

@@ -28,11 +28,11 @@ joint limits and the conditioning of J there.
 import math
 
 import numpy as np
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from coopmanip.systems.arms import ur5_model
 from coopmanip.systems.arms.pinocchio_kinematics import PinocchioArmKinematics
 from coopmanip.systems.common.errors import KinematicsError
+from coopmanip.systems.common.rotations import pose_vector, wrap_angle
 from coopmanip.systems.common.task_space import SPATIAL
 
 # The scenario's URL of the one spatial arm model (diagrams/config/scenario.py).
@@ -51,41 +51,6 @@ DAMPING = 1e-3
 # |e| (m and rad together) at which the solution is taken.
 TOLERANCE = 1e-12
 MAX_ITERATIONS = 200
-
-
-def wrap(q):
-    """Joint angles wrapped into (−π, π]."""
-    q = np.asarray(q, dtype=float)
-    return np.pi - np.mod(np.pi - q, 2 * np.pi)
-
-
-def rotation_matrices(rpy):
-    """R = R_z(y) R_y(p) R_x(r) of roll-pitch-yaw angles (…, 3) → (…, 3, 3), vectorized."""
-    rpy = np.asarray(rpy, dtype=float)
-    cr, cp, cy = np.cos(rpy[..., 0]), np.cos(rpy[..., 1]), np.cos(rpy[..., 2])
-    sr, sp, sy = np.sin(rpy[..., 0]), np.sin(rpy[..., 1]), np.sin(rpy[..., 2])
-    R = np.empty(rpy.shape[:-1] + (3, 3))
-    R[..., 0, 0] = cy * cp
-    R[..., 0, 1] = cy * sp * sr - sy * cr
-    R[..., 0, 2] = cy * sp * cr + sy * sr
-    R[..., 1, 0] = sy * cp
-    R[..., 1, 1] = sy * sp * sr + cy * cr
-    R[..., 1, 2] = sy * sp * cr - cy * sr
-    R[..., 2, 0] = -sp
-    R[..., 2, 1] = cp * sr
-    R[..., 2, 2] = cp * cr
-    return R
-
-
-def pose_vector(X):
-    """(x, y, z, roll, pitch, yaw) of a RigidTransform."""
-    return np.concatenate([X.translation(), RollPitchYaw(X.rotation()).vector()])
-
-
-def X_from_vector(pose):
-    """The RigidTransform of (x, y, z, roll, pitch, yaw)."""
-    pose = np.asarray(pose, dtype=float)
-    return RigidTransform(RotationMatrix(RollPitchYaw(pose[3:6])), pose[:3])
 
 
 class SpatialArm(PinocchioArmKinematics):
@@ -155,7 +120,7 @@ class SpatialArm(PinocchioArmKinematics):
             raise KinematicsError(
                 f"no solution from the guess {np.round(guess, 3).tolist()}: the grasp frame stays "
                 f"{error:.3g} (m and rad) from the target after {MAX_ITERATIONS} steps (out of reach?)")
-        q = wrap(q)
+        q = wrap_angle(q)
         outside = np.flatnonzero((q < self._lower) | (q > self._upper))
         if len(outside):
             j = int(outside[0])

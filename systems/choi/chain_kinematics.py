@@ -32,6 +32,7 @@ import numpy as np
 import pydrake.math as drake_math
 
 from coopmanip.systems.choi import spatial_chain_kinematics as sk
+from coopmanip.systems.common import rotations
 from coopmanip.systems.common.task_space import PLANAR
 
 
@@ -266,10 +267,10 @@ def alpha(layout, x):
     x0 = object_part(layout, x)
     parts = []
     if layout.task_space is not PLANAR:
-        R0_T = matrix_transpose(sk.rpy_matrix(x0[..., 3:6]))
+        R0_T = matrix_transpose(rotations.rpy_matrix(x0[..., 3:6]))
         for i, q in enumerate(qs[:2]):
             p, R = object_pose_through_arm(layout, i, q)
-            parts.append(np.concatenate([p - x0[..., :3], sk.rotation_log(R @ R0_T)], axis=-1))
+            parts.append(np.concatenate([p - x0[..., :3], rotations.rotation_log(R @ R0_T)], axis=-1))
         return np.concatenate(parts, axis=-1)
     for i, q in enumerate(qs[:2]):
         d = object_pose_through_arm(layout, i, q) - x0

@@ -46,7 +46,8 @@ import dataclasses as dc
 import numpy as np
 
 from coopmanip.systems.choi import chain_kinematics as ck
-from coopmanip.systems.choi.spatial_chain_kinematics import ProductOfExponentials, rpy_matrix
+from coopmanip.systems.choi.spatial_chain_kinematics import ProductOfExponentials
+from coopmanip.systems.common.rotations import rpy_matrix
 from coopmanip.systems.common.task_space import PLANAR
 
 

@@ -31,72 +31,8 @@ import dataclasses as dc
 
 import numpy as np
 
-from coopmanip.systems.arms.spatial_ik import rotation_matrices
 from coopmanip.systems.common import grasp
-from coopmanip.systems.common.task_space import rotation_vector
-
-# Below this angle (rad) the rotation vector of an AutoDiffXd rotation uses
-# the series theta / sin theta = 1 + theta^2 / 6 (as task_space.rotation_vector):
-# the quotient's derivative is lost as both go to zero.
-_SMALL_ANGLE = 1e-6
-
-
-def cross(a, b):
-    """a x b along the last axis (float or AutoDiffXd, stacks broadcast)."""
-    a, b = np.asarray(a), np.asarray(b)
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
-
-
-def hat(a):
-    """S(a) (..., 3, 3), S(a) b = a x b, for any scalar."""
-    a = np.asarray(a)
-    if a.ndim == 1 and a.dtype != object:
-        return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-    zero = 0.0 * a[..., 0]
-    return np.stack([np.stack([zero, -a[..., 2], a[..., 1]], axis=-1),
-                     np.stack([a[..., 2], zero, -a[..., 0]], axis=-1),
-                     np.stack([-a[..., 1], a[..., 0], zero], axis=-1)], axis=-2)
-
-
-def rpy_matrix(rpy):
-    """R = R_z(yaw) R_y(pitch) R_x(roll) of (..., 3) angles, any scalar."""
-    rpy = np.asarray(rpy)
-    if rpy.dtype != object:
-        return rotation_matrices(rpy)
-    cr, cp, cy = np.cos(rpy[..., 0]), np.cos(rpy[..., 1]), np.cos(rpy[..., 2])
-    sr, sp, sy = np.sin(rpy[..., 0]), np.sin(rpy[..., 1]), np.sin(rpy[..., 2])
-    rows = [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr]]
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
-
-
-def rotation_log(R):
-    """The rotation vector (axis times angle) of R (..., 3, 3).
-
-    Float: systems/common/task_space.py's ``rotation_vector`` (one matrix or each of
-    a stack). AutoDiffXd (angles below 3 pi / 4, what an error of a running
-    controller is): w theta / sin theta with w the skew part's vector, the
-    series near zero.
-    """
-    R = np.asarray(R)
-    if R.dtype != object:
-        if R.ndim == 2:
-            return rotation_vector(R)
-        flat = R.reshape(-1, 3, 3)
-        return np.array([rotation_vector(r) for r in flat]).reshape(R.shape[:-1])
-    if R.ndim != 2:
-        return np.array([rotation_log(r) for r in R.reshape(-1, 3, 3)]).reshape(R.shape[:-1])
-    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s2 = w @ w
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    s = np.sqrt(s2) if s2.value() > 0 else 0.0 * s2
-    theta = np.arctan2(s, c)
-    if theta.value() < _SMALL_ANGLE:
-        return w * (1.0 + s2 / 6.0)
-    return w * (theta / s)
+from coopmanip.systems.common.rotations import cross, hat
 
 
 @dc.dataclass(frozen=True)
@@ -205,7 +141,7 @@ def grasp_block(p):
     """W_i = [[I, 0], [p^, I]] (K 4) of the grasp vector p (..., 3), any scalar."""
     p = np.asarray(p)
     if p.ndim == 1 and p.dtype != object:
-        return grasp.grasp_block(p)
+        return grasp.spatial_grasp_block(p)
     S = hat(p)
     eye = np.broadcast_to(np.eye(3), S.shape) + 0.0 * S
     zero = 0.0 * S

@@ -17,7 +17,7 @@ also for stacks of states (the stability analysis).
 import numpy as np
 
 from coopmanip.systems.choi import chain_kinematics as ck
-from coopmanip.systems.choi.spatial_chain_kinematics import rotation_log, rpy_matrix
+from coopmanip.systems.common.rotations import rotation_log, rpy_matrix
 from coopmanip.systems.common.task_space import PLANAR
 
 mm = ck.matmul

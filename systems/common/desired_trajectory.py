@@ -14,7 +14,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from coopmanip.systems.common.task_space import PLANAR, object_state_size
+from coopmanip.systems.common.task_space import PLANAR
 
 
 def minimum_jerk(tau):
@@ -152,7 +152,7 @@ class DesiredObjectTrajectory(LeafSystem):
         super().__init__()
         self._reference = reference
         m = task_space.m
-        size = object_state_size(task_space)
+        size = task_space.object_state_size
         r, rd, rdd = reference(0.0)
         if len(r) + len(rd) != size or len(rdd) != m:
             raise ValueError(f"{task_space}: the reference gives {len(r)} + {len(rd)} state and {len(rdd)} "

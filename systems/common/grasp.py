@@ -1,36 +1,28 @@
 """Grasp matrix, its pseudo-inverse and the internal-force projector (K 3-5, 17-19).
 
-Generic in the task dimension: n = 3 for the planar case of docs/conventions.md
-(F = (f_x, f_z, n), p = (p_x, p_z)) and n = 6 for the spatial case of K 4
-(F = (f, n), p in R^3). Wrenches are those applied by the arms to the object,
-at the grasp points, in the task frame.
+Generic in the task dimension n (3 planar, 6 spatial: the task space,
+systems/common/task_space.py, builds W from its grasp blocks). Wrenches are
+those applied by the arms to the object, at the grasp points, in the task
+frame.
 """
 
 import numpy as np
 
 
-def grasp_block(p_oc):
-    """W_i (K 4) for the vector p_oc from the object centre to grasp point i.
-
-    A 2-vector gives the planar 3 x 3 block [[1, 0, 0], [0, 1, 0], [-p_z, p_x, 1]]
-    (the moment about -y of a force at p); a 3-vector gives the 6 x 6 block
-    [[I, 0], [p^, I]].
-    """
-    p = np.asarray(p_oc, dtype=float)
-    if p.shape == (2,):
-        W = np.eye(3)
-        W[2, 0], W[2, 1] = -p[1], p[0]
-        return W
-    if p.shape == (3,):
-        W = np.eye(6)
-        W[3:, :3] = np.array([[0, -p[2], p[1]], [p[2], 0, -p[0]], [-p[1], p[0], 0]])
-        return W
-    raise ValueError(f"p_oc must have 2 (planar) or 3 (spatial) entries, not shape {p.shape}")
+def planar_grasp_block(p_oc):
+    """W_i (K 4) of a planar grasp vector p_oc = (p_x, p_z):
+    [[1, 0, 0], [0, 1, 0], [-p_z, p_x, 1]] (the moment about -y of a force at p)."""
+    W = np.eye(3)
+    W[2, 0], W[2, 1] = -p_oc[1], p_oc[0]
+    return W
 
 
-def grasp_matrix(p_ocs):
-    """W = [W_1 ... W_k] (K 5), n x nk, for the grasp vectors of k arms."""
-    return np.hstack([grasp_block(p) for p in p_ocs])
+def spatial_grasp_block(p_oc):
+    """W_i (K 4) of a spatial grasp vector p_oc: [[I, 0], [p^, I]]."""
+    p = p_oc
+    W = np.eye(6)
+    W[3:, :3] = np.array([[0, -p[2], p[1]], [p[2], 0, -p[0]], [-p[1], p[0], 0]])
+    return W
 
 
 def grasp_pseudo_inverse(W):
@@ -45,20 +37,19 @@ def internal_force_projector(W, W_pinv=None):
     return np.eye(W.shape[1]) - W_pinv @ W
 
 
-def distribute_wrench(F_o, p_ocs, f_int=None):
+def distribute_wrench(W, F_o, f_int=None):
     """F^d = W^+ F_o^d + (I - W^+ W) f_int^d (K 17); returns shape (k, n).
 
     Args:
+        W: the grasp matrix (n x nk) at the object's pose.
         F_o: desired external wrench on the object (n).
-        p_ocs: grasp vectors p_oci in the task frame, one per arm.
         f_int: vector generating the internal force (nk), or None for zero.
     """
-    W = grasp_matrix(p_ocs)
     W_pinv = grasp_pseudo_inverse(W)
     F = W_pinv @ np.asarray(F_o, dtype=float)
     if f_int is not None and len(f_int):
         F = F + internal_force_projector(W, W_pinv) @ np.asarray(f_int, dtype=float)
-    return F.reshape(len(p_ocs), -1)
+    return F.reshape(W.shape[1] // W.shape[0], -1)
 
 
 def rotate_planar(theta, p_object):

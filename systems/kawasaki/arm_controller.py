@@ -13,13 +13,12 @@ grasp vector turns with the object (W_i^T' from the measured angular rate),
 and dF_i' comes from a first-order filter of dF_i (time constant tau_f):
 z' = (dF_i - z) / tau_f, dF_i' ~ (dF_i - z) / tau_f.
 
-For either task space (systems/common/task_space.py, ``task_space``): planar
-(m = 3, a 3-joint arm) through the hand-unrolled fast paths of
-systems/kawasaki/planar.py, which keep the planar experiment's numbers bit
-for bit; spatial (m = 6, a 6-joint arm) through systems/kawasaki/terms.py
-(the same terms written once against the task space; the spatial object
-state (p, roll, pitch, yaw, v, omega) and the form of e_o's rate are
-documented there).
+One code path for either task space (systems/common/task_space.py,
+``task_space``: planar m = 3, spatial m = 6), the terms of
+systems/kawasaki/terms.py: the task space applies W_i^T and its rate (the
+planar one on Python floats), the arm's kinematics gives J, J' and the
+inverse (the planar arm's in closed form), so the plane's fast paths are
+implementations of the same functions, not twins of them.
 
 The controller reads only its own arm's state and wrist wrench, the object
 state, the desired object motion and its own F_i^d: no other arm's signal.
@@ -32,9 +31,11 @@ systems/hardware/fault_handling.py):
   ("hold_integral": Psi_i eta_i held, Omega_i dF_i dropped; "sensorless":
   both dropped);
 - with ``torque_limit``, on a clipped tick K 28 adapts on
-  s~_i = s_i + K_i^-1 J^-T (tau_i - sat(tau_i)) and K 24 integrates
-  dF_i - J^-T (tau_i - sat(tau_i)): the errors of the torque delivered
-  (back-calculation), so a clip is not learnt as a parameter error.
+  s~_i = s_i + K_i^-1 J^-T (tau_i - sat(tau_i)), the error of the torque
+  delivered (back-calculation), so a clip is not learnt as a parameter
+  error; K 24 integrates the measured dF_i as it is, since the wrist sensor
+  already measures what the clipped torque delivered (taking the undelivered
+  wrench off it again counts the clip twice: systems/hardware/fault_handling.py).
 """
 
 import dataclasses as dc
@@ -45,24 +46,12 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from coopmanip.systems.common.task_space import PLANAR, object_state_size, split_object_state
+from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.hardware.fault_handling import FALLBACKS, HOLD_INTEGRAL, NO_FALLBACK
-from coopmanip.systems.kawasaki.planar import adaptive_law, arm_reference, inverse_3x3
 from coopmanip.systems.kawasaki.terms import (
-    MIN_RECIPROCAL_CONDITION,
-    AdaptiveLaw,
-    ArmReference,
     adaptive_law_terms,
     arm_reference_terms,
 )
-
-# The pure functions of the tick and their results, importable from here as
-# before they moved (tests, benchmarks/structure_floor.py patches the
-# functions on this module).
-__all__ = [
-    "MIN_RECIPROCAL_CONDITION", "AdaptiveArmController", "AdaptiveArmGains", "AdaptiveLaw", "ArmControlTerms",
-    "ArmReference", "adaptive_law", "arm_reference", "inverse_3x3",
-]
 
 
 class ArmControlTerms(NamedTuple):
@@ -139,7 +128,7 @@ class AdaptiveArmController(LeafSystem):
         input_ports:
         - estimated_state
         - wrench_measured
-        - object_state
+        - object.estimated_state
         - desired_state
         - desired_acceleration
         - wrench_desired
@@ -152,7 +141,7 @@ class AdaptiveArmController(LeafSystem):
     Sizes with m = task_space.m and n = m joints: ``estimated_state``
     (q, q') 2n; ``wrench_measured``, ``wrench_desired`` (F_i, F_i^d: planar
     (f_x, f_z, n), spatial (f, n), applied by the arm to the object, world
-    frame) m; ``object_state``, ``desired_state`` object states in the
+    frame) m; ``object.estimated_state``, ``desired_state`` object states in the
     layout of systems/kawasaki/terms.py (planar 6, spatial 12);
     ``desired_acceleration`` m; ``actuation`` n; ``residual`` (s_i) m;
     ``force_integral`` (eta_i) m.
@@ -185,9 +174,9 @@ class AdaptiveArmController(LeafSystem):
         fallback: with a monitor, what the arm does while its sensor is
             faulty: "hold_integral", "sensorless" or "none" (FALLBACKS).
         torque_limit: the arm's joint torque limits (N m; 0 or inf: none),
-            or None: K 24 and K 28 integrate the errors of the delivered
-            torque (back-calculation). Adds the output ``saturated`` (1 on
-            a tick that clips).
+            or None: K 28 adapts on the error of the delivered torque
+            (back-calculation; K 24 integrates the measured dF_i). Adds the
+            output ``saturated`` (1 on a tick that clips).
         task_space: systems.task_space.PLANAR (default) or SPATIAL.
 
     Raises:
@@ -214,9 +203,9 @@ class AdaptiveArmController(LeafSystem):
         if gains.size != m:
             raise ValueError(f"the gains have {gains.size} entries per diagonal; the {task_space.name} task "
                              f"space has {m}")
-        grasp_size = 2 if task_space is PLANAR else 3
-        if np.shape(grasp_point) != (grasp_size,):
-            raise ValueError(f"the {task_space.name} grasp point has {grasp_size} entries, not {grasp_point!r}")
+        if np.shape(grasp_point) != (task_space.grasp_point_size,):
+            raise ValueError(f"the {task_space.name} grasp point has {task_space.grasp_point_size} entries, "
+                             f"not {grasp_point!r}")
         self._task_space = task_space
         self._m = m
         self._robust = robust
@@ -230,8 +219,8 @@ class AdaptiveArmController(LeafSystem):
         self._n = n
         self._state = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self._wrench = self.DeclareVectorInputPort("wrench_measured", m)
-        self._object_state = self.DeclareVectorInputPort("object_state", object_state_size(task_space))
-        self._desired_state = self.DeclareVectorInputPort("desired_state", object_state_size(task_space))
+        self._object_state = self.DeclareVectorInputPort("object.estimated_state", task_space.object_state_size)
+        self._desired_state = self.DeclareVectorInputPort("desired_state", task_space.object_state_size)
         self._desired_acceleration = self.DeclareVectorInputPort("desired_acceleration", m)
         self._wrench_desired = self.DeclareVectorInputPort("wrench_desired", m)
         self._sigma = self.DeclareDiscreteState(np.asarray(initial_estimate, dtype=float))
@@ -328,22 +317,13 @@ class AdaptiveArmController(LeafSystem):
             # no term of the faulty reading: no step in r'_ir at the switch.
             force_term = g.Psi * state.get_value(self._eta)
             force_term_rate = np.zeros(self._m)
-        if self._task_space is PLANAR:
-            ref = arm_reference(
-                x_o[:3], x_o[3:], x_d[:3], x_d[3:], self._desired_acceleration.Eval(context), self._p_object,
-                rho=g.rho, force_term=force_term, force_term_rate=force_term_rate,
-            )
-            law = adaptive_law(self._kin, self._regressor, q, v, ref, F_d,
-                               state.get_value(self._sigma), K=g.K, Gamma=g.Gamma, torque_limit=self._limit)
-        else:
-            ts = self._task_space
-            ref = arm_reference_terms(
-                ts, split_object_state(ts, x_o), split_object_state(ts, x_d),
-                self._desired_acceleration.Eval(context), self._p_object,
-                rho=g.rho, force_term=force_term, force_term_rate=force_term_rate,
-            )
-            law = adaptive_law_terms(self._kin, self._regressor, q, v, ref, F_d, state.get_value(self._sigma),
-                                     K=g.K, Gamma=g.Gamma, torque_limit=self._limit)
+        ts = self._task_space
+        ref = arm_reference_terms(
+            ts, ts.split_object_state(x_o), ts.split_object_state(x_d), self._desired_acceleration.Eval(context),
+            self._p_object, rho=g.rho, force_term=force_term, force_term_rate=force_term_rate,
+        )
+        law = adaptive_law_terms(self._kin, self._regressor, q, v, ref, F_d, state.get_value(self._sigma),
+                                 K=g.K, Gamma=g.Gamma, torque_limit=self._limit)
         saturated = law.undelivered is not None
         # K 24 integrates the measured force error as it is: the wrist sensor
         # already measures what the clipped torque delivered (systems/
@@ -374,7 +354,7 @@ class AdaptiveArmController(LeafSystem):
             if self._robust is None:
                 sigma_next = sigma + h * terms.adaptation_rate
             else:
-                sigma_next = self._robust.step(sigma, h * terms.adaptation_rate, h)
+                sigma_next = self._robust.step(sigma, h * terms.adaptation_rate, h, Gamma=self._gains.Gamma)
             discrete_state.set_value(self._sigma, sigma_next)
         if self._use_force and not paused:
             discrete_state.set_value(self._eta, state.get_value(self._eta) + h * terms.dF)

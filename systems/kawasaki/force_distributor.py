@@ -4,14 +4,13 @@ For either task space (systems/common/task_space.py): planar wrenches (f_x, f_z,
 W 3 x 3k; spatial wrenches (f, n), W 6 x 6k and W^+ 6k x 6.
 """
 
-import math
 
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from coopmanip.systems.common.grasp import grasp_pseudo_inverse, internal_force_projector
-from coopmanip.systems.common.task_space import PLANAR, object_state_size, rotation_matrix, split_object_state
+from coopmanip.systems.common.task_space import PLANAR
 
 
 class ObjectFrameDistribution:
@@ -26,7 +25,7 @@ class ObjectFrameDistribution:
     W^+(R) = B W^+O Q^T and I - W^+ W = B (I - W^+O W^O) B^T, where W^O is
     the grasp matrix of the object frame: the wrenches are turned into the
     object frame, distributed there and turned back. The same result as
-    ``grasp.distribute_wrench`` (tests/test_fast_paths.py,
+    ``grasp.distribute_wrench`` of W(R) (tests/test_fast_paths.py,
     tests/test_kawasaki_spatial_systems.py), without building and inverting
     W at every evaluation.
 
@@ -37,20 +36,12 @@ class ObjectFrameDistribution:
 
     def __init__(self, grasp_points, task_space=PLANAR):
         W = task_space.grasp_matrix([np.asarray(p, dtype=float) for p in grasp_points])
+        self._W_object = W
         self._W_pinv = grasp_pseudo_inverse(W)
         self._internal = internal_force_projector(W, self._W_pinv)
         self._num_arms = len(grasp_points)
         self._task_space = task_space
         self._m = task_space.m
-
-    def _wrench_rotation(self, R):
-        """Q of the module docstring: planar R is theta, spatial R_WO."""
-        if self._task_space is PLANAR:
-            c, s = math.cos(R), math.sin(R)
-            return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        Q = np.zeros((6, 6))
-        Q[:3, :3] = Q[3:, 3:] = rotation_matrix(R)
-        return Q
 
     def __call__(self, R, F_o, f_int=None):
         """F^d (k x m, one wrench per arm) for the object at orientation ``R``.
@@ -60,13 +51,26 @@ class ObjectFrameDistribution:
             F_o: F_o^d (m), in the task frame.
             f_int: f_int^d (m k, task frame), or None for zero.
         """
-        Q = self._wrench_rotation(R)
+        Q = self._task_space.wrench_rotation(R)
         # Row-stacked wrenches w (k x m) turn as w @ Q^T (into the task
         # frame) and w @ Q (into the object frame).
         F_object = self._W_pinv @ (F_o @ Q)
         if f_int is not None and np.any(f_int):
             F_object = F_object + self._internal @ (np.reshape(f_int, (-1, self._m)) @ Q).ravel()
         return np.reshape(F_object, (self._num_arms, self._m)) @ Q.T
+
+
+    def net_and_internal(self, Q, F):
+        """W F (K 5) and (I - W^+ W) F (K 18) of measured wrenches at many
+        orientations at once: Q (N, m, m), the task space's
+        ``wrench_rotations`` of the object poses; F (N, k, m) the wrenches
+        applied by the arms, in the task frame. Returns (N, m) and (N, k m):
+        the same as building W(R) at every sample, without a loop."""
+        N, k, m = np.shape(F)
+        F_object = np.einsum("nji,nkj->nki", Q, F).reshape(N, k * m)  # Q^T F_i
+        net = np.einsum("nij,nj->ni", Q, F_object @ self._W_object.T)
+        internal = (F_object @ self._internal.T).reshape(N, k, m)
+        return net, np.einsum("nij,nkj->nki", Q, internal).reshape(N, k * m)
 
 
 class ForceDistributor(LeafSystem):
@@ -77,13 +81,13 @@ class ForceDistributor(LeafSystem):
         name: ForceDistributor
         input_ports:
         - wrench_desired
-        - object_state
+        - object.estimated_state
         - internal_force
         output_ports:
         - {arm}.wrench_desired (one per arm)
 
     The grasp vectors p_oci = R_o p_oci^O follow the measured object
-    orientation. ``wrench_desired`` is F_o^d (m); ``object_state`` the object
+    orientation. ``wrench_desired`` is F_o^d (m); ``object.estimated_state`` the object
     state in the layout of ``task_space`` (systems/kawasaki/terms.py: 6
     planar, 12 spatial); ``internal_force`` is f_int^d (m k); each output
     F_i^d (m).
@@ -109,7 +113,7 @@ class ForceDistributor(LeafSystem):
         k = len(self._arm_names)
         m = task_space.m
         self._F_o = self.DeclareVectorInputPort("wrench_desired", m)
-        self._object_state = self.DeclareVectorInputPort("object_state", object_state_size(task_space))
+        self._object_state = self.DeclareVectorInputPort("object.estimated_state", task_space.object_state_size)
         self._f_int = self.DeclareVectorInputPort("internal_force", m * k)
         self._distribution = self.DeclareCacheEntry(
             "F^d", ValueProducer(allocate=Value[object]().Clone, calc=self._calc_distribution),
@@ -120,11 +124,7 @@ class ForceDistributor(LeafSystem):
                                          prerequisites_of_calc={self._distribution.ticket()})
 
     def _calc_distribution(self, context, value):
-        x_o = self._object_state.Eval(context)
-        if self._task_space is PLANAR:
-            R = x_o[2]
-        else:
-            R = split_object_state(self._task_space, x_o).R
+        R = self._task_space.split_object_state(self._object_state.Eval(context)).R
         value.set_value(self._distribute(R, self._F_o.Eval(context), self._f_int.Eval(context)))
 
     def _output(self, i):

@@ -8,10 +8,10 @@ with ds = sigma^ - sigma. Terms of parameters that are not adapted (K §4,
 dF^T Omega dF <= 0 (K 36): ``kawasaki_dissipation`` is that right-hand side
 without its sign.
 
-For either task space (systems/common/task_space.py): the planar object inertia is
-the constant diag(m, m, I); the spatial one turns with the object,
-M_o = blockdiag(m I_3, R I_b R^T) (``object_inertias``); the arms'
-task-space inertias are M_i = J^-T H J^-1 (K 8, ``task_space_inertias``).
+For either task space: M_o at every sample is the task space's
+(systems/common/task_space.py ``object_mass_matrices``: planar the constant
+diag(m, m, I), spatial blockdiag(m I_3, R I_b R^T)); the arms' task-space
+inertias are M_i = J^-T H J^-1 (K 8, ``task_space_inertias``).
 """
 
 import numpy as np
@@ -22,17 +22,6 @@ def quadratic(x, M):
     if M.ndim == 2:
         return np.einsum("ni,ij,nj->n", x, M, x)
     return np.einsum("ni,nij,nj->n", x, M, x)
-
-
-def object_inertias(task_space, sigma_o, rotations):
-    """M_o(R) (K 6) of the true sigma_o at every sample, (N, m, m).
-
-    Args:
-        task_space: PLANAR (rotations: the angles theta, ignored: M_o is
-            constant) or SPATIAL (rotations: (N, 3, 3) R_WO).
-        sigma_o: the true object parameters.
-    """
-    return np.stack([task_space.object_mass_matrix(sigma_o, R) for R in rotations])
 
 
 def task_space_inertias(H, J):
@@ -46,8 +35,7 @@ def kawasaki_lyapunov(*, s_o, M_o, dsigma_o, Gamma_o, arms):
 
     Args:
         s_o: (N, m) object residuals.
-        M_o: (m, m) true object inertia (planar), or (N, m, m) at every
-            sample (spatial, ``object_inertias``).
+        M_o: (m, m) true object inertia, or (N, m, m) at every sample.
         dsigma_o: (N, p_o) object estimate errors, or None if not adapted.
         Gamma_o: (p_o,) diagonal of Gamma_o.
         arms: list of dicts with keys s (N, m), M (N, m, m) task-space

@@ -5,51 +5,55 @@ F_o^d = Y_o(r''_or) sigma_o^ - K_o s_o          (K 14; K 40 drops K_o s_o)
 sigma_o^' = -Gamma_o Y_o^T s_o                  (K 15)
 s_o = r'_o - r'_or                              (K 16)
 
-For either task space (systems/common/task_space.py): the terms are
-systems/kawasaki/terms.py's ``object_reference_terms`` (the spatial e_o, the
-form of its rate in r''_or and the 12-number spatial object state are
-documented there). The planar model keeps ``object_reference`` below, its
-original numpy form (e_o a plain difference, not wrapped), so the planar
-experiment's numbers stay bit for bit; tests/test_kawasaki_spatial_systems.py
-checks the two agree to 1e-12 on planar inputs.
+One code path for either task space (systems/common/task_space.py): the
+terms are systems/kawasaki/terms.py's ``object_reference_terms`` and
+``object_adaptation_rate`` (the spatial e_o and the form of its rate in
+r''_or are the task space's). The gains (rho, K_o, Gamma_o) are one frozen
+``ObjectGains`` that checks itself, as the arms' ``AdaptiveArmGains``.
 """
+
+import dataclasses as dc
+import math
 
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from coopmanip.systems.common.object_model import STANDARD_GRAVITY, object_regressor
-from coopmanip.systems.common.task_space import PLANAR, object_state_size, split_object_state
-from coopmanip.systems.kawasaki.terms import (
-    ObjectReferenceTerms,
-    object_reference_terms,
-)
+from coopmanip.systems.common.object_model import STANDARD_GRAVITY
+from coopmanip.systems.common.task_space import PLANAR
+from coopmanip.systems.kawasaki.terms import object_adaptation_rate, object_reference_terms
 
 
-def object_reference(r_o, rd_o, r_d, rd_d, rdd_d, sigma_hat, *, rho, K_o, gravity=STANDARD_GRAVITY,
-                     feedback=True):
-    """Evaluates planar K 13-16 at one instant; returns ObjectReferenceTerms.
+@dc.dataclass(frozen=True)
+class ObjectGains:
+    """The object layer's gains (K 13-15): rho, K_o (diagonal, m entries in
+    the task space's order) and Gamma_o (diagonal, one per entry of sigma_o).
 
-    The planar model's path (the module docstring); any task space:
-    kawasaki_terms.object_reference_terms.
-
-    Args:
-        r_o, rd_o: measured object pose and velocity.
-        r_d, rd_d, rdd_d: desired pose, velocity and acceleration.
-        sigma_hat: current estimate of sigma_o = (m, I).
-        rho: the scalar of K 13.
-        K_o: diagonal of the object gain (K 14).
-        feedback: False for K 40 (known parameters: no K_o s_o term).
+    Raises:
+        ValueError: rho is not finite and positive, K_o not positive, Gamma_o
+            not finite, or a diagonal is not a flat list of numbers.
     """
-    e_o = r_d - r_o
-    rd_or = rd_d + rho * e_o
-    rdd_or = rdd_d + rho * (rd_d - rd_o)
-    s_o = rd_o - rd_or
-    Y_o = object_regressor(rdd_or, gravity)
-    F = Y_o @ sigma_hat
-    if feedback:
-        F = F - K_o * s_o
-    return ObjectReferenceTerms(e_o=e_o, s_o=s_o, rd_or=rd_or, rdd_or=rdd_or, Y_o=Y_o, F_o_desired=F)
+
+    rho: float
+    K: np.ndarray  # K_o
+    Gamma: np.ndarray  # Gamma_o
+
+    def __post_init__(self):
+        rho = float(self.rho)
+        if not (math.isfinite(rho) and rho > 0.0):
+            raise ValueError(f"ObjectGains.rho must be finite and positive, not {self.rho!r}")
+        object.__setattr__(self, "rho", rho)
+        for name, positive in (("K", True), ("Gamma", False)):
+            value = np.array(getattr(self, name), dtype=float)
+            if value.ndim != 1 or not len(value) or not np.all(np.isfinite(value)):
+                raise ValueError(f"ObjectGains.{name} must be a list of finite numbers, not {getattr(self, name)!r}")
+            if positive and np.any(value <= 0.0):
+                raise ValueError(f"ObjectGains.{name} must be positive: {value}")
+            value.flags.writeable = False
+            object.__setattr__(self, name, value)
+        # Gamma_o's sign is left free, as AdaptiveArmGains.Gamma's: scenario
+        # validation requires it positive, and the Theorem 1 test runs the law
+        # with an explicitly flipped one (tests/test_kawasaki_closed_loop.py).
 
 
 class ObjectReferenceModel(LeafSystem):
@@ -61,7 +65,7 @@ class ObjectReferenceModel(LeafSystem):
         input_ports:
         - desired_state
         - desired_acceleration
-        - object_state
+        - object.estimated_state
         output_ports:
         - wrench_desired
         - residual
@@ -69,7 +73,7 @@ class ObjectReferenceModel(LeafSystem):
         - reference_acceleration
         - parameter_estimate
 
-    ``desired_state`` and ``object_state`` are object states in the layout
+    ``desired_state`` and ``object.estimated_state`` are object states in the layout
     of ``task_space`` (planar (x, z, theta, x', z', theta'), 6; spatial
     (p, roll, pitch, yaw, v, omega), 12); ``desired_acceleration`` is
     r''_o^d (m). ``wrench_desired`` is F_o^d; ``residual`` s_o;
@@ -81,14 +85,14 @@ class ObjectReferenceModel(LeafSystem):
 
     Args:
         period: the control period h (s).
-        rho: the scalar of K 13.
-        object_gain: diagonal of K_o (m).
-        adaptation_gain: diagonal of Gamma_o (one per entry of sigma_o).
+        gains: ObjectGains (rho, K_o with m entries, Gamma_o one per entry of
+            sigma_o).
         initial_estimate: sigma_o^(0).
         adapt: update sigma_o^ (False: K §5, sigma_o known).
         feedback: keep K_o s_o in F_o^d (False: K 40).
         gravity: g (m/s^2) of g_o.
-        robust: a RobustAdaptation modifying K 15, or None.
+        robust: a RobustAdaptation modifying K 15 (with this system's Gamma_o),
+            or None.
         task_space: systems.task_space.PLANAR (default) or SPATIAL.
 
     Raises:
@@ -96,29 +100,27 @@ class ObjectReferenceModel(LeafSystem):
             the task space.
     """
 
-    def __init__(self, *, period, rho, object_gain, adaptation_gain, initial_estimate,
-                 adapt=True, feedback=True, gravity=STANDARD_GRAVITY, robust=None, task_space=PLANAR):
+    def __init__(self, *, period, gains, initial_estimate, adapt=True, feedback=True, gravity=STANDARD_GRAVITY,
+                 robust=None, task_space=PLANAR):
         super().__init__()
         m, p = task_space.m, task_space.sigma_o_size
         self._task_space = task_space
         # A systems.robust_adaptation.RobustAdaptation modifying K 15, or None.
         self._robust = robust
         self._period = float(period)
-        self._rho = float(rho)
-        self._K_o = np.asarray(object_gain, dtype=float).copy()
-        self._Gamma_o = np.asarray(adaptation_gain, dtype=float).copy()
+        self._gains = gains
         initial_estimate = np.asarray(initial_estimate, dtype=float)
-        for name, value, size in (("object_gain", self._K_o, m), ("adaptation_gain", self._Gamma_o, p),
+        for name, value, size in (("K_o", gains.K, m), ("Gamma_o", gains.Gamma, p),
                                   ("initial_estimate", initial_estimate, p)):
             if value.shape != (size,):
                 raise ValueError(f"{task_space}: {name} must have {size} entries, not shape {value.shape}")
         self._adapt = bool(adapt)
         self._feedback = bool(feedback)
         self._gravity = float(gravity)
-        state_size = object_state_size(task_space)
+        state_size = task_space.object_state_size
         self._desired_state = self.DeclareVectorInputPort("desired_state", state_size)
         self._desired_acceleration = self.DeclareVectorInputPort("desired_acceleration", m)
-        self._object_state = self.DeclareVectorInputPort("object_state", state_size)
+        self._object_state = self.DeclareVectorInputPort("object.estimated_state", state_size)
         self._sigma = self.DeclareDiscreteState(initial_estimate)
         self._terms = self.DeclareCacheEntry(
             "object reference terms",
@@ -141,27 +143,18 @@ class ObjectReferenceModel(LeafSystem):
         """The task space (PLANAR or SPATIAL) of the ports."""
         return self._task_space
 
-    def adaptation_gain(self):
-        """Gamma_o (K 15), the diagonal as a vector: what V of K 35 must use."""
-        return self._Gamma_o.copy()
+    def gains(self):
+        """The ObjectGains (rho, K_o, Gamma_o) this system runs with: what a
+        report (V of K 35) must use."""
+        return self._gains
 
     def _calc_terms(self, context, value):
-        x_d = self._desired_state.Eval(context)
-        x_o = self._object_state.Eval(context)
-        sigma = context.get_discrete_state().get_value(self._sigma)
-        if self._task_space is PLANAR:
-            terms = object_reference(
-                x_o[:3], x_o[3:], x_d[:3], x_d[3:], self._desired_acceleration.Eval(context), sigma,
-                rho=self._rho, K_o=self._K_o, gravity=self._gravity, feedback=self._feedback,
-            )
-        else:
-            ts = self._task_space
-            terms = object_reference_terms(
-                ts, split_object_state(ts, x_o), split_object_state(ts, x_d),
-                self._desired_acceleration.Eval(context), sigma,
-                rho=self._rho, K_o=self._K_o, gravity=self._gravity, feedback=self._feedback,
-            )
-        value.set_value(terms)
+        ts, g = self._task_space, self._gains
+        value.set_value(object_reference_terms(
+            ts, ts.split_object_state(self._object_state.Eval(context)),
+            ts.split_object_state(self._desired_state.Eval(context)), self._desired_acceleration.Eval(context),
+            context.get_discrete_state().get_value(self._sigma),
+            rho=g.rho, K_o=g.K, gravity=self._gravity, feedback=self._feedback))
 
     def _output(self, field):
         def calc(context, output):
@@ -169,11 +162,12 @@ class ObjectReferenceModel(LeafSystem):
         return calc
 
     def _update(self, context, discrete_state):
-        terms = self._terms.Eval(context)
         sigma = context.get_discrete_state().get_value(self._sigma)
+        # Explicit Euler of K 15: the rate of the step's gain h Gamma_o, the
+        # increment -(h Gamma_o) Y_o^T s_o in one product, as it always was.
+        increment = object_adaptation_rate(self._period * self._gains.Gamma, self._terms.Eval(context))
         if self._robust is None:
-            sigma_next = sigma - self._period * self._Gamma_o * (terms.Y_o.T @ terms.s_o)
+            sigma_next = sigma + increment
         else:
-            sigma_next = self._robust.step(
-                sigma, -self._period * self._Gamma_o * (terms.Y_o.T @ terms.s_o), self._period)
+            sigma_next = self._robust.step(sigma, increment, self._period, Gamma=self._gains.Gamma)
         discrete_state.set_value(self._sigma, sigma_next)

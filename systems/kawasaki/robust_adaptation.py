@@ -54,9 +54,11 @@ def project_box(sigma, lower, upper):
 class RobustAdaptation:
     """One estimator's robust modification.
 
+    The adaptation gain Gamma is not held here: the system that adapts holds
+    it (with its other gains) and passes it to ``step``.
+
     Attributes:
         type: "sigma_modification" or "projection" ("none" is the paper's law).
-        Gamma: the adaptation gain (diagonal as a vector, or a scalar).
         sigma_0: the prior of the sigma-modification (the initial estimate).
         sigma_gain: the sigma-modification gain (>= 0): a scalar, or a diagonal
             as a vector.
@@ -64,7 +66,6 @@ class RobustAdaptation:
     """
 
     type: str = NONE
-    Gamma: object = 1.0
     sigma_0: object = None
     sigma_gain: object = 0.0
     lower: object = None
@@ -78,7 +79,7 @@ class RobustAdaptation:
         if self.type == PROJECTION and (self.lower is None or self.upper is None):
             raise ValueError("projection needs lower and upper bounds")
 
-    def step(self, sigma, increment, h):
+    def step(self, sigma, increment, h, *, Gamma):
         """sigma^ after one explicit-Euler period ``h``, modified.
 
         Args:
@@ -87,20 +88,22 @@ class RobustAdaptation:
                 computes it (so that inside the box projection reproduces the
                 paper's update bit for bit).
             h: the period.
+            Gamma: the caller's adaptation gain (diagonal as a vector, or a
+                scalar).
         """
         if self.type == SIGMA_MODIFICATION:
             return sigma + increment + h * sigma_modification_rate(
-                0.0, sigma, self.sigma_0, self.Gamma, self.sigma_gain)
+                0.0, sigma, self.sigma_0, Gamma, self.sigma_gain)
         if self.type == PROJECTION:
             return project_box(sigma + increment, self.lower, self.upper)
         return sigma + increment
 
 
-def from_config(config, *, Gamma, sigma_0, sigma_gain, lower, upper):
+def from_config(config, *, sigma_0, sigma_gain, lower, upper):
     """A RobustAdaptation from the scenario's ``controller.kawasaki.robust``,
     or None for "none" (the paper's law)."""
     if config.type == NONE:
         return None
-    return RobustAdaptation(type=config.type, Gamma=Gamma, sigma_0=np.asarray(sigma_0, dtype=float),
+    return RobustAdaptation(type=config.type, sigma_0=np.asarray(sigma_0, dtype=float),
                             sigma_gain=np.asarray(sigma_gain, dtype=float), lower=np.asarray(lower, dtype=float),
                             upper=np.asarray(upper, dtype=float))

@@ -40,7 +40,7 @@ Adaptive law (K 25–29): q̇_r = J⁻¹ ṙ_ir, q̈_r = J⁻¹(r̈_ir − J̇ q
 Y_i = J⁻ᵀ Y_q(q, q̇, q̇_r, q̈_r), s_i = J q̇ − ṙ_ir, u_i = Y_i σ̂ + F_i^d − K_i s_i,
 τ = Jᵀ u_i = Y_q σ̂ + Jᵀ(F_i^d − K_i s_i), σ̂' = −Γ_i Y_iᵀ s_i = −Γ_i Y_qᵀ J⁻¹ s_i.
 
-Object state layouts (the ``object_state`` and ``desired_state`` ports):
+Object state layouts (the ``object.estimated_state`` and ``desired_state`` ports):
 planar (x, z, θ, ẋ, ż, θ̇), 6 numbers; spatial (p (3), roll, pitch, yaw of
 R_WO (3), v (3), ω (3)), 12 numbers: the pose vector of the spatial station
 (systems/arms/spatial_ik.py: R = R_z(yaw) R_y(pitch) R_x(roll), Drake's
@@ -55,19 +55,6 @@ from typing import NamedTuple
 import numpy as np
 
 from coopmanip.systems.common.object_model import STANDARD_GRAVITY
-from coopmanip.systems.common.task_space import (
-    PLANAR,
-    hat,
-)
-
-# Below this reciprocal condition number (Frobenius) an inverse keeps fewer
-# than about four correct digits (relative error ~ cond · eps); for a
-# Jacobian it means the arm is at a singularity, which K A1 excludes.
-MIN_RECIPROCAL_CONDITION = 1e-12
-# Below this angle the coefficient of S(φ)² in J_l⁻¹ is its series
-# 1/12 + θ²/720 + θ⁴/30240 (next term θ⁶/1209600 < 1e-18): the closed form
-# cancels two 1/θ² terms there.
-_SERIES_ANGLE = 1e-2
 
 
 class ObjectReferenceTerms(NamedTuple):
@@ -102,43 +89,10 @@ class AdaptiveLaw(NamedTuple):
 # --- K 13–16 --------------------------------------------------------------------
 
 
-def left_jacobian_inverse(phi):
-    """J_l⁻¹(φ) of SO(3): φ̇ = J_l⁻¹(φ) w for exp(S(φ))' exp(S(φ))ᵀ = S(w)."""
-    phi = np.asarray(phi, dtype=float)
-    theta = float(np.linalg.norm(phi))
-    if theta < _SERIES_ANGLE:
-        t2 = theta * theta
-        c = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
-    else:
-        half = 0.5 * theta
-        c = (1.0 - half / np.tan(half)) / (theta * theta)
-    P = hat(phi)
-    return np.eye(3) - 0.5 * P + c * (P @ P)
-
-
-def pose_error_rate(task_space, e_o, desired, measured):
-    """ė_o along the measured motion (module docstring): planar ṙ_o^d − ṙ_o;
-    spatial (v_d − v, J_l⁻¹(e_R)(ω_d − R_d R_oᵀ ω_o)).
-
-    Args:
-        e_o: the pose error (task_space.pose_error(desired.pose, measured.pose)).
-        desired, measured: ObjectMotion of the desired and measured states.
-    """
-    if task_space is PLANAR:
-        return desired.twist - measured.twist
-    E = desired.R @ measured.R.T
-    rate = desired.twist - measured.twist
-    rate[3:] = left_jacobian_inverse(e_o[3:]) @ (desired.twist[3:] - E @ measured.twist[3:])
-    return rate
-
-
 def object_reference_motion(task_space, measured, desired, desired_acceleration, *, rho):
-    """(e_o, ṙ_or, r̈_or) of K 13 and its rate along the measured motion."""
-    e_o = task_space.pose_error(desired.pose, measured.pose)
-    rd_or = desired.twist + rho * e_o
-    rdd_or = np.asarray(desired_acceleration, dtype=float) + rho * pose_error_rate(task_space, e_o, desired,
-                                                                                   measured)
-    return e_o, rd_or, rdd_or
+    """(e_o, ṙ_or, r̈_or) of K 13 and its rate along the measured motion
+    (the task space's: planar on floats, spatial with the exact rate of e_R)."""
+    return task_space.object_reference_motion(measured, desired, desired_acceleration, rho)
 
 
 def object_reference_terms(task_space, measured, desired, desired_acceleration, sigma_hat, *, rho, K_o,
@@ -182,11 +136,11 @@ def arm_reference_terms(task_space, measured, desired, desired_acceleration, p_o
         force_term: Ω ΔF + Ψ η (None for the force-sensorless variant).
         force_term_rate: its time derivative, Ω ΔḞ + Ψ ΔF.
     """
-    _, rd_or, rdd_or = object_reference_motion(task_space, measured, desired, desired_acceleration, rho=rho)
+    _, rd_or, rdd_or = task_space.object_reference_motion(measured, desired, desired_acceleration, rho)
     p = task_space.grasp_vector(measured.R, p_oc_object)
-    W_T = task_space.grasp_block(p).T
-    rd_r = W_T @ rd_or
-    rdd_r = W_T @ rdd_or + task_space.grasp_block_dot(p, measured.omega).T @ rd_or
+    # W_iᵀ and d/dt(W_iᵀ) applied by the task space (planar on Python floats).
+    rd_r = task_space.grasp_twist(p, rd_or)
+    rdd_r = task_space.grasp_twist(p, rdd_or) + task_space.grasp_twist_rate(p, measured.omega, rd_or)
     if force_term is not None:
         rd_r = rd_r + force_term
         rdd_r = rdd_r + force_term_rate
@@ -196,40 +150,14 @@ def arm_reference_terms(task_space, measured, desired, desired_acceleration, p_o
 # --- K 25–29 --------------------------------------------------------------------
 
 
-def checked_inverse(A):
-    """A⁻¹ of a square matrix, refused when it is singular to working precision.
-
-    Raises:
-        ValueError: A is not square.
-        numpy.linalg.LinAlgError: an entry is not finite, or the reciprocal
-            condition number 1 / (|A|_F |A⁻¹|_F) is below
-            MIN_RECIPROCAL_CONDITION (a relative test: scaling A does not
-            change the verdict).
-    """
-    A = np.asarray(A, dtype=float)
-    if A.ndim != 2 or A.shape[0] != A.shape[1]:
-        raise ValueError(f"checked_inverse needs a square matrix, not shape {A.shape}")
-    if not np.all(np.isfinite(A)):
-        raise np.linalg.LinAlgError(f"{A.shape[0]} x {A.shape[0]} matrix with entries that are not finite: {A}")
-    try:
-        A_inv = np.linalg.inv(A)
-    except np.linalg.LinAlgError:
-        A_inv = None
-    rcond = 0.0 if A_inv is None else 1.0 / (np.linalg.norm(A) * np.linalg.norm(A_inv))
-    if not rcond >= MIN_RECIPROCAL_CONDITION:
-        raise np.linalg.LinAlgError(
-            f"{A.shape[0]} x {A.shape[0]} matrix singular to working precision: reciprocal condition number "
-            f"{rcond:.3g} < {MIN_RECIPROCAL_CONDITION:g} (|A|_F {np.linalg.norm(A):.3g})")
-    return A_inv
-
-
 def adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma, torque_limit=None):
     """K 25–29 in joint space for one arm at one instant, any square J (module docstring).
 
     Args:
-        kinematics: has ``jacobian(q)`` and ``jacobian_dot(q, v)`` (m × n, n = m,
-            twists linear first in the world): PlanarArm or
-            systems.pinocchio_kinematics.PinocchioArmKinematics.
+        kinematics: has ``jacobian_and_derivative(q, v)`` (J and J̇, m × n,
+            n = m, twists linear first in the world) and ``inverse(J)`` (J⁻¹,
+            refused near a singularity): an arm kind's kinematics
+            (systems/arms/).
         regressor: has ``joint_regressor(q, v, v_r, a_r)`` (n × p).
         q, v: joint positions and velocities.
         reference: ArmReference (ṙ_ir, r̈_ir).
@@ -240,10 +168,10 @@ def adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, *, K,
             torque answers, s̃ = s + K⁻¹ J⁻ᵀ (τ − sat(τ)) (back-calculation,
             systems/kawasaki/arm_controller.py).
     """
-    J = np.asarray(kinematics.jacobian(q), dtype=float)
-    J_dot = np.asarray(kinematics.jacobian_dot(q, v), dtype=float)
+    J, J_dot = kinematics.jacobian_and_derivative(q, v)
     # One inverse serves the three solves (J, J and Jᵀ); K A1 makes J square.
-    J_inv = checked_inverse(J)
+    # The kinematics' own (a planar arm's: closed form, conditioning checked).
+    J_inv = kinematics.inverse(J)
     s = J @ v - reference.rd_r
     qd_r = J_inv @ reference.rd_r
     qdd_r = J_inv @ (reference.rdd_r - J_dot @ qd_r)

@@ -13,8 +13,8 @@ import numpy as np
 from coopmanip.diagrams.controllers.choi.schedule import REFERENCE_NAME
 from coopmanip.diagrams.results.log_metrics import grasp_violation
 from coopmanip.diagrams.station.station import OBJECT_NAME
-from coopmanip.systems.arms.spatial_ik import rotation_matrices
-from coopmanip.systems.common.task_space import PLANAR, rotation_vector
+from coopmanip.systems.common.rotations import rotation_vector, rpy_matrix
+from coopmanip.systems.common.task_space import PLANAR
 
 # Entries of the generic run summary (diagrams.analysis.run_summary) that
 # measure the welds, off on an open chain.
@@ -24,7 +24,7 @@ GRASP_KEYS = ("max_grasp_violation_m", "max_grasp_angle_violation_rad", "max_gra
 def _spatial_errors(r_o, desired):
     """(position error (m), angle error (rad)) per sample of spatial poses
     (p, rpy) against the desired ones: |p - p_d| and the angle of R R_d^T."""
-    R, R_d = rotation_matrices(r_o[:, 3:6]), rotation_matrices(desired[:, 3:6])
+    R, R_d = rpy_matrix(r_o[:, 3:6]), rpy_matrix(desired[:, 3:6])
     angle = np.array([np.linalg.norm(rotation_vector(a @ b.T)) for a, b in zip(R, R_d)])
     return np.linalg.norm(r_o[:, :3] - desired[:, :3], axis=1), angle
 
@@ -49,7 +49,7 @@ def choi_metrics(scenario, built, log):
         out["closed_chain_max_object_error_m"] = float(object_error[closed].max())
         out["closed_chain_final_object_error_m"] = float(object_error[-1])
         out["closed_chain_final_object_angle_error_rad"] = float(abs(r_o[-1, 2] - desired[-1, 8]))
-        violations = grasp_violation(log, scenario, built.model.arm_kinematics)
+        violations = grasp_violation(log, scenario, built.model)
         out["closed_chain_max_grasp_violation_m"] = float(
             max(d[closed].max() for d, _ in violations.values())
         )
@@ -89,7 +89,7 @@ def _spatial_metrics(scenario, built, log, schedule):
         out["closed_chain_max_object_angle_error_rad"] = float(angle_error[closed].max())
         out["closed_chain_final_object_error_m"] = float(position_error[-1])
         out["closed_chain_final_object_angle_error_rad"] = float(angle_error[-1])
-        violations = grasp_violation(log, scenario, built.model.arm_kinematics)
+        violations = grasp_violation(log, scenario, built.model)
         out["closed_chain_max_grasp_violation_m"] = float(max(d[closed].max() for d, _ in violations.values()))
     if (~closed).any():
         out["open_chain_final_joint_error_rad"] = float(joint_error[~closed][-1])

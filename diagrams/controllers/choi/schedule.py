@@ -31,12 +31,12 @@ from coopmanip.diagrams.config.scenario import per_arm
 from coopmanip.diagrams.station import spatial_scene as spatial_station
 from coopmanip.diagrams.station.desired_motion import make_reference
 from coopmanip.diagrams.station.station import MIN_JACOBIAN_SINGULAR_VALUE
-from coopmanip.systems.arms.spatial_ik import UR5_ELBOW_UP_GUESS, X_from_vector, pose_vector
+from coopmanip.systems.arms.spatial_ik import UR5_ELBOW_UP_GUESS
 from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc
-from coopmanip.systems.choi.spatial_chain_kinematics import rotation_log
 from coopmanip.systems.common.desired_trajectory import CircleReference, minimum_jerk
 from coopmanip.systems.common.errors import KinematicsError
+from coopmanip.systems.common.rotations import X_from_vector, pose_vector, rotation_log
 from coopmanip.systems.common.task_space import PLANAR
 
 REFERENCE_NAME = "choi.reference"

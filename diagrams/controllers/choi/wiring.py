@@ -26,11 +26,12 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
 from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.controllers.base import Controller, RunHooks
 from coopmanip.diagrams.controllers.choi.report import choi_figure, choi_metrics
 from coopmanip.diagrams.controllers.choi.schedule import REFERENCE_NAME, ChoiReference, make_schedule
 from coopmanip.diagrams.station import spatial_scene as spatial_station
-from coopmanip.diagrams.station.station import OBJECT_NAME, AddPlantWithArmsAndObject, task_space_of
+from coopmanip.diagrams.station.station import OBJECT_NAME, AddPlantWithArmsAndObject
 from coopmanip.systems.choi import closed_chain as cc
 from coopmanip.systems.choi.controller import ChoiDecouplingController, ChoiGains
 from coopmanip.systems.common.task_space import PLANAR

@@ -20,8 +20,8 @@ flagged outside every wrench fault's window (and its hold-off).
 
 import numpy as np
 
-from coopmanip.diagrams.controllers.kawasaki.report import object_forces, tracking_errors
-from coopmanip.diagrams.results.log_metrics import grasp_violation
+from coopmanip.diagrams.controllers.kawasaki.report import tracking_errors
+from coopmanip.diagrams.results.log_metrics import external_and_internal_forces, grasp_violation
 from coopmanip.diagrams.station.desired_motion import make_reference
 from coopmanip.diagrams.station.faults import make_fault, port_of
 from coopmanip.diagrams.station.hardware import MEASURED_PREFIX
@@ -66,12 +66,11 @@ def fault_report(log, scenario, built=None):
     h = scenario.controller.control_period
     r_d = _desired_pose(log, scenario)
     position_error, angle_error = tracking_errors(log, scenario, r_d)
-    _, F_int = object_forces(log, scenario)
+    _, F_int = external_and_internal_forces(log, scenario)
     internal = np.linalg.norm(F_int, axis=1)
-    kinematics = built.model.arm_kinematics if built is not None else None
     violation = None
-    if kinematics is not None:
-        violation = np.max([d for d, _ in grasp_violation(log, scenario, kinematics).values()], axis=0)
+    if built is not None:
+        violation = np.max([d for d, _ in grasp_violation(log, scenario, built.model).values()], axis=0)
     hold_off = scenario.faults.detection.hold_off
     healthy = {arm: log.get(f"{arm}.controller.sensor_healthy") for arm in scenario.arm_names()}
     # Ticks each check has failed, cumulative: a one-tick spike shows in a

@@ -15,43 +15,22 @@ plant (``arm_model_plant``).
 
 import numpy as np
 
-from coopmanip.diagrams.config.scenario import KAWASAKI_VARIANTS
-from coopmanip.diagrams.results.log_metrics import (
-    external_and_internal_forces,
-    measured_wrenches,
-    per_cycle,
-    rms,
-)
+from coopmanip.diagrams.config.scenario import KAWASAKI_VARIANTS, task_space_of
+from coopmanip.diagrams.results.log_metrics import external_and_internal_forces, per_cycle, rms
 from coopmanip.diagrams.station.desired_motion import make_reference
-from coopmanip.diagrams.station.station import MakeArmPlant, position_size, task_space_of
-from coopmanip.systems.arms.spatial_ik import rotation_matrices
-from coopmanip.systems.common.object_model import object_mass_matrix
-from coopmanip.systems.common.task_space import PLANAR, SPATIAL, rotation_vector
-from coopmanip.systems.kawasaki.force_distributor import ObjectFrameDistribution
-from coopmanip.systems.kawasaki.lyapunov import kawasaki_lyapunov, object_inertias
+from coopmanip.diagrams.station.station import MakeArmPlant
+from coopmanip.systems.kawasaki.lyapunov import kawasaki_lyapunov
 
 # The spatial arms' model plants (``MakeArmPlant``), per model file and base
 # pose: built once per process, as the regressors are (station.arm_regressor).
 _ARM_PLANTS = {}
-# sigma_o's names, in order, for the summary.
-_SPATIAL_PARAMETER_NAMES = ("mass_kg", "Ixx_kg_m2", "Iyy_kg_m2", "Izz_kg_m2", "Ixy_kg_m2", "Ixz_kg_m2",
-                            "Iyz_kg_m2")
 
 
 def true_object_parameters(scenario):
-    """sigma_o of the simulated object: planar (m, I); spatial
-    (m, Ixx, Iyy, Izz, Ixy, Ixz, Iyz) of the solid box about its centre, in
-    its own frame (the products are zero)."""
-    if task_space_of(scenario) is SPATIAL:
-        return np.array([scenario.object.mass, *scenario.object.box_inertia(), 0.0, 0.0, 0.0])
-    return np.array([scenario.object.mass, scenario.object.rotational_inertia()])
-
-
-def object_parameter_entries(scenario, sigma_o):
-    """sigma_o as the summary's named entries."""
-    if task_space_of(scenario) is SPATIAL:
-        return {name: float(v) for name, v in zip(_SPATIAL_PARAMETER_NAMES, sigma_o)}
-    return {"mass_kg": float(sigma_o[0]), "inertia_kg_m2": float(sigma_o[1])}
+    """sigma_o of the simulated object (the task space's entries of its
+    inertia about its centre, in its own frame: planar (m, I), spatial
+    (m, Ixx, Iyy, Izz, Ixy, Ixz, Iyz))."""
+    return task_space_of(scenario).object_parameters(scenario.object.mass, scenario.object.inertia_tensor())
 
 
 def desired_object_motion(log, scenario):
@@ -63,37 +42,10 @@ def desired_object_motion(log, scenario):
 
 def tracking_errors(log, scenario, r_d):
     """(position error (N) in m, orientation error (N) in rad) of the logged
-    object against the desired poses ``r_d`` (module docstring)."""
-    r_o = log["object.state_estimated"]
-    if task_space_of(scenario) is PLANAR:
-        position = np.linalg.norm(r_d[:, :2] - r_o[:, :2], axis=1)
-        # The angle difference wrapped to (-pi, pi], as PLANAR.pose_error does.
-        return position, np.abs(np.pi - np.mod(np.pi - (r_d[:, 2] - r_o[:, 2]), 2 * np.pi))
-    position = np.linalg.norm(r_d[:, :3] - r_o[:, :3], axis=1)
-    R_d, R_o = rotation_matrices(r_d[:, 3:6]), rotation_matrices(r_o[:, 3:6])
-    angle = np.array([np.linalg.norm(rotation_vector(a @ b.T)) for a, b in zip(R_d, R_o)])
-    return position, angle
-
-
-def object_forces(log, scenario):
-    """F_o = W F (K 5) and the internal part (I - W^+ W) F (K 18) of the
-    measured wrenches: (N, m) and (N, m k)."""
+    object against the desired poses ``r_d`` (the task space's
+    ``pose_errors``: the distance of the centres, the rotation angle)."""
     task_space = task_space_of(scenario)
-    if task_space is PLANAR:
-        return external_and_internal_forces(log, scenario)
-    F = measured_wrenches(log, scenario)
-    N, k, m = F.shape
-    grasp_points = [arm.grasp.position for arm in scenario.arms]
-    distribution = ObjectFrameDistribution(grasp_points, task_space)
-    R = rotation_matrices(log["object.state_estimated"][:, 3:6])
-    F_o = np.empty((N, m))
-    F_int = np.empty((N, m * k))
-    for j in range(N):
-        W = task_space.grasp_matrix([task_space.grasp_vector(R[j], p) for p in grasp_points])
-        F_o[j] = W @ F[j].ravel()
-        # The distribution of no external wrench and f_int = F: its null-space part.
-        F_int[j] = distribution(R[j], np.zeros(m), F[j].ravel()).ravel()
-    return F_o, F_int
+    return task_space.pose_errors(task_space.poses(r_d), task_space.poses(log["object.state_estimated"]))
 
 
 def arm_model_plant(arm, regressor):
@@ -124,19 +76,12 @@ def task_space_inertia(plant, kinematics, q):
     return M
 
 
-def object_inertia_samples(log, scenario, sigma_o):
-    """M_o of the true sigma_o: planar the constant (3, 3); spatial at every
-    sample's orientation, (N, 6, 6)."""
-    if task_space_of(scenario) is PLANAR:
-        return object_mass_matrix(sigma_o)
-    return object_inertias(SPATIAL, sigma_o, rotation_matrices(log["object.state_estimated"][:, 3:6]))
-
-
 def lyapunov_from_log(log, scenario, built):
     """V of K 35 (K 39, K 41 for the variants that know parameters), with the
     gains the built systems hold (not re-read from the scenario)."""
     gains = scenario.controller.kawasaki
     variant = KAWASAKI_VARIANTS[gains.variant]
+    task_space = task_space_of(scenario)
     sigma_o = true_object_parameters(scenario)
     arms = []
     for arm in scenario.arms:
@@ -155,9 +100,9 @@ def lyapunov_from_log(log, scenario, built):
         })
     return kawasaki_lyapunov(
         s_o=log["object.reference_model.residual"],
-        M_o=object_inertia_samples(log, scenario, sigma_o),
+        M_o=task_space.object_mass_matrices(sigma_o, task_space.poses(log["object.state_estimated"])),
         dsigma_o=(log["object.reference_model.parameter_estimate"] - sigma_o) if variant.adapt_object else None,
-        Gamma_o=built.controllers["object.reference_model"].adaptation_gain(),
+        Gamma_o=built.controllers["object.reference_model"].gains().Gamma,
         arms=arms,
     )
 
@@ -173,10 +118,11 @@ def kawasaki_metrics(log, scenario, built):
     and the derived force signals to ``log``."""
     t = log["time"]
     traj = scenario.trajectory
+    task_space = task_space_of(scenario)
     cycles = cycle_count(scenario, t)
     r_d, _ = desired_object_motion(log, scenario)
     position_error, orientation_error = tracking_errors(log, scenario, r_d)
-    F_o, F_int = object_forces(log, scenario)
+    F_o, F_int = external_and_internal_forces(log, scenario)
     F_o_desired = log["object.reference_model.wrench_desired"]
     V = lyapunov_from_log(log, scenario, built)
     log["lyapunov.V"] = V
@@ -194,8 +140,8 @@ def kawasaki_metrics(log, scenario, built):
         "object_position_error_rms_m": float(rms(position_error)),
         "object_orientation_error_rms_rad": float(rms(orientation_error)),
         "object_mass_estimate_kg": float(sigma_hat_o[0]),
-        "object_parameter_estimates": object_parameter_entries(scenario, sigma_hat_o),
-        "object_true_parameters": object_parameter_entries(scenario, true_object_parameters(scenario)),
+        "object_parameter_estimates": task_space.object_parameter_entries(sigma_hat_o),
+        "object_true_parameters": task_space.object_parameter_entries(true_object_parameters(scenario)),
         "arm_parameter_estimates": {
             arm: log[f"{arm}.controller.parameter_estimate"][-1].tolist() for arm in scenario.arm_names()
         },
@@ -289,7 +235,8 @@ def kawasaki_figure(log, scenario):
     t = log["time"]
     # The x and z entries of positions and forces: planar (x, z, theta),
     # spatial (x, y, z, ...): the spatial figure is the x-z view of the path.
-    xz = [0, 1] if task_space_of(scenario) is PLANAR else [0, 2]
+    task_space = task_space_of(scenario)
+    xz = [task_space.pose_names.index("x"), task_space.pose_names.index("z")]
     r_o = log["object.state_estimated"][:, xz]
     r_d = log["object.position_desired"][:, xz]
     e = (r_d - r_o) * 1e3
@@ -317,7 +264,7 @@ def kawasaki_figure(log, scenario):
     for k, name in enumerate("xz"):
         ax.plot(t, np.abs(e[:, k]), color=AXIS_COLOURS[name], lw=0.7, label=f"$|e_{name}|$")
     # The band is the summary's: the distance in the plane or in space.
-    p = position_size(task_space_of(scenario))
+    p = task_space.position_size
     e_norm = np.linalg.norm(log["object.position_desired"][:, :p] - log["object.state_estimated"][:, :p], axis=1)
     draw_revolution_rms(ax, t, e_norm * 1e3, period, count, **rms_style)
     log_limits(ax, e[:, 0], e[:, 1])

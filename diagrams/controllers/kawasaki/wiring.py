@@ -23,7 +23,7 @@ import numpy as np
 from pydrake.systems.primitives import ConstantVectorSource
 
 from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.diagrams.config.scenario import KAWASAKI_VARIANTS, per_arm, stacked_per_arm
+from coopmanip.diagrams.config.scenario import KAWASAKI_VARIANTS, per_arm, stacked_per_arm, task_space_of
 from coopmanip.diagrams.controllers.base import Controller
 from coopmanip.diagrams.controllers.kawasaki.fault_report import fault_report
 from coopmanip.diagrams.controllers.kawasaki.report import (
@@ -36,19 +36,18 @@ from coopmanip.diagrams.station.station import (
     MIN_JACOBIAN_SINGULAR_VALUE,
     OBJECT_NAME,
     arm_regressor,
-    task_space_of,
 )
-from coopmanip.systems.arms.spatial_ik import X_from_vector
 from coopmanip.systems.common.desired_trajectory import DesiredObjectTrajectory
 from coopmanip.systems.common.errors import KinematicsError
 from coopmanip.systems.common.grasp import rotate_planar
+from coopmanip.systems.common.rotations import X_from_vector
 from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.hardware.sensor_monitor import WristSensorMonitor
 from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
 from coopmanip.systems.kawasaki.force_distributor import ForceDistributor
-from coopmanip.systems.kawasaki.object_reference_model import ObjectReferenceModel
+from coopmanip.systems.kawasaki.object_reference_model import ObjectGains, ObjectReferenceModel
 from coopmanip.systems.kawasaki.robust_adaptation import NONE as NO_ROBUST_ADAPTATION
-from coopmanip.systems.kawasaki.robust_adaptation import RobustAdaptation
+from coopmanip.systems.kawasaki.robust_adaptation import from_config as robust_from_config
 
 # Spacing (s) of the samples of the desired path checked before a run.
 PATH_CHECK_STEP_S = 0.01
@@ -66,14 +65,20 @@ def object_initial_estimate(scenario):
     return true_object_parameters(scenario)
 
 
-def robust_adaptation(config, *, Gamma, sigma_0, sigma_gain, lower, upper):
-    """The RobustAdaptation of ``controller.kawasaki.robust`` for one
-    estimator, or None for "none" (the paper's law)."""
-    if config.type == NO_ROBUST_ADAPTATION:
-        return None
-    return RobustAdaptation(type=config.type, Gamma=Gamma, sigma_0=np.asarray(sigma_0, dtype=float),
-                            sigma_gain=np.asarray(sigma_gain, dtype=float), lower=np.asarray(lower, dtype=float),
-                            upper=np.asarray(upper, dtype=float))
+def object_gains(scenario):
+    """The ObjectGains (rho, K_o, Gamma_o) of ``controller.kawasaki``."""
+    k = scenario.controller.kawasaki
+    return ObjectGains(rho=k.rho, K=k.object_gain, Gamma=k.object_adaptation_gain)
+
+
+def arm_gains(scenario):
+    """The AdaptiveArmGains (K_i, rho, Omega_i, Psi_i, Gamma_i, tau_f) of
+    ``controller.kawasaki``, the same for every arm."""
+    k = scenario.controller.kawasaki
+    return AdaptiveArmGains(K=np.asarray(k.arm_gain, dtype=float), rho=k.rho,
+                            Omega=np.asarray(k.force_gain, dtype=float),
+                            Psi=np.asarray(k.force_integral_gain, dtype=float), Gamma=k.arm_adaptation_gain,
+                            filter_time_constant=k.force_filter_time_constant)
 
 
 def check_desired_path(scenario, model, *, step=PATH_CHECK_STEP_S):
@@ -177,8 +182,10 @@ def wrist_monitor(scenario, size):
         raise ScenarioError(f"faults.detection.{prefix}max_wrench", [max_wrench, max_jump], str(e)) from None
 
 
-def AddKawasakiControllers(builder, scenario, station, model):
-    """Adds the K §3-§5 controllers; returns {name: system} of what it added."""
+def AddKawasakiControllers(builder, scenario, station, model, *, object_gains, arm_gains):
+    """Adds the K §3-§5 controllers with the given gains (``object_gains``,
+    ``arm_gains`` of the scenario, or explicitly others: the Theorem 1 test's
+    wrong laws); returns {name: system} of what it added."""
     c = scenario.controller
     gains = c.kawasaki
     variant = KAWASAKI_VARIANTS[gains.variant]
@@ -191,22 +198,20 @@ def AddKawasakiControllers(builder, scenario, station, model):
                                         DesiredObjectTrajectory(make_reference(scenario), task_space))
     sigma_o_0 = object_initial_estimate(scenario)
     robust = gains.robust
-    Gamma_o = np.asarray(gains.object_adaptation_gain, dtype=float)
     reference_model = builder.AddNamedSystem(
         f"{OBJECT_NAME}.reference_model",
         ObjectReferenceModel(
-            period=h, rho=gains.rho, object_gain=gains.object_gain, adaptation_gain=Gamma_o,
-            initial_estimate=sigma_o_0,
+            period=h, gains=object_gains, initial_estimate=sigma_o_0,
             adapt=variant.adapt_object, feedback=variant.object_feedback, gravity=gravity,
-            robust=robust_adaptation(robust, Gamma=Gamma_o, sigma_0=sigma_o_0, sigma_gain=robust.object_sigma_gain,
-                                     lower=robust.object_lower, upper=robust.object_upper),
+            robust=robust_from_config(robust, sigma_0=sigma_o_0, sigma_gain=robust.object_sigma_gain,
+                                      lower=robust.object_lower, upper=robust.object_upper),
             task_space=task_space,
         ),
     )
     builder.Connect(trajectory.GetOutputPort("desired_state"), reference_model.GetInputPort("desired_state"))
     builder.Connect(trajectory.GetOutputPort("desired_acceleration"),
                     reference_model.GetInputPort("desired_acceleration"))
-    builder.Connect(object_state, reference_model.GetInputPort("object_state"))
+    builder.Connect(object_state, reference_model.GetInputPort("object.estimated_state"))
 
     names = scenario.arm_names()
     distributor = builder.AddNamedSystem(
@@ -218,18 +223,13 @@ def AddKawasakiControllers(builder, scenario, station, model):
         "internal_force", ConstantVectorSource(stacked_per_arm(c.internal_force, names, task_space.m)))
     builder.Connect(internal_force.get_output_port(), distributor.GetInputPort("internal_force"))
     builder.Connect(reference_model.GetOutputPort("wrench_desired"), distributor.GetInputPort("wrench_desired"))
-    builder.Connect(object_state, distributor.GetInputPort("object_state"))
+    builder.Connect(object_state, distributor.GetInputPort("object.estimated_state"))
 
     added = {
         "trajectory": trajectory,
         f"{OBJECT_NAME}.reference_model": reference_model,
         "force_distributor": distributor,
     }
-    arm_gains = AdaptiveArmGains(
-        K=np.asarray(gains.arm_gain, dtype=float), rho=gains.rho,
-        Omega=np.asarray(gains.force_gain, dtype=float), Psi=np.asarray(gains.force_integral_gain, dtype=float),
-        Gamma=gains.arm_adaptation_gain, filter_time_constant=gains.force_filter_time_constant,
-    )
     limits = per_arm(scenario.actuators.torque_limit, names)
     for arm in scenario.arms:
         regressor = arm_regressor(arm)
@@ -242,9 +242,8 @@ def AddKawasakiControllers(builder, scenario, station, model):
                 grasp_point=arm.grasp.position, gains=arm_gains, period=h,
                 initial_estimate=sigma_i_0,
                 adapt=variant.adapt_arms, use_force=variant.use_force,
-                robust=robust_adaptation(robust, Gamma=gains.arm_adaptation_gain, sigma_0=sigma_i_0,
-                                         sigma_gain=robust.arm_sigma_gain, lower=sigma_i_0 - robust.arm_bound,
-                                         upper=sigma_i_0 + robust.arm_bound),
+                robust=robust_from_config(robust, sigma_0=sigma_i_0, sigma_gain=robust.arm_sigma_gain,
+                                          lower=sigma_i_0 - robust.arm_bound, upper=sigma_i_0 + robust.arm_bound),
                 monitor=wrist_monitor(scenario, station.GetOutputPort(f"{arm.name}.wrench_measured").size()),
                 fallback=scenario.faults.detection.fallback,
                 torque_limit=limits[arm.name],
@@ -254,7 +253,7 @@ def AddKawasakiControllers(builder, scenario, station, model):
         connect = builder.Connect
         connect(station.GetOutputPort(f"{arm.name}.state_estimated"), controller.GetInputPort("estimated_state"))
         connect(station.GetOutputPort(f"{arm.name}.wrench_measured"), controller.GetInputPort("wrench_measured"))
-        connect(object_state, controller.GetInputPort("object_state"))
+        connect(object_state, controller.GetInputPort("object.estimated_state"))
         connect(trajectory.GetOutputPort("desired_state"), controller.GetInputPort("desired_state"))
         connect(trajectory.GetOutputPort("desired_acceleration"), controller.GetInputPort("desired_acceleration"))
         connect(distributor.GetOutputPort(f"{arm.name}.wrench_desired"), controller.GetInputPort("wrench_desired"))
@@ -275,8 +274,17 @@ class Kawasaki(Controller):
     def check_path(self, scenario, model):
         check_desired_path(scenario, model)
 
+    def object_gains(self, scenario):
+        """The ObjectGains the object reference model runs with."""
+        return object_gains(scenario)
+
+    def arm_gains(self, scenario):
+        """The AdaptiveArmGains every arm's controller runs with."""
+        return arm_gains(scenario)
+
     def add_systems(self, builder, scenario, station, model):
-        return AddKawasakiControllers(builder, scenario, station, model)
+        return AddKawasakiControllers(builder, scenario, station, model, object_gains=self.object_gains(scenario),
+                                      arm_gains=self.arm_gains(scenario))
 
     def metrics(self, scenario, built, log):
         metrics = kawasaki_metrics(log, scenario, built)
