@@ -12,8 +12,11 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pinocchio
+from pydrake.math import RigidTransform, RotationMatrix
 
+from coopmanip.systems.arms import null_space as ns
 from coopmanip.systems.arms import ur5_model
+from coopmanip.systems.common.task_space import SPATIAL
 
 PANDA_URDF = "robots/panda_description/urdf/panda.urdf"
 GRASP_LINK = "panda_hand_tcp"
@@ -64,3 +67,54 @@ def random_configurations(seed, count, *, inset=0.2):
     """Joint positions drawn inside the limits (``inset`` rad from each)."""
     rng = np.random.default_rng(seed)
     return [rng.uniform(LOWER + inset, UPPER - inset) for _ in range(count)]
+
+
+# --- two Pandas holding the spatial reference scenario's box (docs/redundant_arms.md) ---
+
+# Bases: arm A at (0, -0.6, 0.4) turned +90 deg about z, arm B at (0, +0.6, 0.4) turned
+# -90 deg (a 0.4 m pedestal: lower bases leave no posture inside the limits for this side
+# grasp, /work/proto's search); the box of docs/scenarios.md at (0, 0, 0.4), grasped on its
+# -y and +y faces, tool z into the box, turned -90 deg about it.
+BOX_MASS = 2.0
+BOX_SIZE = (0.2, 0.3, 0.2)
+BOX_CENTRE = (0.0, 0.0, 0.4)
+PANDA_BASES = ((0.0, -0.6, 0.4, np.pi / 2), (0.0, 0.6, 0.4, -np.pi / 2))
+GRASP_POSITIONS = ((0.0, -0.15, 0.0), (0.0, 0.15, 0.0))
+GRASP_ROTATIONS = ((-np.pi / 2, -np.pi / 2), (np.pi / 2, -np.pi / 2))  # about x, then about the tool z
+# Posture-optimal start configurations (the IK below converges to them from here).
+PANDA_STARTS = ((1.1354, 1.1763, -0.5622, -2.5636, -2.3928, 1.5837, -1.6315),
+                (-0.9448, 1.0713, 0.4817, -2.5833, 2.5087, 1.4649, 0.1812))
+
+
+def base_pose(i):
+    x, y, z, yaw = PANDA_BASES[i]
+    return RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z])
+
+
+def grasp_pose(i):
+    """X_OG of arm i's grasp frame in the box frame."""
+    about_x, about_z = GRASP_ROTATIONS[i]
+    R = RotationMatrix.MakeXRotation(about_x) @ RotationMatrix.MakeZRotation(about_z)
+    return RigidTransform(R, GRASP_POSITIONS[i])
+
+
+def box_inertia():
+    """I_b about the centre (uniform box), box frame."""
+    a, b, c = BOX_SIZE
+    return BOX_MASS / 12 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
+
+
+def redundant_ik(kinematics, X_WG, guess, objective, *, iterations=200):
+    """q with X_WG(q) = X_WG and the posture objective stationary along null(J):
+    a Gauss-Newton step on the pose plus a Newton step of Φ in the null space."""
+    q = np.array(guess, dtype=float)
+    for _ in range(iterations):
+        e = SPATIAL.pose_error(X_WG, kinematics.pose(q))
+        J = kinematics.jacobian(q)
+        Z = ns.null_space_basis(J)
+        g, h = objective.gradient(q), objective.hessian_diagonal(q)
+        if np.linalg.norm(e) < 1e-12 and np.linalg.norm(Z.T @ g) < 1e-10:
+            return q
+        step = ns.pseudo_inverse(J) @ e - Z @ np.linalg.solve(Z.T @ (h[:, None] * Z), Z.T @ g)
+        q = q + step * min(1.0, 0.3 / np.linalg.norm(step))
+    raise AssertionError(f"redundant IK did not converge: |e| = {np.linalg.norm(e):.2e}")
