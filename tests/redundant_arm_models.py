@@ -72,9 +72,9 @@ def random_configurations(seed, count, *, inset=0.2):
 # --- two Pandas holding the spatial reference scenario's box (docs/redundant_arms.md) ---
 
 # Bases: arm A at (0, -0.6, 0.4) turned +90 deg about z, arm B at (0, +0.6, 0.4) turned
-# -90 deg (a 0.4 m pedestal: lower bases leave no posture inside the limits for this side
-# grasp, /work/proto's search); the box of docs/scenarios.md at (0, 0, 0.4), grasped on its
-# -y and +y faces, tool z into the box, turned -90 deg about it.
+# -90 deg (a 0.4 m pedestal: the search of docs/redundant_arms.md found no posture inside the
+# limits for this side grasp from bases on the floor); the box of docs/scenarios.md at
+# (0, 0, 0.4), grasped on its -y and +y faces, tool z into the box, turned -90 deg about it.
 BOX_MASS = 2.0
 BOX_SIZE = (0.2, 0.3, 0.2)
 BOX_CENTRE = (0.0, 0.0, 0.4)
