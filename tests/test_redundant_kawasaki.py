@@ -21,10 +21,11 @@ from coopmanip.systems.arms import null_space as ns
 from coopmanip.systems.arms import ur5_model
 from coopmanip.systems.arms.pinocchio_kinematics import PinocchioArmKinematics
 from coopmanip.systems.arms.pinocchio_regressor import PinocchioArmRegressor
+from coopmanip.systems.common.rotations import left_jacobian_inverse
 from coopmanip.systems.common.task_space import SPATIAL
 from coopmanip.systems.kawasaki import redundancy as rd
 from coopmanip.systems.kawasaki.lyapunov import task_space_inertias
-from coopmanip.systems.kawasaki.terms import ArmReference, adaptive_law_terms, left_jacobian_inverse
+from coopmanip.systems.kawasaki.terms import ArmReference, adaptive_law_terms
 
 X_WB = RigidTransform(RotationMatrix.MakeZRotation(np.pi / 2), [0.1, -0.7, 0.05])
 
