@@ -1,5 +1,5 @@
 # Choi's stability analysis over the object gains: for each pair on a grid,
-# diagrams.stability_analysis.analyze at the start pose: the largest real part of the
+# Choi's stability analysis (kind: stability) at the start pose: the largest real part of the
 # closed-loop eigenvalues on the constraint manifold (max_real_part), and
 # whether the Lyapunov sufficient condition of C 13-23 (corrected, docs/choi.md)
 # certifies stability (lyapunov.certified, lambda_2 < Lambda_2).
@@ -11,7 +11,7 @@
 #   coop sweep --study studies/choi_gains.yaml
 name: choi_gains
 description: Where over the object gains is Choi's closed loop stable, and where does the sufficient condition certify it?
-kind: coopmanip.diagrams.analysis.stability:analyze
+kind: stability
 scenario: kawasaki_experiment
 scenario_text: "{controller: {type: choi, choi: {mode: closed}}, visualization: {record: false}}"
 seed: 3

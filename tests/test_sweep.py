@@ -32,6 +32,8 @@ from coopmanip.diagrams.analysis.sweep import (
     run_study,
     sample_values,
 )
+from coopmanip.diagrams.analysis.sweep.kinds import KINDS, register_kind
+from coopmanip.diagrams.analysis.sweep.metric_check import check_metrics
 from coopmanip.diagrams.config.scenario import load_scenario, per_arm
 from coopmanip.diagrams.run.simulate import simulate
 
@@ -219,7 +221,12 @@ def test_a_scenario_seed_field_receives_the_sample_seed(tmp_path):
     ("samples: 0", "samples"),
     ("kind: not a name", "kind"),
     ("kind: coopmanip.diagrams.nowhere:analyze", "kind"),
+    ("kind: nowhere_package.module:analyze", "kind"),
     ("bogus: 1", "yaml"),
+    # Metric names, checked before the first sample by a short probe.
+    ("metrics: [object_max_distance_from_strat_m]", "metrics[0]"),
+    ("success: [{metric: max_grasp_violaton_m, max: 1.0}]", "success[0].metric"),
+    ("metrics: ['final_wrench_measured.arm_a[3]']", "metrics[0]"),
 ])
 def test_bad_studies_name_the_field(tmp_path, text, field):
     path = tmp_path / "bad.yaml"
@@ -282,6 +289,38 @@ def fake_stability(scenario):
         raise RuntimeError("no analysis above 0.8")
     return {"max_real_part": -scenario.controller.hold.arm_damping, "certified": scenario.object.mass < 0.1,
             "eigenvalues": np.array([-1.0 + 2.0j, -1.0 - 2.0j])}
+
+
+def test_metric_errors_say_what_is_wrong(tmp_path):
+    """The nearest name of a misspelled metric; a per-revolution entry a run
+    too short for a revolution cannot have; a module path of the project
+    instead of its registered kind."""
+    cases = [
+        ("metrics: [object_max_distance_from_strat_m]", "did you mean 'object_max_distance_from_start_m'"),
+        ("success: [{metric: max_grasp_violaton_m, max: 1.0}]", "did you mean 'max_grasp_violation_m'"),
+        (('scenario_text: "{duration: 0.2, controller: {type: kawasaki}, visualization: {record: false}}"\n'
+          "metrics: ['object_position_error_rms_per_cycle_m[-1]']"),
+         "a run of 0.2 s covers 0 complete revolutions of the 3 s path: entry -1 does not exist"),
+        ("kind: coopmanip.diagrams.analysis.stability:analyze",
+         ("names a module path of the project; name a registered kind instead: it is the registered kind "
+          "'stability'")),
+    ]
+    for text, message in cases:
+        path = tmp_path / "bad.yaml"
+        head = "" if text.startswith("scenario_text") else f'scenario_text: "{SHORT}"\n'
+        path.write_text(head + text + "\n")
+        with pytest.raises(StudyError) as e:
+            run_study(load_study(path), tmp_path / "out", progress=None)
+        assert message in str(e.value), str(e.value)
+        assert not (tmp_path / "out").exists()
+    # A registered kind of the user's runs by its name.
+    register_kind("fake_stability", fake_stability)
+    try:
+        study = write_study(tmp_path / "ok.yaml", f'kind: fake_stability\nscenario_text: "{SHORT}"\n'
+                            "metrics: [max_real_part, 'eigenvalues[1].real']\n")
+        check_metrics(study, make_tasks(study))
+    finally:
+        KINDS.pop("fake_stability")
 
 
 def test_an_analysis_kind_and_failed_samples_are_rows(tmp_path, scheduler):
@@ -403,7 +442,7 @@ def test_shipped_studies_load():
         assert 2.5e-6 <= scenario.object.inertia <= min(1e-5, 2.17e-4 * scenario.object.mass)
     assert sum(t.values["controller.kawasaki.variant"] == "adaptive" for t in tasks) == 64
     choi = load_study(STUDIES / "choi_gains.yaml")
-    assert choi.kind == "coopmanip.diagrams.analysis.stability:analyze" and num_samples(choi) == 100
+    assert choi.kind == "stability" and num_samples(choi) == 100
     values = [sample_values(choi, i)[1] for i in range(100)]
     stiffness = sorted({v["controller.choi.object_stiffness[0]"] for v in values})
     assert stiffness == pytest.approx(np.linspace(-250, 2000, 10))

@@ -24,8 +24,9 @@ from pathlib import Path
 from pydrake.common.yaml import yaml_dump_typed
 
 from coopmanip.diagrams.analysis.sweep.figures import write_figures
+from coopmanip.diagrams.analysis.sweep.metric_check import check_metrics
 from coopmanip.diagrams.analysis.sweep.sampling import base_scenario, make_tasks
-from coopmanip.diagrams.analysis.sweep.study import require, resolve_kind
+from coopmanip.diagrams.analysis.sweep.study import require
 from coopmanip.diagrams.analysis.sweep.table import read_journal, write_atomic, write_journal, write_table
 from coopmanip.diagrams.analysis.sweep.worker import failed_row, run_sample
 from coopmanip.diagrams.config.errors import ScenarioError, StudyError
@@ -161,10 +162,6 @@ def _check_options(study, scheduler, workers):
         raise StudyError("--workers", workers, "applies to the local cluster, not to --scheduler")
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise StudyError("--workers", workers, "must be a whole number >= 1")
-    try:
-        resolve_kind(study.kind)
-    except (ImportError, AttributeError) as e:
-        raise StudyError("kind", study.kind, f"cannot be imported ({e})") from None
 
 
 def _check_types(tasks, base):
@@ -205,6 +202,7 @@ def run_study(study, out_dir, *, scheduler=None, workers=None, progress=sys.stde
     base = base_scenario(study)
     tasks = make_tasks(study, base)
     _check_types(tasks, base)
+    check_metrics(study, tasks)
     out_dir = Path(out_dir)
     journal = out_dir / "results.jsonl"
     written = read_journal(journal)

@@ -7,7 +7,6 @@ by ``coopmanip.diagrams.analysis.sweep.sampling``), what one sample runs (its
 """
 
 import dataclasses as dc
-import importlib
 import math
 import re
 from pathlib import Path
@@ -15,12 +14,11 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from coopmanip.diagrams.analysis.sweep.kinds import KINDS, resolve_kind
 from coopmanip.diagrams.analysis.sweep.sampling import FIELD_PATH
 from coopmanip.diagrams.config.errors import StudyError
 
 DISTRIBUTIONS = ("uniform", "normal", "choice", "grid")
-# The kinds known by a short name; any other kind is a dotted name.
-KINDS = {"simulate": "coopmanip.diagrams.analysis.sweep.worker:simulate_summary"}
 
 
 @dc.dataclass
@@ -72,8 +70,10 @@ class Study:
     name: str = ""
     # What the study asks, for the reader.
     description: str = ""
-    # What one sample runs: "simulate", or a dotted name "package.module:function"
-    # of a function taking a Scenario and returning a dict of metrics.
+    # What one sample runs: a registered kind, "simulate" (a run's summary)
+    # or "stability" (Choi's stability analysis), or, for a function of your
+    # own package taking a Scenario and returning a dict of metrics,
+    # "package.module:function" (docs/studies.md).
     kind: str = "simulate"
     # The base scenario: a shipped name, or a file (relative to the study
     # file); neither means the default scenario.
@@ -131,9 +131,12 @@ def require(condition, field, value, why):
 def validate_study(study):
     """Raises StudyError naming the first study field whose value cannot run."""
     require(re.fullmatch(r"[\w.-]+", study.name), "name", study.name, "letters, digits, '_', '.', '-' only")
-    require(study.kind, "kind", study.kind, "'simulate' or a dotted name 'package.module:function'")
-    require(study.kind in KINDS or split_dotted(study.kind), "kind", study.kind,
-            f"one of {tuple(KINDS)} or a dotted name 'package.module:function'")
+    require(study.kind, "kind", study.kind, f"must name a kind ({', '.join(KINDS)})")
+    try:
+        resolve_kind(study.kind)
+    except (ValueError, ImportError, AttributeError) as e:
+        raise StudyError("kind", study.kind, str(e) if isinstance(e, ValueError)
+                         else f"cannot be imported ({e})") from None
     require(not (study.scenario and study.scenario_file), "scenario", (study.scenario, study.scenario_file),
             "give a scenario name or a scenario_file, not both")
     require(isinstance(study.seed, int) and study.seed >= 0, "seed", study.seed, "must be a whole number >= 0")
@@ -202,22 +205,3 @@ def _validate_parameter(prefix, p):
                     f"needs one weight per value ({len(p.values)})")
             require(all(math.isfinite(w) and w >= 0 for w in p.weights) and sum(p.weights) > 0,
                     f"{prefix}.weights", p.weights, "must be >= 0 with a positive sum")
-
-
-def split_dotted(name):
-    """("package.module", "function") of "package.module:function" (or
-    "package.module.function"); None if it is not such a name."""
-    module, sep, attr = name.partition(":")
-    if not sep:
-        module, _, attr = name.rpartition(".")
-    ident = r"[A-Za-z_]\w*"
-    if re.fullmatch(rf"{ident}(\.{ident})*", module) and re.fullmatch(ident, attr):
-        return module, attr
-    return None
-
-
-def resolve_kind(kind):
-    """The function a sample of ``kind`` calls with its scenario (imported
-    by name: a study may name any module the workers can import)."""
-    module, attr = split_dotted(KINDS.get(kind, kind))
-    return getattr(importlib.import_module(module), attr)

@@ -11,14 +11,8 @@ import traceback
 
 import numpy as np
 
+from coopmanip.diagrams.analysis.sweep.kinds import resolve_kind
 from coopmanip.diagrams.analysis.sweep.sampling import load_sample_scenario, plain
-from coopmanip.diagrams.analysis.sweep.study import resolve_kind
-from coopmanip.diagrams.run.simulate import simulate
-
-
-def simulate_summary(scenario):
-    """The ``simulate`` kind: ``simulate()``'s summary, nothing written."""
-    return simulate(scenario, out_dir=None, progress=None)
 
 
 def run_sample(task):
