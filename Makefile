@@ -16,9 +16,9 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/coop simulate --scenario kawasaki_experiment --out out/kawasaki_experiment
 
-## Runs the test suite.
+## Runs the test suite, spread over the machine's two cores (tests/conftest.py says how).
 test: $(STAMP)
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q -n 2 --dist loadgroup
 
 ## Benchmarks (wall-time ratios; not part of the tests): prints the tables, writes out/bench.json.
 bench: $(STAMP)

@@ -1,5 +1,7 @@
 """Shared fixtures: the Kawasaki closed-loop runs several test modules read
-(simulated once per session), and progress lines for the long ones.
+(simulated once per session), progress lines for the long ones, and how the
+suite is spread over two processes (pytest-xdist, ``-n 2 --dist loadgroup``:
+the Makefile's ``make test``).
 
 pytest captures file descriptor 2, so a line written to ``sys.__stderr__``
 alone would only show with a failing test: ``progress_stream`` suspends the
@@ -58,6 +60,34 @@ class ProgressStream:
 
     def flush(self):
         pass
+
+
+# Test modules that read the same session runs (``kawasaki_runs``) run in one
+# process, so that no run is simulated twice; every other module is a group
+# of its own, so its module fixtures run once.
+SHARED_RUNS = {"test_compare": "kawasaki_experiment_runs", "test_kawasaki_closed_loop": "kawasaki_experiment_runs"}
+# The groups whose long runs dominate the suite (measured with --durations),
+# started first so that none of them is what the other process waits for
+# at the end.
+LONGEST_FIRST = ("test_reliability", "kawasaki_experiment_runs", "test_spatial_kawasaki", "test_long_runs",
+                 "test_faults", "test_bench", "test_cluster", "test_figures", "test_spatial_faults",
+                 "test_examples", "test_sweep", "test_guard", "test_stability", "test_spatial_choi")
+
+
+def _group(item):
+    module = item.module.__name__.rpartition(".")[2]
+    return SHARED_RUNS.get(module, module)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """Groups the tests for pytest-xdist's ``loadgroup`` (one group per
+    module, the modules sharing runs together) and puts the longest first;
+    without xdist only the order changes."""
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(_group(item)))
+    rank = {group: i for i, group in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(_group(item), len(rank)))
 
 
 @pytest.fixture(scope="session")
