@@ -80,14 +80,19 @@ class SpatialTaskSpace(TaskSpace):
         return Wd
 
     def grasp_twist(self, p_oc, twist):
-        """W_iᵀ (v, ω) = (v − p × ω, ω)."""
-        twist = np.asarray(twist, dtype=float)
-        return np.concatenate([twist[:3] - np.cross(p_oc, twist[3:]), twist[3:]])
+        """W_iᵀ (v, ω) = (v − p × ω, ω), on Python floats (the control tick's:
+        numpy's cross costs tens of microseconds a call)."""
+        px, py, pz = _floats(p_oc)
+        vx, vy, vz, wx, wy, wz = _floats(twist)
+        return np.array([vx - (py * wz - pz * wy), vy - (pz * wx - px * wz), vz - (px * wy - py * wx), wx, wy, wz])
 
     def grasp_twist_rate(self, p_oc, omega, twist):
-        """(d/dt W_iᵀ) (v, w) = (−(ω × p) × w, 0), p_oc turning at ω."""
-        twist = np.asarray(twist, dtype=float)
-        return np.concatenate([-np.cross(np.cross(omega, p_oc), twist[3:]), np.zeros(3)])
+        """(d/dt W_iᵀ) (v, w) = (−(ω × p) × w, 0), p_oc turning at ω (Python floats)."""
+        px, py, pz = _floats(p_oc)
+        ox, oy, oz = _floats(omega)
+        _, _, _, wx, wy, wz = _floats(twist)
+        ux, uy, uz = oy * pz - oz * py, oz * px - ox * pz, ox * py - oy * px  # ω × p
+        return np.array([-(uy * wz - uz * wy), -(uz * wx - ux * wz), -(ux * wy - uy * wx), 0.0, 0.0, 0.0])
 
     def wrench_rotation(self, R):
         """Q = blockdiag(R, R): a wrench of the object frame in the world."""
@@ -194,6 +199,10 @@ class SpatialTaskSpace(TaskSpace):
         RL_vel = R @ _inertia_columns(R.T @ rd_r[3:])
         Y[3:, 1:] = RL_acc + hat(omega) @ RL_vel
         return Y
+
+
+def _floats(a):
+    return a.tolist() if isinstance(a, np.ndarray) else [float(x) for x in a]
 
 
 def _inertia_columns(b):

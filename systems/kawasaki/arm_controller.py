@@ -50,6 +50,7 @@ from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.hardware.fault_handling import FALLBACKS, HOLD_INTEGRAL, NO_FALLBACK
 from coopmanip.systems.kawasaki.terms import (
     adaptive_law_terms,
+    arm_jacobians,
     arm_reference_terms,
 )
 
@@ -241,10 +242,18 @@ class AdaptiveArmController(LeafSystem):
                 raise ValueError(f"torque_limit must be {n} numbers >= 0, not {torque_limit!r}")
             limit = np.where(limit > 0, limit, np.inf)
             self._limit = limit if np.any(np.isfinite(limit)) else None
+        # What depends on one input alone is computed once per new value of it:
+        # the arm's Jacobians once per plant sample, not again for the
+        # update that follows the plant's step (benchmarks/README.md).
+        self._kinematics = self._cache("arm kinematics", self._calc_kinematics, self._state)
+        self._object_motion = self._cache("object motion", self._calc_motion(self._object_state), self._object_state)
+        self._desired_motion = self._cache("desired motion", self._calc_motion(self._desired_state),
+                                           self._desired_state)
         self._terms = self.DeclareCacheEntry(
             "arm control terms",
             ValueProducer(allocate=Value[object]().Clone, calc=self._calc_terms),
-            {self.all_input_ports_ticket(), self.xd_ticket()},
+            {self.all_input_ports_ticket(), self.xd_ticket(), self._kinematics.ticket(),
+             self._object_motion.ticket(), self._desired_motion.ticket()},
         )
         self.DeclareVectorOutputPort("actuation", BasicVector(n), self._output("tau"),
                                      prerequisites_of_calc={self._terms.ticket()})
@@ -290,12 +299,24 @@ class AdaptiveArmController(LeafSystem):
         controller runs with: what a report (V of K 35) must use."""
         return self._gains
 
+    def _cache(self, name, calc, port):
+        return self.DeclareCacheEntry(name, ValueProducer(allocate=Value[object]().Clone, calc=calc),
+                                      {port.ticket()})
+
+    def _calc_kinematics(self, context, value):
+        # A copy: the cache outlives this evaluation of the port.
+        x = np.array(self._state.Eval(context))
+        q, v = x[: self._n], x[self._n :]
+        value.set_value((q, v, arm_jacobians(self._kin, q, v)))
+
+    def _calc_motion(self, port):
+        def calc(context, value):
+            value.set_value(self._task_space.split_object_state(np.array(port.Eval(context))))
+        return calc
+
     def _calc_terms(self, context, value):
         g = self._gains
-        x = self._state.Eval(context)
-        q, v = x[: self._n], x[self._n :]
-        x_o = self._object_state.Eval(context)
-        x_d = self._desired_state.Eval(context)
+        q, v, jacobians = self._kinematics.Eval(context)
         F_d = self._wrench_desired.Eval(context)
         F = self._wrench.Eval(context)
         dF = F_d - F
@@ -317,13 +338,13 @@ class AdaptiveArmController(LeafSystem):
             # no term of the faulty reading: no step in r'_ir at the switch.
             force_term = g.Psi * state.get_value(self._eta)
             force_term_rate = np.zeros(self._m)
-        ts = self._task_space
         ref = arm_reference_terms(
-            ts, ts.split_object_state(x_o), ts.split_object_state(x_d), self._desired_acceleration.Eval(context),
-            self._p_object, rho=g.rho, force_term=force_term, force_term_rate=force_term_rate,
+            self._task_space, self._object_motion.Eval(context), self._desired_motion.Eval(context),
+            self._desired_acceleration.Eval(context), self._p_object, rho=g.rho, force_term=force_term,
+            force_term_rate=force_term_rate,
         )
         law = adaptive_law_terms(self._kin, self._regressor, q, v, ref, F_d, state.get_value(self._sigma),
-                                 K=g.K, Gamma=g.Gamma, torque_limit=self._limit)
+                                 K=g.K, Gamma=g.Gamma, torque_limit=self._limit, jacobians=jacobians)
         saturated = law.undelivered is not None
         # K 24 integrates the measured force error as it is: the wrist sensor
         # already measures what the clipped torque delivered (systems/

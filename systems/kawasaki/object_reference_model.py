@@ -122,10 +122,14 @@ class ObjectReferenceModel(LeafSystem):
         self._desired_acceleration = self.DeclareVectorInputPort("desired_acceleration", m)
         self._object_state = self.DeclareVectorInputPort("object.estimated_state", state_size)
         self._sigma = self.DeclareDiscreteState(initial_estimate)
+        # The object's motion once per plant sample (benchmarks/README.md).
+        self._object_motion = self.DeclareCacheEntry(
+            "object motion", ValueProducer(allocate=Value[object]().Clone, calc=self._calc_object_motion),
+            {self._object_state.ticket()})
         self._terms = self.DeclareCacheEntry(
             "object reference terms",
             ValueProducer(allocate=Value[object]().Clone, calc=self._calc_terms),
-            {self.all_input_ports_ticket(), self.xd_ticket()},
+            {self.all_input_ports_ticket(), self.xd_ticket(), self._object_motion.ticket()},
         )
         for name, field in (
             ("wrench_desired", "F_o_desired"),
@@ -148,10 +152,13 @@ class ObjectReferenceModel(LeafSystem):
         report (V of K 35) must use."""
         return self._gains
 
+    def _calc_object_motion(self, context, value):
+        value.set_value(self._task_space.split_object_state(np.array(self._object_state.Eval(context))))
+
     def _calc_terms(self, context, value):
         ts, g = self._task_space, self._gains
         value.set_value(object_reference_terms(
-            ts, ts.split_object_state(self._object_state.Eval(context)),
+            ts, self._object_motion.Eval(context),
             ts.split_object_state(self._desired_state.Eval(context)), self._desired_acceleration.Eval(context),
             context.get_discrete_state().get_value(self._sigma),
             rho=g.rho, K_o=g.K, gravity=self._gravity, feedback=self._feedback))

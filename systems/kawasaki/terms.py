@@ -150,7 +150,16 @@ def arm_reference_terms(task_space, measured, desired, desired_acceleration, p_o
 # --- K 25–29 --------------------------------------------------------------------
 
 
-def adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma, torque_limit=None):
+def arm_jacobians(kinematics, q, v):
+    """(J, J̇, J⁻¹) of an arm at (q, v): the kinematics' own (a planar arm's
+    closed forms; one inverse serves the three solves of K 25-29, and K A1
+    makes J square and invertible, the conditioning checked)."""
+    J, J_dot = kinematics.jacobian_and_derivative(q, v)
+    return J, J_dot, kinematics.inverse(J)
+
+
+def adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma, torque_limit=None,
+                       jacobians=None):
     """K 25–29 in joint space for one arm at one instant, any square J (module docstring).
 
     Args:
@@ -167,11 +176,12 @@ def adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, *, K,
             clipped, the adaptation rate is that of the error the delivered
             torque answers, s̃ = s + K⁻¹ J⁻ᵀ (τ − sat(τ)) (back-calculation,
             systems/kawasaki/arm_controller.py).
+        jacobians: (J, J̇, J⁻¹) at (q, v) when the caller has them (the
+            controller keeps them once per plant sample), or None.
     """
-    J, J_dot = kinematics.jacobian_and_derivative(q, v)
-    # One inverse serves the three solves (J, J and Jᵀ); K A1 makes J square.
-    # The kinematics' own (a planar arm's: closed form, conditioning checked).
-    J_inv = kinematics.inverse(J)
+    if jacobians is None:
+        jacobians = arm_jacobians(kinematics, q, v)
+    J, J_dot, J_inv = jacobians
     s = J @ v - reference.rd_r
     qd_r = J_inv @ reference.rd_r
     qdd_r = J_inv @ (reference.rdd_r - J_dot @ qd_r)
