@@ -3,9 +3,11 @@ directly one after the other in this process and through ``coop sweep`` on a
 LocalCluster of 1 and of 2 worker processes (issue targets: 1 worker within
 10 % of the direct loop, 2 workers at least 1.8 times faster than it).
 
-Each cluster is started before its timing; the first sample a worker runs
-pays its process's one-off costs (imports, the arm regressors' derivation),
-as it does in a real study. The machine's load is recorded beside the
+Each cluster is started before its timing, and every worker builds the
+first sample's diagram once before the samples are submitted (``run_study``
+warms them), as this process does before the direct loop: the ratios
+compare steady throughput, not the one-off costs of a process (imports, the
+arm regressors' derivation), which a real study pays once per worker. The machine's load is recorded beside the
 numbers: on a loaded 2-core machine the cluster waits for cores and the
 wall times mean little (the CPU time per sample says more).
 """
@@ -16,6 +18,7 @@ import time
 from pathlib import Path
 
 from coopmanip.diagrams.analysis.sweep import Parameter, Study, make_tasks, run_sample, run_study
+from coopmanip.diagrams.analysis.sweep.worker import warm
 
 BENCH_SCENARIO = "kawasaki_experiment"
 
@@ -43,8 +46,10 @@ def study_throughput(*, samples=4, duration=3.0):
     study = throughput_study(samples, duration)
     result = {"samples": samples, "simulated_s_per_sample": duration,
               "load_average_start": os.getloadavg()}
+    tasks = make_tasks(study)
+    warm(tasks[0])
     wall, cpu = time.perf_counter(), _cpu_s()
-    for task in make_tasks(study):
+    for task in tasks:
         row = run_sample(task)
         if row["status"] != "ok":
             raise RuntimeError(f"bench sample {task.index} failed: {row['error']}")

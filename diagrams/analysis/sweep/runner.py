@@ -28,7 +28,7 @@ from coopmanip.diagrams.analysis.sweep.metric_check import check_metrics
 from coopmanip.diagrams.analysis.sweep.sampling import base_scenario, make_tasks
 from coopmanip.diagrams.analysis.sweep.study import require
 from coopmanip.diagrams.analysis.sweep.table import read_journal, write_atomic, write_journal, write_table
-from coopmanip.diagrams.analysis.sweep.worker import failed_row, run_sample
+from coopmanip.diagrams.analysis.sweep.worker import failed_row, run_sample, warm
 from coopmanip.diagrams.config.errors import ScenarioError, StudyError
 from coopmanip.diagrams.config.scenario import load_scenario_text
 
@@ -224,6 +224,11 @@ def run_study(study, out_dir, *, scheduler=None, workers=None, progress=sys.stde
         try:
             if todo:
                 failed = sum(row["status"] != "ok" for row in rows.values())
+                # Every worker builds the first sample's diagram once before
+                # any sample is submitted, so that no sample pays a process's
+                # one-off costs (a failure there is the samples' to report).
+                with contextlib.suppress(Exception):
+                    cluster.client.run(warm, todo[0])
                 say(f"running {len(todo)} on {cluster.describe()}")
                 run_wall = run_tasks(cluster.client, todo, rows, journal,
                                      Progress(progress, len(tasks), len(rows), failed))

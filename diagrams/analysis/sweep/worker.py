@@ -11,8 +11,21 @@ import traceback
 
 import numpy as np
 
-from coopmanip.diagrams.analysis.sweep.kinds import resolve_kind
+from coopmanip.diagrams.analysis.sweep.kinds import KINDS, resolve_kind
 from coopmanip.diagrams.analysis.sweep.sampling import load_sample_scenario, plain
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+
+
+def warm(task):
+    """Pays a worker process's one-off costs before the study's first sample
+    (the imports, and for a simulation the arm models and their regressors,
+    which the process keeps): builds ``task``'s diagram once. Returns the
+    seconds it took."""
+    start = time.perf_counter()
+    function = resolve_kind(task.kind)
+    if function is KINDS["simulate"]:
+        MakeCooperativeDiagram(load_sample_scenario(task))
+    return time.perf_counter() - start
 
 
 def run_sample(task):
