@@ -37,10 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.results.log_metrics import run_summary
 from coopmanip.diagrams.results.log_store import LogSpool
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import make_simulator, simulate
 
 _PROGRESS = re.compile(r"t =\s*([0-9.]+)\s*/")

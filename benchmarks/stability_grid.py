@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from coopmanip.diagrams.analysis.stability import DEFAULT_GRID, Analyzer, grid_poses
-from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.scenarios import load_scenario
 
 
 def _clocks():

@@ -29,10 +29,10 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from coopmanip.diagrams.analysis.stability import analyze
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.controllers.choi.schedule import ChoiReference, make_schedule
 from coopmanip.diagrams.controllers.choi.wiring import MakeChainModel, choi_gains
 from coopmanip.diagrams.results.log_metrics import grasp_violation
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.station.station import MakeStation
 from coopmanip.diagrams.station.viewer import StartMeshcat
 from coopmanip.systems.choi.controller import ChoiDecouplingController

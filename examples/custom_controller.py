@@ -21,10 +21,10 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.controllers.base import Controller
 from coopmanip.diagrams.controllers.hold import static_wrench_distribution
 from coopmanip.diagrams.controllers.registry import register
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import simulate
 from coopmanip.diagrams.station.station import MakeArmPlant
 

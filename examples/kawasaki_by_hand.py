@@ -24,8 +24,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.results.log_metrics import grasp_violation, per_cycle
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.station.station import MakeStation, arm_regressor
 from coopmanip.diagrams.station.viewer import StartMeshcat
 from coopmanip.systems.common.desired_trajectory import CircleReference, DesiredObjectTrajectory

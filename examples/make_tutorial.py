@@ -38,8 +38,8 @@ from IPython.display import IFrame, display
 
 from coopmanip.diagrams.analysis.stability import analyze
 from coopmanip.diagrams.analysis.stability_report import table
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run, run_built
 from coopmanip.diagrams.station.station import MakeStation
 from coopmanip.diagrams.station.viewer import StartMeshcat"""),

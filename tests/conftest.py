@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 
 _LOCK = threading.Lock()

@@ -9,11 +9,12 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from test_closed_chain import random_states, terms_at
 
 from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.diagrams.config.scenario import load_scenario, named_scenarios
+from coopmanip.diagrams.config.scenario import named_scenarios
 from coopmanip.diagrams.controllers.choi.schedule import ChoiReference, choi_configuration, make_schedule
 from coopmanip.diagrams.controllers.choi.wiring import CHOI, MakeChainModel, choi_gains
 from coopmanip.diagrams.controllers.registry import controller_for
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc
@@ -225,7 +226,13 @@ def test_scenario_fields_are_validated(scenario):
         with pytest.raises(ScenarioError) as info:
             load_scenario(name="choi_closed", text=text)
         assert info.value.field == field
-    three = load_scenario(name="three_arms_hold", text="{controller: {type: choi}}")
+    # The entry's validation runs as the scenario loads, and again at the
+    # build for a scenario changed in code.
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(name="three_arms_hold", text="{controller: {type: choi}}")
+    assert info.value.field == "arms"
+    three = load_scenario(name="three_arms_hold")
+    three.controller.type = "choi"
     with pytest.raises(ScenarioError) as info:
         controller_for(three)
     assert info.value.field == "arms"

@@ -8,9 +8,9 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.controllers.choi.schedule import choi_configuration
 from coopmanip.diagrams.controllers.choi.wiring import MakeChainModel, chain_layout_of
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
 from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc

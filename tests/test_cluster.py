@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from coopmanip.diagrams.analysis.sweep import read_table
-from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -12,9 +12,9 @@ upstream is found.
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.controllers.kawasaki.wiring import AddKawasakiControllers, arm_gains, object_gains
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.station.hardware import AddSensorLayer
 from coopmanip.diagrams.station.station import OBJECT_NAME, MakeStation
 

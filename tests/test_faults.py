@@ -22,8 +22,9 @@ from test_adaptive_arm_controller import GAINS, Arm, fix, random_inputs
 
 from coopmanip.diagrams.config.errors import DivergenceError, ScenarioError
 from coopmanip.diagrams.config.faults import FaultRecord
-from coopmanip.diagrams.config.scenario import Scenario, load_scenario, named_scenarios
+from coopmanip.diagrams.config.scenario import Scenario, named_scenarios
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.desired_motion import make_reference
 from coopmanip.diagrams.station.faults import make_fault

@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 from coopmanip.diagrams.analysis.compare import comparison_figure, write_comparison_figure
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.controllers.kawasaki.report import kawasaki_figure
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -17,13 +17,14 @@ import pytest
 
 import coopmanip.systems.kawasaki.arm_controller as aac
 from coopmanip.diagrams.config.errors import DivergenceError, ScenarioError
-from coopmanip.diagrams.config.scenario import load_scenario, task_space_of
+from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.controllers.hold import Hold
 from coopmanip.diagrams.controllers.registry import controller_for
 from coopmanip.diagrams.results.writer import INCOMPLETE_MARKER, finite_or_null, write_results
 from coopmanip.diagrams.run import simulate as simulate_module
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.guard import DivergenceGuard
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.station import MakeStation
 

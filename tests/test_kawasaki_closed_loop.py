@@ -18,11 +18,12 @@ import itertools
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.config.scenario import KAWASAKI_VARIANTS, load_scenario
+from coopmanip.diagrams.config.controller import KAWASAKI_VARIANTS
 from coopmanip.diagrams.controllers.kawasaki.report import task_space_inertia, true_object_parameters
 from coopmanip.diagrams.controllers.kawasaki.wiring import Kawasaki
 from coopmanip.diagrams.controllers.registry import controller_for, register
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.station import MakeArmPlant, arm_regressor
 from coopmanip.systems.common.object_model import STANDARD_GRAVITY

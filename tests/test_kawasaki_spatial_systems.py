@@ -22,7 +22,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.station.station import MakeStation, arm_regressor
 from coopmanip.systems.arms import ur5_model
 from coopmanip.systems.arms.pinocchio_kinematics import PinocchioArmKinematics

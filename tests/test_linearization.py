@@ -10,7 +10,7 @@ from pydrake.systems.primitives import Linearize
 
 from coopmanip.diagrams.analysis import linearization as L
 from coopmanip.diagrams.analysis.stability import Analyzer, trajectory_poses
-from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.scenarios import load_scenario
 
 UNSTABLE = "{controller: {choi: {object_stiffness: [-100.0, 500.0, 5.0]}}}"
 ARM_OBJECT = "{controller: {choi: {decoupling: arm_object}}}"

@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 from coopmanip.diagrams.config.errors import RunInterrupted
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.results.writer import INCOMPLETE_MARKER, collect_log
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import make_simulator, run_built, simulate
 
 ROOT = Path(__file__).resolve().parents[1]

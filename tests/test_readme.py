@@ -22,8 +22,10 @@ import pytest
 
 from coopmanip.diagrams.cli.arguments import add_scenario_options
 from coopmanip.diagrams.cli.main import make_parser
+from coopmanip.diagrams.config.controller import KAWASAKI_VARIANTS
 from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.diagrams.config.scenario import KAWASAKI_VARIANTS, load_scenario, named_scenarios
+from coopmanip.diagrams.config.scenario import named_scenarios
+from coopmanip.diagrams.run.scenarios import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 # What a file name ends with for a backticked word to be taken as a path

@@ -22,9 +22,9 @@ from redundant_arm_models import (
     redundant_ik,
 )
 
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.controllers.choi.schedule import choi_configuration
 from coopmanip.diagrams.controllers.choi.wiring import MakeChainModel, choi_gains
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.systems.arms import null_space as ns
 from coopmanip.systems.arms import ur5_model
 from coopmanip.systems.arms.pinocchio_kinematics import PinocchioArmKinematics

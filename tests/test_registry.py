@@ -19,9 +19,9 @@ from pydrake.systems.controllers import InverseDynamics, PidController
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
 from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.controllers.base import Controller
 from coopmanip.diagrams.controllers.registry import CONTROLLERS, controller_for, register, unregister
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import simulate
 from coopmanip.diagrams.station.station import MakeArmPlant, MakeStation
 from coopmanip.systems.common.grasp import rotate_planar

@@ -18,7 +18,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.config.scenario import load_scenario, per_arm, stacked_per_arm
+from coopmanip.diagrams.config.scenario import per_arm, stacked_per_arm
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run, simulate
 from coopmanip.diagrams.station.hardware import noise_seed, saturation_report
 from coopmanip.systems.common.grasp import grasp_pseudo_inverse

@@ -3,9 +3,10 @@
 import pytest
 
 from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.diagrams.config.scenario import load_scenario, named_scenarios, per_arm, stacked_per_arm
+from coopmanip.diagrams.config.scenario import Scenario, named_scenarios, per_arm, stacked_per_arm
 from coopmanip.diagrams.controllers.registry import controller_for
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 
 
@@ -41,8 +42,12 @@ def test_bad_values_name_the_field(text, field):
 
 
 def test_an_unknown_controller_is_refused_by_the_registry_with_the_nearest_name():
-    # The schema cannot know what is registered: the registry says.
-    s = load_scenario(text="{controller: {type: kawasak}}")
+    # The schema cannot know what is registered: the registry says, as the
+    # scenario loads, and again at the build for a scenario made in code.
+    with pytest.raises(ScenarioError, match=r"controller\.type.*did you mean 'kawasaki'"):
+        load_scenario(text="{controller: {type: kawasak}}")
+    s = Scenario()
+    s.controller.type = "kawasak"
     with pytest.raises(ScenarioError, match=r"controller\.type.*did you mean 'kawasaki'"):
         controller_for(s)
     with pytest.raises(ScenarioError, match=r"controller\.type"):

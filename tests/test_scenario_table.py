@@ -14,7 +14,8 @@ import pytest
 import yaml
 
 from coopmanip.diagrams.cli import main as cli
-from coopmanip.diagrams.config.scenario import SCENARIO_DIR, load_scenario
+from coopmanip.diagrams.config.scenario import SCENARIO_DIR
+from coopmanip.diagrams.run.scenarios import load_scenario
 
 OK = None  # a valid run
 

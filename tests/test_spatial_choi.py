@@ -21,9 +21,9 @@ from coopmanip.diagrams.analysis import linearization as L
 from coopmanip.diagrams.analysis.stability import Analyzer, analyze, trajectory_poses
 from coopmanip.diagrams.analysis.stability_report import jsonable, write_report
 from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.controllers.choi.schedule import ChoiReference, choi_configuration, make_schedule
 from coopmanip.diagrams.controllers.choi.wiring import MakeChainModel, chain_layout_of, choi_gains
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
 from coopmanip.systems.choi import chain_kinematics as ck

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from coopmanip.diagrams.config.faults import PLANAR_FULL_SCALE, SPATIAL_FULL_SCALE, SPATIAL_MAX_JUMP
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.controllers.kawasaki.report import tracking_errors
 from coopmanip.diagrams.controllers.kawasaki.wiring import wrist_monitor
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.desired_motion import make_reference
 

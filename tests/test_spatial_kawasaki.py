@@ -13,17 +13,15 @@ import numpy as np
 import pytest
 from test_decentralization import OBJECT_STATE, foreign_reads, station_reads
 
+from coopmanip.diagrams.config.controller import KAWASAKI_VARIANTS
 from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.diagrams.config.scenario import (
-    KAWASAKI_VARIANTS,
-    load_scenario,
-)
 from coopmanip.diagrams.controllers.kawasaki.report import (
     arm_model_plant,
     task_space_inertia,
     true_object_parameters,
 )
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run, run_built
 from coopmanip.diagrams.station.station import arm_regressor
 from coopmanip.systems.common.rotations import rpy_matrix

@@ -13,8 +13,9 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from coopmanip.diagrams.config.errors import DivergenceError, ScenarioError
-from coopmanip.diagrams.config.scenario import load_scenario, task_space_of
+from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.controllers.hold import static_wrench_distribution
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run, simulate
 from coopmanip.diagrams.station.spatial_scene import arm_urdf
 from coopmanip.diagrams.station.station import (

@@ -18,8 +18,8 @@ from pydrake.systems.framework import DiagramBuilder
 from coopmanip.diagrams.analysis.stability import Analyzer, analyze, grid_poses
 from coopmanip.diagrams.analysis.stability_report import write_report
 from coopmanip.diagrams.analysis.stability_simulation import simulate_perturbed
-from coopmanip.diagrams.config.scenario import load_scenario
 from coopmanip.diagrams.controllers.choi.schedule import choi_configuration
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
 from coopmanip.systems.choi import chain_kinematics as ck

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.station import MakeStation
 

@@ -34,7 +34,8 @@ from coopmanip.diagrams.analysis.sweep import (
 )
 from coopmanip.diagrams.analysis.sweep.kinds import KINDS, register_kind
 from coopmanip.diagrams.analysis.sweep.metric_check import check_metrics
-from coopmanip.diagrams.config.scenario import load_scenario, per_arm
+from coopmanip.diagrams.config.scenario import per_arm
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -49,7 +49,8 @@ from coopmanip.diagrams.controllers.choi.schedule import (
     choi_configurations,
     spatial_carry_pose,
 )
-from coopmanip.diagrams.controllers.choi.wiring import CHOI, MakeChainModel, choi_gains
+from coopmanip.diagrams.controllers.choi.wiring import MakeChainModel, choi_gains
+from coopmanip.diagrams.controllers.registry import controller_for
 from coopmanip.diagrams.station.desired_motion import SPATIAL_YAW_AMPLITUDE
 from coopmanip.systems.choi import closed_chain as cc
 from coopmanip.systems.choi import stability as cs
@@ -78,7 +79,7 @@ class Analyzer:
         if scenario.controller.type != "choi":
             raise ScenarioError("controller.type", scenario.controller.type,
                                 "the stability analysis is of the 'choi' controller")
-        CHOI.check(scenario)
+        controller_for(scenario)
         self.scenario = scenario
         self.chain = MakeChainModel(scenario)
         self.context = self.chain.plant.CreateDefaultContext()

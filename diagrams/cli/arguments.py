@@ -6,7 +6,8 @@ import math
 from pathlib import Path
 
 from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.diagrams.config.scenario import DEFAULT_SCENARIO, load_scenario, named_scenarios
+from coopmanip.diagrams.config.scenario import DEFAULT_SCENARIO, named_scenarios
+from coopmanip.diagrams.run.scenarios import load_scenario
 
 
 def positive_int(text):

@@ -1,11 +1,29 @@
 """The controller section of the scenario (``controller``): ``type`` selects a
 controller of the registry (``diagrams/controllers/registry.py``); each controller's
-parameters live in the section named after it (``hold``, ``kawasaki``,
-``choi``) beside the shared ``control_period`` and ``internal_force``. The
-lists of allowed values (Kawasaki variants, Choi modes) are written here once.
+parameters live in the section named after it (``controller.kawasaki``, or
+``controller.<name>`` for a controller a user registers) beside the shared
+``control_period`` and ``internal_force``.
+
+The sections are typed by the registry: each entry carries its configuration
+dataclass and its own validation, and the loader
+(``diagrams/run/scenarios.py``) reads ``controller.<name>`` into it. The
+dataclasses of the shipped controllers' sections are written here, with the
+lists of their allowed values (Kawasaki variants, Choi modes), so that a
+``Scenario()`` made in code, without the loader, has them too
+(``BUILT_IN_SECTIONS``; tests/test_registry.py checks that the registry's
+entries carry the same types).
+
+A field whose length is set by the task space says so in its metadata
+(``size``: the task space's attribute, systems/common/task_space.py); the
+loader's messages and the sections' checks read it.
 """
 
 import dataclasses as dc
+
+# Metadata of a list field with one entry per task-space direction (m) or
+# per entry of the object's parameter vector sigma_o.
+M_ENTRIES = {"size": "m"}
+SIGMA_O_ENTRIES = {"size": "sigma_o_size"}
 
 
 @dc.dataclass
@@ -70,26 +88,27 @@ class KawasakiConfig:
     # "sensorless" (K §3 without the force terms of K 23, the paper's ref. 15).
     variant: str = "adaptive"
     # Arm feedback gain K_i (K 26), task-space diagonal (x, z, theta).
-    arm_gain: list[float] = dc.field(default_factory=lambda: [500.0, 500.0, 5.0])
+    arm_gain: list[float] = dc.field(default_factory=lambda: [500.0, 500.0, 5.0], metadata=M_ENTRIES)
     # Reference-velocity gain rho (K 13, K 23).
     rho: float = 100.0
     # Object feedback gain K_o (K 14) on the object's sliding variable s_o,
     # diagonal (x, z, theta) in N s/m, N s/m, N m s/rad; not in the paper.
-    object_gain: list[float] = dc.field(default_factory=lambda: [3.0, 3.0, 0.03])
+    object_gain: list[float] = dc.field(default_factory=lambda: [3.0, 3.0, 0.03], metadata=M_ENTRIES)
     # Object adaptation gain Gamma_o (K 15), diagonal for sigma_o = (m, I).
-    object_adaptation_gain: list[float] = dc.field(default_factory=lambda: [0.01, 0.001])
+    object_adaptation_gain: list[float] = dc.field(default_factory=lambda: [0.01, 0.001],
+                                                  metadata=SIGMA_O_ENTRIES)
     # Arm adaptation gain Gamma_i (K 28): every diagonal element.
     arm_adaptation_gain: float = 0.001
     # Force gain Omega_i (K 23), diagonal (x, z, theta), in (m/s)/N.
-    force_gain: list[float] = dc.field(default_factory=lambda: [1e-3, 1e-3, 0.1])
+    force_gain: list[float] = dc.field(default_factory=lambda: [1e-3, 1e-3, 0.1], metadata=M_ENTRIES)
     # Force-integral gain Psi_i (K 23), diagonal, in (m/s)/(N s).
-    force_integral_gain: list[float] = dc.field(default_factory=lambda: [1.0, 1.0, 10.0])
+    force_integral_gain: list[float] = dc.field(default_factory=lambda: [1.0, 1.0, 10.0], metadata=M_ENTRIES)
     # Time constant (s) of the first-order filter giving dF/dt for K 23.
     force_filter_time_constant: float = 0.005
     # Initial object estimate sigma_o^(0) = (m, I) in kg and kg m^2. Empty: the
     # paper's zeros for the adaptive variants, the true values for "known".
     # Given, every variant starts from it ("known" then keeps a wrong model).
-    object_initial_estimate: list[float] = dc.field(default_factory=list)
+    object_initial_estimate: list[float] = dc.field(default_factory=list, metadata=SIGMA_O_ENTRIES)
     # Robust modification of the adaptation laws K 15 and K 28 (off by
     # default, as in the paper).
     robust: RobustAdaptationConfig = dc.field(default_factory=RobustAdaptationConfig)
@@ -109,7 +128,7 @@ class ChoiScheduleConfig:
     # fixture released, closed-chain gains.
     grasp_time: float = 1.5
     # Object goal pose (x, z, theta) in m and rad (mode "switch").
-    goal_pose: list[float] = dc.field(default_factory=lambda: [0.02, 0.135, 0.15])
+    goal_pose: list[float] = dc.field(default_factory=lambda: [0.02, 0.135, 0.15], metadata=M_ENTRIES)
     # Start time (s) and duration (s) of the minimum-jerk carry to the goal.
     carry_start: float = 2.0
     carry_time: float = 1.5
@@ -136,13 +155,22 @@ class ChoiConfig:
     arm_stiffness: list[float] = dc.field(default_factory=lambda: [2.0, 2.0, 2.0])
     # Object damping D_o (N s/m, N s/m, N m s/rad), a task-space damper on the
     # object pose error; object-column blocks k_i3 = J_i^T (W^+)_i D_o.
-    object_damping: list[float] = dc.field(default_factory=lambda: [80.0, 80.0, 1.0])
+    object_damping: list[float] = dc.field(default_factory=lambda: [80.0, 80.0, 1.0], metadata=M_ENTRIES)
     # Object stiffness K_o (N/m, N/m, N m/rad) on the object pose error;
     # g_i3 = J_i^T (W^+)_i K_o. Negative entries are accepted (the analysis
     # can cross the stability boundary); they make the loop unstable.
-    object_stiffness: list[float] = dc.field(default_factory=lambda: [500.0, 500.0, 5.0])
+    object_stiffness: list[float] = dc.field(default_factory=lambda: [500.0, 500.0, 5.0], metadata=M_ENTRIES)
     # Timing of the free approach, the grasp and the carry.
     schedule: ChoiScheduleConfig = dc.field(default_factory=ChoiScheduleConfig)
+
+
+# The sections a ``Scenario()`` made in code starts with: those of the
+# shipped controllers, as the registry's entries type them.
+BUILT_IN_SECTIONS = {"hold": HoldConfig, "kawasaki": KawasakiConfig, "choi": ChoiConfig}
+
+
+def built_in_sections():
+    return {name: kind() for name, kind in BUILT_IN_SECTIONS.items()}
 
 
 @dc.dataclass
@@ -150,17 +178,35 @@ class ControllerConfig:
     # Which controller: a name in the controller registry
     # (diagrams/controllers/registry.py): "none" (zero torque), "hold" (gravity and
     # object-weight compensation, static force distribution), "kawasaki"
-    # (K), "choi" (C). Its parameters are in the section of the same name.
+    # (K), "choi" (C), or one a user registered. Its parameters are in the
+    # section of the same name.
     type: str = "hold"
     # Control period (s) of the discrete controllers (the experiment's 0.5 ms).
     control_period: float = 5e-4
     # Desired internal force f_int^d (K 17) per arm, (f_x, f_z, n) keyed by
     # arm name; "all" applies to every arm not named; an arm not given has
     # none. Only its part in the null space of W acts.
-    internal_force: dict[str, list[float]] = dc.field(default_factory=dict)
-    # The hold controller.
-    hold: HoldConfig = dc.field(default_factory=HoldConfig)
-    # The Kawasaki et al. controllers (K 13-29).
-    kawasaki: KawasakiConfig = dc.field(default_factory=KawasakiConfig)
-    # Choi's decoupling controller (C 8-12, systems/choi/controller.py).
-    choi: ChoiConfig = dc.field(default_factory=ChoiConfig)
+    internal_force: dict[str, list[float]] = dc.field(default_factory=dict, metadata=M_ENTRIES)
+    # The controllers' own sections, {name: its configuration dataclass},
+    # written inline in YAML (``controller.kawasaki: {rho: 50}``) and read as
+    # attributes (``scenario.controller.kawasaki.rho``). The shipped ones:
+    # ``hold`` (the hold controller), ``kawasaki`` (the Kawasaki et al.
+    # controllers, K 13-29), ``choi`` (Choi's decoupling controller, C 8-12,
+    # systems/choi/controller.py).
+    sections: dict = dc.field(default_factory=built_in_sections, metadata={"sections": True})
+
+    def __getattr__(self, name):
+        # Only called for what is not an attribute: a section, by its name.
+        # (Reads __dict__ directly: copy and pickle call this on an object
+        # not yet initialized.)
+        sections = self.__dict__.get("sections")
+        if sections is not None and not name.startswith("__") and name in sections:
+            return sections[name]
+        raise AttributeError(f"'controller' has no field or section '{name}'"
+                             + (f" (sections: {', '.join(sections)})" if sections is not None else ""))
+
+    def __setattr__(self, name, value):
+        if name not in self.__dataclass_fields__ and name in self.__dict__.get("sections", {}):
+            self.sections[name] = value
+        else:
+            object.__setattr__(self, name, value)

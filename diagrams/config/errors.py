@@ -1,7 +1,7 @@
 """The project's error types and the exit codes the command line gives them.
 
-- ``ScenarioError`` (and ``StudyError``): bad input, found before anything
-  runs or is written. Exit code 2.
+- ``ScenarioError`` (and ``StudyError``, ``ScenarioTypeError``): bad input,
+  found before anything runs or is written. Exit code 2.
 - ``RunStopped``: a run that ended before its duration, carrying its log so
   far. ``DivergenceError`` (the divergence guard, or a failure of the
   simulation itself: the plant refusing a NaN, a singular solve in a diverged
@@ -18,7 +18,7 @@ from coopmanip.systems.common.errors import KinematicsError, ModelNotFoundError,
 __all__ = [
     "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_PROGRAMMING_ERROR", "EXIT_RUN_FAILED",
     "DivergenceError", "KinematicsError", "ModelNotFoundError", "RegressorDerivationError",
-    "RunCrashed", "RunInterrupted", "RunStopped", "ScenarioError", "StudyError",
+    "RunCrashed", "RunInterrupted", "RunStopped", "ScenarioError", "ScenarioTypeError", "StudyError",
 ]
 
 EXIT_BAD_INPUT = 2
@@ -39,6 +39,22 @@ class ScenarioError(ValueError):
         super().__init__(f"scenario field '{field}' = {value!r}: {why}")
         self.field = field
         self.value = value
+
+
+class ScenarioTypeError(ScenarioError):
+    """A scenario field given a value of the wrong type (a word for a number,
+    a number for a list): "controller.kawasaki.rho: expected a number, got
+    'fast'", and where the text came from."""
+
+    def __init__(self, field, value, expected, *, source=None):
+        shown = repr(value)
+        if len(shown) > 60:
+            shown = shown[:57] + "..."
+        where = f" (in {source})" if source else ""
+        ValueError.__init__(self, f"{field}: expected {expected}, got {shown}{where}")
+        self.field = field
+        self.value = value
+        self.expected = expected
 
 
 class StudyError(ScenarioError):

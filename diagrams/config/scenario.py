@@ -1,40 +1,58 @@
 """The scenario: one dataclass tree that says everything a run needs.
 
-Loaded with Drake's ``yaml_load_typed`` from a named scenario or a file, then
-overridden by ``--scenario-text`` (the house style of Drake's ``hardware_sim``).
-Defaults are the reference scenario of docs/scenarios.md (the paper's experiment, K §6).
-Unknown keys are rejected before Drake's loader sees them, by their dotted path
-with the nearest valid name; bad values by ``validate``, which names the field
-and the value.
+Loaded from a named scenario or a file, then overridden by
+``--scenario-text`` (the house style of Drake's ``hardware_sim``), by
+``load_scenario_texts``: the schema's own typed reader
+(``diagrams/config/typed_yaml.py``, Drake's ``yaml_load_typed`` semantics)
+that names an unknown key, or a value of the wrong type, by its dotted path.
+Defaults are the reference scenario of docs/scenarios.md (the paper's
+experiment, K §6). The values are checked afterwards (``diagrams/config/
+validation.py``, and the selected controller's section by its registry
+entry), each refusal naming the field and the value.
 
 The controller's parameters live in the section named after it
-(``controller.hold``, ``controller.kawasaki``, ``controller.choi``) beside
-the shared ``control_period`` and ``internal_force``; per-arm data are maps
-keyed by arm name (``EVERY_ARM``, "all", for every arm not named).
+(``controller.hold``, ``controller.kawasaki``, ``controller.choi``, or the
+section of a controller a user registers) beside the shared
+``control_period`` and ``internal_force``; which sections exist is the
+controller registry's to say, so the loader here takes their types as an
+argument and ``load_scenario`` (the function to call) lives above the
+registry, in ``diagrams/run/scenarios.py``. Per-arm data are maps keyed by
+arm name (``EVERY_ARM``, "all", for every arm not named).
+
+``scenario_yaml`` writes the resolved scenario back: every output folder
+holds it as ``scenario.yaml``.
 """
 
 import copy
+import copyreg
 import dataclasses as dc
 import difflib
 import math
-import typing
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import yaml
-from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
-from coopmanip.diagrams.config.controller import CHOI_MODES, KAWASAKI_VARIANTS, ControllerConfig
+from coopmanip.diagrams.config.checks import EVERY_ARM
+from coopmanip.diagrams.config.controller import M_ENTRIES, ControllerConfig
 from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.diagrams.config.faults import FAULT_KINDS, FaultsConfig
-from coopmanip.diagrams.config.validation import EVERY_ARM
-from coopmanip.diagrams.config.validation import validate as _validate
+from coopmanip.diagrams.config.faults import FaultsConfig
+from coopmanip.diagrams.config.typed_yaml import TypedReader, dump_yaml, plain_data
 from coopmanip.systems.common.task_space import TASK_SPACES
 
 SCENARIO_DIR = Path(str(resources.files("coopmanip.diagrams.scenarios")))
 DEFAULT_SCENARIO = "kawasaki_experiment"
+
+
+def _plant_config(fields):
+    return MultibodyPlantConfig(**fields)
+
+
+# A scenario pickles (Dask ships scenarios; so does multiprocessing); Drake's
+# bound MultibodyPlantConfig does not by itself: it pickles as its fields.
+copyreg.pickle(MultibodyPlantConfig, lambda config: (_plant_config, (plain_data(config),)))
 
 
 @dc.dataclass
@@ -147,9 +165,9 @@ class SensorConfig:
     # Standard deviation of the white noise on each wrist wrench F_i =
     # (f_x, f_z, n) in N, N, N m, per arm. One independent Gaussian sample
     # per control period.
-    wrench_noise_std: dict[str, list[float]] = dc.field(default_factory=dict)
+    wrench_noise_std: dict[str, list[float]] = dc.field(default_factory=dict, metadata=M_ENTRIES)
     # Constant bias added to each wrist wrench (f_x, f_z, n), per arm.
-    wrench_bias: dict[str, list[float]] = dc.field(default_factory=dict)
+    wrench_bias: dict[str, list[float]] = dc.field(default_factory=dict, metadata=M_ENTRIES)
     # Joint encoder resolution (rad): the measured q is resolution *
     # round(q / resolution); 0 is ideal. Joint velocities are not quantized.
     encoder_resolution: float = 0.0
@@ -316,18 +334,13 @@ def named_scenarios():
     return sorted(path.stem for path in SCENARIO_DIR.glob("*.yaml"))
 
 
-def load_scenario(*, name=None, filename=None, text=None):
-    """Loads a scenario from a shipped name or a file, then applies ``text``.
-
-    With neither ``name`` nor ``filename``, loads the default named scenario.
-    ``text`` is one YAML string or a list of them, applied in order. The
-    result is validated (``diagrams/config/validation.py``).
+def scenario_source(*, name=None, filename=None):
+    """(text, source) of a shipped scenario's or a file's YAML; with neither,
+    the default named scenario.
 
     Raises:
-        ScenarioError: naming the source (with line and column) of YAML that
-            does not parse, the dotted path of an unknown or moved key (with
-            the nearest valid name), or the first field whose value cannot
-            run.
+        ScenarioError: both given, no such name (with the nearest), no such
+            file, or a file that cannot be read.
     """
     if name is not None and filename is not None:
         raise ScenarioError("scenario", (name, filename), "give a name or a file, not both")
@@ -335,48 +348,72 @@ def load_scenario(*, name=None, filename=None, text=None):
         name = name or DEFAULT_SCENARIO
         filename = SCENARIO_DIR / f"{name}.yaml"
         if not filename.exists():
-            raise ScenarioError("scenario", name, f"no such named scenario{_suggest(name, named_scenarios())} "
+            close = difflib.get_close_matches(name, named_scenarios(), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise ScenarioError("scenario", name, f"no such named scenario{hint} "
                                 f"(have: {', '.join(named_scenarios())})")
     filename = Path(filename)
     if not filename.is_file():
         raise ScenarioError("scenario_file", str(filename), "no such file")
     try:
-        file_text = filename.read_text()
+        return filename.read_text(), str(filename)
     except (OSError, UnicodeDecodeError) as e:
         raise ScenarioError("scenario_file", str(filename), f"cannot be read ({e})") from None
-    scenario = load_scenario_text(file_text, source=str(filename), defaults=Scenario())
-    for overlay in [text] if isinstance(text, str) else (text or []):
-        if overlay:
-            scenario = load_scenario_text(overlay, source="--scenario-text", defaults=scenario)
-    validate(scenario)
+
+
+def load_scenario_texts(texts, *, section_types, defaults=None):
+    """``defaults`` (default ``Scenario()``) overridden by each YAML text in
+    turn; not validated.
+
+    The pure loader: the caller gives the controllers' section types
+    (``{name: config dataclass}``, the registry's:
+    ``diagrams/run/scenarios.py`` ``load_scenario`` is the function to call).
+
+    Args:
+        texts: [(text, source)], ``source`` what to call the text in an
+            error (a file name or an option).
+
+    Raises:
+        ScenarioError: naming the source (with line and column) of YAML that
+            does not parse, the dotted path of an unknown or moved key (with
+            the nearest valid name), or of a value of the wrong type (what
+            was expected: a list's length is the task space's).
+    """
+    scenario = copy.deepcopy(defaults) if defaults is not None else Scenario()
+    parsed = [(parse_yaml(text, source=source), text, source) for text, source in texts]
+    task_space = scenario.task_space
+    for data, _, _ in parsed:
+        if isinstance(data, dict) and isinstance(data.get("task_space"), str):
+            task_space = data["task_space"]
+    # The task space's lengths, for the fields whose metadata names a size.
+    sizes = TASK_SPACES.get(task_space)
+    for data, text, source in parsed:
+        if data is None:
+            continue
+        if not isinstance(data, dict):
+            raise ScenarioError(source, _snippet(text),
+                                f"must be a YAML mapping of scenario fields, not a {type(data).__name__}")
+        reader = TypedReader(source=source, section_types=section_types, moved=_MOVED_KEYS,
+                             keyed_maps={path: "arm name" for path in _PER_ARM_MAPS},
+                             sizes=lambda attribute: getattr(sizes, attribute, None))
+        scenario = reader.merge(scenario, data)
+    for name, kind in section_types.items():
+        if not isinstance(scenario.controller.sections.get(name), kind):
+            scenario.controller.sections[name] = kind()
     return scenario
 
 
-def validate(scenario):
-    """Raises ScenarioError naming the first field whose value cannot run."""
-    _validate(scenario, variants=KAWASAKI_VARIANTS, modes=CHOI_MODES, fault_kinds=FAULT_KINDS)
+def scenario_data(scenario):
+    """The scenario as plain YAML data (dicts, lists, scalars), every field
+    and every controller section included."""
+    return plain_data(scenario)
 
 
-def load_scenario_text(text, *, source, defaults):
-    """``defaults`` overridden by the YAML ``text`` (not validated).
-
-    Args:
-        source: what to call the text in an error (a file name or an option).
-    """
-    data = parse_yaml(text, source=source)
-    if data is None:
-        return copy.deepcopy(defaults)
-    if not isinstance(data, dict):
-        raise ScenarioError(source, _snippet(text),
-                            f"must be a YAML mapping of scenario fields, not a {type(data).__name__}")
-    check_keys(data, Scenario)
-    try:
-        return yaml_load_typed(data=text, defaults=defaults)
-    except (RuntimeError, TypeError, ValueError, AttributeError) as e:
-        # Drake's loader names the ill-typed field (or, inside Drake's own
-        # config structs, the unknown key).
-        raise ScenarioError(source, _snippet(text),
-                            str(e).splitlines()[0]) from None
+def scenario_yaml(scenario, *, header=None):
+    """The resolved scenario as YAML: every field after every file and
+    overlay, loadable as it is (``coop simulate --scenario-file``)."""
+    comment = "".join(f"# {line}\n" for line in (header or "").splitlines())
+    return comment + dump_yaml(scenario_data(scenario))
 
 
 def _snippet(text):
@@ -392,37 +429,3 @@ def parse_yaml(text, *, source):
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         problem = getattr(e, "problem", None) or str(e).splitlines()[0]
         raise ScenarioError(source, _snippet(text), f"is not valid YAML{where}: {problem}") from None
-
-
-def check_keys(data, schema, prefix=""):
-    """Raises ScenarioError for a key of ``data`` that ``schema`` (a
-    dataclass) does not have, naming its dotted path and the nearest valid
-    name, or for a key of the old schema, naming the new one."""
-    if dc.is_dataclass(schema):
-        fields = {f.name: f.type for f in dc.fields(schema)}
-    else:  # one of Drake's config structs (MultibodyPlantConfig)
-        fields = {f.name: f.type for f in schema.__fields__}
-    for key, value in data.items():
-        path = f"{prefix}{key}"
-        if path in _MOVED_KEYS:
-            raise ScenarioError(path, value, f"has moved: it is now '{_MOVED_KEYS[path]}'")
-        if key not in fields:
-            raise ScenarioError(path, value, f"is not a field{_suggest(str(key), fields)} "
-                                f"(fields here: {', '.join(fields)})")
-        if path in _PER_ARM_MAPS and isinstance(value, list):
-            raise ScenarioError(path, value, "is a map keyed by arm name now, e.g. "
-                                f"{{{EVERY_ARM}: [...]}} for every arm or {{arm_a: [...], arm_b: [...]}}")
-        kind = fields[key]
-        if (dc.is_dataclass(kind) or hasattr(kind, "__fields__")) and isinstance(value, dict):
-            check_keys(value, kind, f"{path}.")
-        elif typing.get_origin(kind) is list and isinstance(value, list):
-            (item,) = typing.get_args(kind)
-            if dc.is_dataclass(item):
-                for i, entry in enumerate(value):
-                    if isinstance(entry, dict):
-                        check_keys(entry, item, f"{path}[{i}].")
-
-
-def _suggest(word, choices):
-    close = difflib.get_close_matches(word, list(choices), n=1)
-    return f" (did you mean '{close[0]}'?)" if close else ""

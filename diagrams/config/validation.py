@@ -1,24 +1,28 @@
 """Checks of a loaded scenario's values: ``validate`` names the first field
 (by its dotted path) whose value cannot run, and the value.
 
-The allowed values of a field are written once, where they are defined: the
-Kawasaki variants and Choi modes beside their schema (``diagrams/config/scenario.py``,
-passed in here), the adaptation and decoupling types in the systems that
-implement them. Whether ``controller.type`` names a registered controller,
-and what a controller needs of the scenario beyond its own section (Choi's
-two arms), the controller registry checks (``diagrams/controllers/registry.py``).
+These are the shared sections: everything outside ``controller``, and
+``controller.type``, ``control_period`` and ``internal_force``. A
+controller's own section (``controller.kawasaki``, ...) is checked by its
+registry entry, and only when that controller runs
+(``diagrams/controllers/registry.py`` ``validate_controller``; the two
+together: ``diagrams/run/scenarios.py`` ``validate``). The allowed values of
+a field are written once, where they are defined: the fault kinds beside
+their schema (passed in here), the fallback and check names in the systems
+that implement them.
 """
 
 import math
 
-import numpy as np
-
-from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.systems.choi.controller import DECOUPLINGS
+from coopmanip.diagrams.config.checks import EVERY_ARM
+from coopmanip.diagrams.config.checks import finite_nonnegative as _finite_nonnegative
+from coopmanip.diagrams.config.checks import finite_positive as _finite_positive
+from coopmanip.diagrams.config.checks import per_arm_map as _per_arm_map
+from coopmanip.diagrams.config.checks import require as _require
+from coopmanip.diagrams.config.checks import vector as _vector
 from coopmanip.systems.common.task_space import TASK_SPACES as TASK_SPACE_OBJECTS
 from coopmanip.systems.hardware.fault_handling import FALLBACKS
 from coopmanip.systems.hardware.sensor_monitor import CHECK_NAMES
-from coopmanip.systems.kawasaki.robust_adaptation import TYPES as ROBUST_ADAPTATION_TYPES
 
 TRAJECTORY_TYPES = ("circle", "hold")
 # The values of ``task_space``: the names of systems/common/task_space.py's instances.
@@ -30,50 +34,11 @@ _SIZES = {
     "planar": {"m": 3, "n": 3, "base": 2, "grasp": 2, "orientation": 0, "pose": 3},
     "spatial": {"m": 6, "n": 6, "base": 6, "grasp": 3, "orientation": 3, "pose": 6},
 }
-# Controllers that run the spatial station so far.
-SPATIAL_CONTROLLERS = ("hold", "none", "choi", "kawasaki")
 
 
 def sizes(scenario):
     """The field lengths of the scenario's task space (``_SIZES``)."""
     return _SIZES[scenario.task_space]
-# The key of a per-arm map that applies to every arm not named in it.
-EVERY_ARM = "all"
-
-
-def _require(condition, field, value, why):
-    if not condition:
-        raise ScenarioError(field, value, why)
-
-
-def _finite_positive(field, value):
-    _require(
-        isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
-        field, value, "must be a finite number > 0",
-    )
-
-
-def _finite_nonnegative(field, value):
-    _require(isinstance(value, (int, float)) and math.isfinite(value) and value >= 0, field, value,
-             "must be a finite number >= 0")
-
-
-def _vector(field, value, size, *, positive=False, nonnegative=False, why=""):
-    _require(isinstance(value, (list, tuple, np.ndarray)), field, value, "must be a list")
-    _require(len(value) == size, field, value, f"must have {size} entries" + (f" {why}" if why else ""))
-    _require(all(math.isfinite(v) for v in value), field, value, "entries must be finite")
-    if positive:
-        _require(all(v > 0 for v in value), field, value, "entries must be > 0")
-    if nonnegative:
-        _require(all(v >= 0 for v in value), field, value, "entries must be >= 0")
-
-
-def _per_arm_map(field, mapping, names, size, *, nonnegative=False, why=""):
-    """A map keyed by arm name (or EVERY_ARM) of ``size``-vectors."""
-    for key, value in mapping.items():
-        _require(key == EVERY_ARM or key in names, f"{field}.{key}", value,
-                 f"is not an arm (arms: {', '.join(names)}; '{EVERY_ARM}' for every arm not named)")
-        _vector(f"{field}.{key}", value, size, nonnegative=nonnegative, why=why)
 
 
 def _validate_arms(s):
@@ -132,93 +97,8 @@ def _validate_trajectory(t):
              t.revolutions, "must be a whole number >= 0")
 
 
-def _validate_robust(r):
-    field = "controller.kawasaki.robust"
-    _require(r.type in ROBUST_ADAPTATION_TYPES, f"{field}.type", r.type,
-             f"must be one of {ROBUST_ADAPTATION_TYPES}")
-    _vector(f"{field}.object_sigma_gain", r.object_sigma_gain, 2, nonnegative=True)
-    _finite_nonnegative(f"{field}.arm_sigma_gain", r.arm_sigma_gain)
-    _vector(f"{field}.object_lower", r.object_lower, 2)
-    _vector(f"{field}.object_upper", r.object_upper, 2)
-    _require(all(lo <= up for lo, up in zip(r.object_lower, r.object_upper)), f"{field}.object_upper",
-             r.object_upper, f"must be >= object_lower {r.object_lower}")
-    _finite_positive(f"{field}.arm_bound", r.arm_bound)
-
-
-def _validate_kawasaki(k, variants, size=None):
-    """``controller.kawasaki``. ``size``: the task space's ``_SIZES`` entry
-    when Kawasaki is the scenario's controller: the gain diagonals have m
-    entries, Gamma_o and sigma_o^(0) one per entry of sigma_o (2 planar, 7
-    spatial), and the robust modification (sized for the planar sigma_o) is
-    planar only. None: their lengths only those of some task space."""
-    field = "controller.kawasaki"
-    planar = size is None or size["m"] == 3
-
-    def length(value, key):
-        lengths = {"m": (3, 6), "sigma_o": (2, 7)}[key]
-        if size is not None:
-            return lengths[0] if planar else lengths[1]
-        return len(value) if isinstance(value, (list, tuple)) and len(value) in lengths else lengths[0]
-
-    _require(k.variant in variants, f"{field}.variant", k.variant, f"must be one of {tuple(variants)}")
-    _vector(f"{field}.arm_gain", k.arm_gain, length(k.arm_gain, "m"), positive=True)
-    _finite_positive(f"{field}.rho", k.rho)
-    _vector(f"{field}.object_gain", k.object_gain, length(k.object_gain, "m"), positive=True)
-    _vector(f"{field}.object_adaptation_gain", k.object_adaptation_gain, length(k.object_adaptation_gain, "sigma_o"),
-            positive=True)
-    _finite_positive(f"{field}.arm_adaptation_gain", k.arm_adaptation_gain)
-    _vector(f"{field}.force_gain", k.force_gain, length(k.force_gain, "m"), positive=True)
-    _vector(f"{field}.force_integral_gain", k.force_integral_gain, length(k.force_integral_gain, "m"), positive=True)
-    _finite_positive(f"{field}.force_filter_time_constant", k.force_filter_time_constant)
-    if k.object_initial_estimate:
-        _vector(f"{field}.object_initial_estimate", k.object_initial_estimate,
-                length(k.object_initial_estimate, "sigma_o"), nonnegative=True)
-    _require(planar or k.robust.type == "none", f"{field}.robust.type", k.robust.type,
-             "must be 'none' in the spatial task space (its bounds are those of the planar sigma_o)")
-    _validate_robust(k.robust)
-
-
-def _validate_choi(c, names, modes, size=None):
-    """``controller.choi``. ``size``: the task space's ``_SIZES`` entry when
-    Choi is the scenario's controller: the arm gains and the approach offsets
-    have n entries (one per joint), the object gains m, the goal a pose; the
-    offsets are checked where the mode uses them ("open", "switch"), the goal
-    in "switch". None (another controller runs): the section's values are
-    checked, their lengths only to be those of some task space."""
-    field = "controller.choi"
-
-    def length(name, value, key):
-        if size is not None:
-            return size[key]
-        lengths = sorted({s[key] for s in _SIZES.values()})
-        return len(value) if isinstance(value, (list, tuple)) and len(value) in lengths else lengths[0]
-
-    for name, key in (("arm_damping", "n"), ("arm_stiffness", "n"), ("object_damping", "m"),
-                      ("object_stiffness", "m")):
-        value = getattr(c, name)
-        _vector(f"{field}.{name}", value, length(name, value, key),
-                why="(one per joint)" if key == "n" else "(one per task-space direction)")
-    _require(c.decoupling in DECOUPLINGS, f"{field}.decoupling", c.decoupling, f"must be one of {DECOUPLINGS}")
-    _require(c.mode in modes, f"{field}.mode", c.mode, f"must be one of {modes}")
-    w = c.schedule
-    # The offsets and the goal are read only by the modes that move free arms
-    # or carry (their defaults are planar: a spatial "closed" needs neither).
-    if c.mode != "closed":
-        for key, value in w.approach_offset.items():
-            _per_arm_map(f"{field}.schedule.approach_offset", {key: value}, names,
-                         length("approach_offset", value, "n"), why="(one per joint)")
-    _finite_positive(f"{field}.schedule.approach_time", w.approach_time)
-    _finite_positive(f"{field}.schedule.grasp_time", w.grasp_time)
-    _require(w.grasp_time >= w.approach_time, f"{field}.schedule.grasp_time", w.grasp_time,
-             "must not come before the approach ends (schedule.approach_time)")
-    if c.mode == "switch":
-        _vector(f"{field}.schedule.goal_pose", w.goal_pose, length("goal_pose", w.goal_pose, "pose"))
-    _require(math.isfinite(w.carry_start) and w.carry_start >= w.grasp_time,
-             f"{field}.schedule.carry_start", w.carry_start, "must be >= schedule.grasp_time")
-    _finite_positive(f"{field}.schedule.carry_time", w.carry_time)
-
-
-def _validate_controller(s, variants, modes):
+def _validate_controller(s):
+    """The shared part of ``controller``; its section is its entry's to check."""
     c = s.controller
     _require(isinstance(c.type, str) and c.type, "controller.type", c.type, "must be a controller name")
     _finite_positive("controller.control_period", c.control_period)
@@ -226,12 +106,6 @@ def _validate_controller(s, variants, modes):
              c.control_period, f"must be in [plant.time_step = {s.plant.time_step:g}, 0.1] s")
     _per_arm_map("controller.internal_force", c.internal_force, s.arm_names(), sizes(s)["m"],
                  why=f"in the {s.task_space} task space")
-    _require(s.task_space == "planar" or c.type in SPATIAL_CONTROLLERS, "controller.type", c.type,
-             f"the spatial station runs {' and '.join(SPATIAL_CONTROLLERS)} so far")
-    _finite_nonnegative("controller.hold.arm_damping", c.hold.arm_damping)
-    _finite_nonnegative("controller.hold.arm_stiffness", c.hold.arm_stiffness)
-    _validate_kawasaki(c.kawasaki, variants, sizes(s) if c.type == "kawasaki" else None)
-    _validate_choi(c.choi, s.arm_names(), modes, sizes(s) if c.type == "choi" else None)
 
 
 def _validate_reliability(s):
@@ -321,12 +195,11 @@ def _validate_faults(s, fault_kinds):
     _finite_nonnegative("faults.detection.hold_off", d.hold_off)
 
 
-def validate(scenario, *, variants, modes, fault_kinds=None):
-    """Raises ScenarioError naming the first field whose value cannot run.
+def validate(scenario, *, fault_kinds=None):
+    """Raises ScenarioError naming the first field of the shared sections
+    whose value cannot run (not the controller's own section).
 
     Args:
-        variants: the allowed ``controller.kawasaki.variant`` names.
-        modes: the allowed ``controller.choi.mode`` names.
         fault_kinds: {signal: kinds} of ``faults.inject`` (None: no faults
             allowed).
     """
@@ -346,7 +219,7 @@ def validate(scenario, *, variants, modes, fault_kinds=None):
     _validate_arms(s)
     _validate_object(s.object, s.task_space)
     _validate_trajectory(s.trajectory)
-    _validate_controller(s, variants, modes)
+    _validate_controller(s)
     _validate_reliability(s)
     _validate_faults(s, fault_kinds or {})
     _finite_positive("visualization.publish_period", s.visualization.publish_period)

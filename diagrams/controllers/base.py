@@ -2,8 +2,14 @@
 
 Every controller (``none``, ``hold``, ``kawasaki``, ``choi``, or one a user
 registers) is one object of a ``Controller`` subclass, listed once in
-``diagrams/controllers/registry.py``. The builder, the run and the reports ask it, and
-nothing else dispatches on ``controller.type``.
+``diagrams/controllers/registry.py``. The loader, the builder, the run and the
+reports ask it, and nothing else dispatches on ``controller.type``.
+
+A controller owns its configuration: ``config_type`` (a dataclass, or None
+for a controller without parameters) types its section of the scenario,
+``controller.<name>`` in YAML and ``scenario.controller.<name>`` in code;
+``task_spaces`` says where it runs; ``validate`` checks its section (and
+what else it needs of the scenario) when it is the one selected.
 """
 
 import dataclasses as dc
@@ -27,9 +33,20 @@ class RunHooks:
 class Controller:
     """Base of the registry's controller objects; override what applies."""
 
-    def check(self, scenario):
-        """Raises ScenarioError if ``scenario`` is not one this controller
-        can run (beyond what ``validate`` checks), before anything is built."""
+    # The dataclass of the controller's section ``controller.<name>``
+    # (defaults for every field; float, int, bool, str, list[...],
+    # dict[str, ...] and nested dataclasses), or None: no section.
+    config_type = None
+    # The task spaces (``scenario.task_space``) the controller runs in.
+    task_spaces = ("planar", "spatial")
+
+    def validate(self, scenario, config):
+        """Raises ScenarioError naming the first field of ``config`` (the
+        scenario's ``controller.<name>``, already of ``config_type``; None
+        without one) or of the scenario that this controller cannot run,
+        before anything is built. The shared sections are already checked
+        (diagrams/config/validation.py); the checks of
+        diagrams/config/checks.py name the field as every other message."""
 
     def label(self, scenario):
         """The summary's ``controller`` entry, e.g. ``"kawasaki/adaptive"``."""

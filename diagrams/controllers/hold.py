@@ -10,6 +10,8 @@ ArmRegressor, UR5 PinocchioArmRegressor: ``station.arm_regressor``), its
 kinematics J (m x n).
 """
 
+from coopmanip.diagrams.config.checks import finite_nonnegative
+from coopmanip.diagrams.config.controller import HoldConfig
 from coopmanip.diagrams.config.scenario import stacked_per_arm, task_space_of
 from coopmanip.diagrams.controllers.base import Controller
 from coopmanip.diagrams.station.station import arm_regressor
@@ -30,6 +32,12 @@ def static_wrench_distribution(scenario, gravity):
 
 class Hold(Controller):
     """Gravity compensation, static force distribution, joint spring-damper."""
+
+    config_type = HoldConfig
+
+    def validate(self, scenario, config):
+        finite_nonnegative("controller.hold.arm_damping", config.arm_damping)
+        finite_nonnegative("controller.hold.arm_stiffness", config.arm_stiffness)
 
     def add_systems(self, builder, scenario, station, model):
         gains = scenario.controller.hold

@@ -12,8 +12,9 @@ from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from coopmanip.diagrams.config.scenario import ArmConfig, GraspConfig, load_scenario, validate
+from coopmanip.diagrams.config.scenario import ArmConfig, GraspConfig
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram, logging_period, station_signals
+from coopmanip.diagrams.run.scenarios import load_scenario, validate
 from coopmanip.diagrams.run.simulate import make_simulator as make_run_simulator
 from coopmanip.diagrams.station.station import MakeArmPlant, MakeStation
 

@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from coopmanip.diagrams.analysis.bench.cases import Case, build_cooperative, build_inverse_dynamics_reference
-from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import simulate
 from coopmanip.diagrams.station.station import arm_regressor
 

@@ -30,7 +30,7 @@ from coopmanip.diagrams.analysis.sweep.study import require
 from coopmanip.diagrams.analysis.sweep.table import read_journal, write_atomic, write_journal, write_table
 from coopmanip.diagrams.analysis.sweep.worker import failed_row, run_sample, warm
 from coopmanip.diagrams.config.errors import ScenarioError, StudyError
-from coopmanip.diagrams.config.scenario import load_scenario_text
+from coopmanip.diagrams.run.scenarios import apply_scenario_text
 
 # Shortest time (s) between two progress lines.
 _PROGRESS_PERIOD_S = 2.0
@@ -176,7 +176,7 @@ def _check_types(tasks, base):
             continue
         seen.add(types)
         try:
-            load_scenario_text(task.scenario_text, source="parameters", defaults=base)
+            apply_scenario_text(task.scenario_text, source="parameters", defaults=base)
         except ScenarioError as e:
             raise StudyError("parameters", task.values, str(e)) from None
 

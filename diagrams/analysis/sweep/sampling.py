@@ -23,11 +23,11 @@ import re
 
 import numpy as np
 import yaml
-from pydrake.common.yaml import yaml_dump_typed
 
+from coopmanip.diagrams.config.checks import EVERY_ARM
 from coopmanip.diagrams.config.errors import StudyError
-from coopmanip.diagrams.config.scenario import load_scenario
-from coopmanip.diagrams.config.validation import EVERY_ARM
+from coopmanip.diagrams.config.scenario import scenario_data
+from coopmanip.diagrams.run.scenarios import load_scenario
 
 # A field path: names and list indices, e.g. "a.b[0].c".
 FIELD_PATH = re.compile(r"[A-Za-z_]\w*(\[\d+\])*(\.[A-Za-z_]\w*(\[\d+\])*)*")
@@ -207,7 +207,7 @@ def make_tasks(study, base=None):
         StudyError: if a parameter names no scalar field of the base scenario.
     """
     base = base if base is not None else base_scenario(study)
-    base_data = yaml.safe_load(yaml_dump_typed(base))
+    base_data = scenario_data(base)
     base_text = yaml.safe_load(study.scenario_text) if study.scenario_text else {}
     if not isinstance(base_text, dict):
         raise StudyError("scenario_text", study.scenario_text, "must be a YAML mapping")

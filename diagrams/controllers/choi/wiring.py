@@ -25,11 +25,12 @@ import dataclasses as dc
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
-from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.controller import ChoiConfig
 from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.controllers.base import Controller, RunHooks
 from coopmanip.diagrams.controllers.choi.report import choi_figure, choi_metrics
 from coopmanip.diagrams.controllers.choi.schedule import REFERENCE_NAME, ChoiReference, make_schedule
+from coopmanip.diagrams.controllers.choi.validation import validate_choi
 from coopmanip.diagrams.station import spatial_scene as spatial_station
 from coopmanip.diagrams.station.station import OBJECT_NAME, AddPlantWithArmsAndObject
 from coopmanip.systems.choi import closed_chain as cc
@@ -159,9 +160,10 @@ def switch_to_closed(built, root_context):
 class ChoiController(Controller):
     """Choi's dynamic decoupling of two arms (C 8-12), closed, open or switching."""
 
-    def check(self, scenario):
-        if len(scenario.arms) != 2:
-            raise ScenarioError("arms", scenario.arm_names(), "Choi's scheme is for two arms")
+    config_type = ChoiConfig
+
+    def validate(self, scenario, config):
+        validate_choi(scenario, config)
 
     def label(self, scenario):
         c = scenario.controller.choi

@@ -14,7 +14,8 @@ ArmRegressor) or spatial (m = 6, sigma_o = (m, Ixx, Iyy, Izz, Ixy, Ixz, Iyz),
 SPEC §7.2's circle with a yaw, each UR5 with its own Pinocchio kinematics
 and regressor from the station, ``station.arm_regressor``). Every gain
 diagonal of ``controller.kawasaki`` then has m entries and Gamma_o one per
-entry of sigma_o (``Kawasaki.check``).
+entry of sigma_o (the entry's validation,
+diagrams/controllers/kawasaki/validation.py).
 
 ``KAWASAKI`` is the controller's registry object.
 """
@@ -22,8 +23,9 @@ entry of sigma_o (``Kawasaki.check``).
 import numpy as np
 from pydrake.systems.primitives import ConstantVectorSource
 
+from coopmanip.diagrams.config.controller import KAWASAKI_VARIANTS, KawasakiConfig
 from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.diagrams.config.scenario import KAWASAKI_VARIANTS, per_arm, stacked_per_arm, task_space_of
+from coopmanip.diagrams.config.scenario import per_arm, stacked_per_arm, task_space_of
 from coopmanip.diagrams.controllers.base import Controller
 from coopmanip.diagrams.controllers.kawasaki.fault_report import fault_report
 from coopmanip.diagrams.controllers.kawasaki.report import (
@@ -31,6 +33,7 @@ from coopmanip.diagrams.controllers.kawasaki.report import (
     true_object_parameters,
     write_kawasaki_figure,
 )
+from coopmanip.diagrams.controllers.kawasaki.validation import validate_kawasaki
 from coopmanip.diagrams.station.desired_motion import make_reference, sample_times
 from coopmanip.diagrams.station.station import (
     MIN_JACOBIAN_SINGULAR_VALUE,
@@ -46,7 +49,6 @@ from coopmanip.systems.hardware.sensor_monitor import WristSensorMonitor
 from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
 from coopmanip.systems.kawasaki.force_distributor import ForceDistributor
 from coopmanip.systems.kawasaki.object_reference_model import ObjectGains, ObjectReferenceModel
-from coopmanip.systems.kawasaki.robust_adaptation import NONE as NO_ROBUST_ADAPTATION
 from coopmanip.systems.kawasaki.robust_adaptation import from_config as robust_from_config
 
 # Spacing (s) of the samples of the desired path checked before a run.
@@ -136,31 +138,6 @@ def _check_spatial_path(scenario, model, step):
                 raise ScenarioError(f"arms[{i}] ({arm.name})", X_WC.translation().round(4).tolist(),
                                     f"cannot follow the desired path at t = {t:.3f} s (object at "
                                     f"{np.round(r_d, 4).tolist()}): {e}") from None
-
-
-def check_spatial_gains(scenario):
-    """Raises ScenarioError unless every diagonal of ``controller.kawasaki``
-    has the task space's size (m; Gamma_o and sigma_o^(0) one per entry of
-    sigma_o) and the robust modification is off outside the plane (its
-    bounds are sized for the planar (m, I))."""
-    task_space = task_space_of(scenario)
-    if task_space is PLANAR:
-        return
-    k = scenario.controller.kawasaki
-    field = "controller.kawasaki"
-    sizes = {"arm_gain": task_space.m, "object_gain": task_space.m, "force_gain": task_space.m,
-             "force_integral_gain": task_space.m, "object_adaptation_gain": task_space.sigma_o_size}
-    if k.object_initial_estimate:
-        sizes["object_initial_estimate"] = task_space.sigma_o_size
-    for name, size in sizes.items():
-        value = getattr(k, name)
-        if len(value) != size:
-            raise ScenarioError(f"{field}.{name}", value, f"must have {size} entries in the {task_space.name} "
-                                f"task space")
-    if k.robust.type != NO_ROBUST_ADAPTATION:
-        raise ScenarioError(f"{field}.robust.type", k.robust.type,
-                            f"must be '{NO_ROBUST_ADAPTATION}' in the {task_space.name} task space (its bounds "
-                            "are those of the planar sigma_o)")
 
 
 def wrist_monitor(scenario, size):
@@ -265,8 +242,10 @@ def AddKawasakiControllers(builder, scenario, station, model, *, object_gains, a
 class Kawasaki(Controller):
     """The registry object of the Kawasaki et al. controllers."""
 
-    def check(self, scenario):
-        check_spatial_gains(scenario)
+    config_type = KawasakiConfig
+
+    def validate(self, scenario, config):
+        validate_kawasaki(scenario, config)
 
     def label(self, scenario):
         return f"kawasaki/{scenario.controller.kawasaki.variant}"
