@@ -1,4 +1,4 @@
-"""A controller of your own, run through the library's ``simulate()``.
+"""A controller of your own, with its own YAML section, run through the library's ``simulate()``.
 
 Each arm gets a joint PD about its start configuration with gravity
 compensation from Drake's model of the arm alone, plus its share of the
@@ -6,27 +6,42 @@ block's weight pushed through the grasp (K 17 with F_o^d = g_o):
 
     tau_i = -tau_g,i(q_i) + J_i^T F_i^d + K_p (q_i(0) - q_i) - K_d q_i'
 
-The controller is one ``Controller`` object (``coopmanip.diagrams.
-controller_base``: add your systems between the station's ports, optionally
-metrics and figures) registered under a name with
-``coopmanip.diagrams.controllers.registry.register``; a scenario selects it by
-``controller.type`` and ``simulate()`` builds, runs and writes the results
-(``summary.json``, ``log.npz``, ``recording.html``) as for the shipped ones.
+The controller is one ``Controller`` object
+(``coopmanip.diagrams.controllers.base``: add your systems between the
+station's ports, optionally metrics and figures) registered under a name
+with ``coopmanip.diagrams.controllers.registry.register``. Its
+``config_type``, a dataclass, is its section of the scenario: here
+``controller.joint_pd: {stiffness: 20, damping: 1}``, read from YAML and
+checked as the shipped controllers' sections are (an unknown key by its
+dotted path with the nearest name, a wrong type by what was expected, a bad
+value by its ``validate``), and read in code as
+``scenario.controller.joint_pd``. A scenario selects it by
+``controller.type``; ``simulate()`` builds, runs and writes the results
+(``summary.json``, ``log.npz``, ``recording.html``, and the resolved
+``scenario.yaml`` with this section) as for the shipped ones.
+
+    python examples/custom_controller.py --scenario-text "{controller: {joint_pd: {stiffness: 40}}}"
 """
 
 import argparse
+import dataclasses as dc
 from pathlib import Path
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
+from coopmanip.diagrams.config.checks import finite_nonnegative, finite_positive
+from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.controllers.base import Controller
 from coopmanip.diagrams.controllers.hold import static_wrench_distribution
 from coopmanip.diagrams.controllers.registry import register
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import simulate
 from coopmanip.diagrams.station.station import MakeArmPlant
+
+# The name the scenario selects the controller by, and its section's.
+NAME = "joint_pd"
 
 
 class JointPDWithGravity(LeafSystem):
@@ -72,16 +87,32 @@ class JointPDWithGravity(LeafSystem):
         output.SetFromVector(-tau_g + J.T @ self._F_d + self._kp * (self._q0 - q) - self._kd * v)
 
 
-class JointPD(Controller):
-    """The registry object: one JointPDWithGravity per arm."""
+@dc.dataclass
+class JointPDConfig:
+    """The section ``controller.joint_pd``: every field has a default."""
 
-    def __init__(self, stiffness=20.0, damping=1.0):
-        self.stiffness, self.damping = stiffness, damping
+    # Joint stiffness K_p (N m/rad), every joint, about the start configuration.
+    stiffness: float = 20.0
+    # Joint damping K_d (N m s/rad), every joint.
+    damping: float = 1.0
+
+
+class JointPD(Controller):
+    """The registry object: one JointPDWithGravity per arm, gains from its section."""
+
+    config_type = JointPDConfig
+
+    def validate(self, scenario, config):
+        field = f"controller.{scenario.controller.type}"
+        finite_positive(f"{field}.stiffness", config.stiffness)
+        finite_nonnegative(f"{field}.damping", config.damping)
 
     def label(self, scenario):
-        return f"joint_pd/kp={self.stiffness:g}/kd={self.damping:g}"
+        gains = self.config(scenario)
+        return f"joint_pd/kp={gains.stiffness:g}/kd={gains.damping:g}"
 
     def add_systems(self, builder, scenario, station, model):
+        gains = self.config(scenario)
         gravity = -model.plant.gravity_field().gravity_vector()[2]
         F_d = static_wrench_distribution(scenario, gravity)
         added = {}
@@ -89,7 +120,7 @@ class JointPD(Controller):
             controller = builder.AddNamedSystem(f"{arm.name}.controller", JointPDWithGravity(
                 plant=MakeArmPlant(arm), kinematics=model.arm_kinematics[arm.name],
                 q0=model.initial_positions[arm.name], wrench_desired=F_d[i],
-                stiffness=self.stiffness, damping=self.damping))
+                stiffness=gains.stiffness, damping=gains.damping))
             builder.Connect(station.GetOutputPort(f"{arm.name}.state_estimated"),
                             controller.GetInputPort("estimated_state"))
             builder.Connect(controller.GetOutputPort("actuation"), station.GetInputPort(f"{arm.name}.actuation"))
@@ -105,12 +136,18 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration", type=float, default=3.0, help="simulated time (s)")
     parser.add_argument("--out", type=Path, default=Path("out/custom_controller"), help="results folder")
+    parser.add_argument("--scenario-text", default="", metavar="YAML",
+                        help="YAML applied on top, e.g. '{controller: {joint_pd: {stiffness: 40}}}'")
     args = parser.parse_args()
 
-    register("joint_pd", JointPD(stiffness=20.0, damping=1.0))
-    scenario = load_scenario(name="kawasaki_experiment", text=(
-        f"{{name: joint_pd_hold, duration: {args.duration!r}, controller: {{type: joint_pd}}, "
-        "trajectory: {type: hold}}"))
+    register(NAME, JointPD())
+    # The run, and the controller's gains in its own section.
+    run = (f"{{name: joint_pd_hold, duration: {args.duration!r}, trajectory: {{type: hold}}, "
+           f"controller: {{type: {NAME}, {NAME}: {{stiffness: 20.0, damping: 1.0}}}}}}")
+    try:
+        scenario = load_scenario(name="kawasaki_experiment", text=[run, args.scenario_text])
+    except ScenarioError as e:
+        parser.exit(2, f"custom_controller: error: {e}\n")
     summary = simulate(scenario, out_dir=args.out, progress=None)
     print(f"controller: {summary['controller']}; results in {args.out}")
     print(f"max grasp violation (m): {summary['max_grasp_violation_m']:.3e}")

@@ -124,6 +124,13 @@ def test_custom_controller_runs_through_the_registry_and_simulate(tmp_path):
     # Holding 2 x 3 joints with the arms' and the block's weight needs some torque.
     assert 0.05 < summary["max_joint_torque_Nm"] < 5.0
     assert (out / "recording.html").exists() and (out / "log.npz").exists()
+    # Its gains are its YAML section's, checked by name before anything runs.
+    done = subprocess.run([sys.executable, str(EXAMPLES / "custom_controller.py"), "--out", str(tmp_path / "bad"),
+                           "--scenario-text", "{controller: {joint_pd: {stifness: 40}}}"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=TIMEOUT_S, check=False)
+    assert done.returncode == 2
+    assert "'controller.joint_pd.stifness'" in done.stderr and "did you mean 'stiffness'" in done.stderr
+    assert not (tmp_path / "bad").exists()
 
 
 def test_tutorial_matches_its_generator(tmp_path):

@@ -1,16 +1,20 @@
 """The controller registry (diagrams/controllers/registry.py): a controller defined in
-this file alone, registered under a name, runs through ``simulate()`` as the
-shipped ones do and holds the block.
+this file alone, registered under a name, gets its own YAML section
+(``controller.joint_pd``, typed by its config dataclass and checked like the
+shipped ones), runs through ``simulate()`` as the shipped ones do and holds
+the block.
 
 The controller: per arm, Drake's PidController (a joint PD about the start
 configuration, from a ConstantVectorSource) plus Drake's InverseDynamics in
 gravity-compensation mode on a model of the arm alone:
-tau = -tau_g(q) + K_p (q_0 - q) - K_d q'. Nothing carries the block's weight
-but the joint springs, so the block settles where the chain's stiffness
-balances it: delta r_o = K_o^-1 (0, -m g, 0), with K_o = sum_i G_i^T K_p
-J_i^-T J_i^-1 G_i (G_i maps the object's displacement to arm i's wrist).
+tau = -tau_g(q) + K_p (q_0 - q) - K_d q', K_p and K_d from its section.
+Nothing carries the block's weight but the joint springs, so the block
+settles where the chain's stiffness balances it: delta r_o = K_o^-1 (0, -m g,
+0), with K_o = sum_i G_i^T K_p J_i^-T J_i^-1 G_i (G_i maps the object's
+displacement to arm i's wrist).
 """
 
+import dataclasses as dc
 import json
 
 import numpy as np
@@ -18,37 +22,64 @@ import pytest
 from pydrake.systems.controllers import InverseDynamics, PidController
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
-from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.cli import main as cli
+from coopmanip.diagrams.config.checks import finite_nonnegative, finite_positive
+from coopmanip.diagrams.config.controller import BUILT_IN_SECTIONS
+from coopmanip.diagrams.config.errors import EXIT_BAD_INPUT, ScenarioError
+from coopmanip.diagrams.config.scenario import Scenario, scenario_data, scenario_yaml
 from coopmanip.diagrams.controllers.base import Controller
-from coopmanip.diagrams.controllers.registry import CONTROLLERS, controller_for, register, unregister
+from coopmanip.diagrams.controllers.registry import (
+    CONTROLLERS,
+    controller_for,
+    register,
+    section_types,
+    unregister,
+)
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import simulate
 from coopmanip.diagrams.station.station import MakeArmPlant, MakeStation
 from coopmanip.systems.common.grasp import rotate_planar
 
-KP, KD = 50.0, 1.0
+# The section's defaults, and what the run below sets instead.
+DEFAULT_KP, KP = 20.0, 50.0
 DURATION = 0.2
+
+
+@dc.dataclass
+class JointPDConfig:
+    # Joint stiffness K_p (N m/rad) and damping K_d (N m s/rad), every joint.
+    stiffness: float = DEFAULT_KP
+    damping: float = 1.0
 
 
 class JointPD(Controller):
     """Joint PD about the start configuration with gravity compensation."""
+
+    config_type = JointPDConfig
 
     def __init__(self):
         # InverseDynamics keeps a reference to its plant, not the plant:
         # the arm models live as long as the controller object.
         self._arm_plants = []
 
+    def validate(self, scenario, config):
+        field = f"controller.{scenario.controller.type}"
+        finite_positive(f"{field}.stiffness", config.stiffness)
+        finite_nonnegative(f"{field}.damping", config.damping)
+
     def label(self, scenario):
-        return f"joint_pd/kp={KP:g}"
+        return f"joint_pd/kp={self.config(scenario).stiffness:g}"
 
     def add_systems(self, builder, scenario, station, model):
+        gains = self.config(scenario)
+        kp, kd = gains.stiffness, gains.damping
         added = {}
         for arm in scenario.arms:
             name = arm.name
             q0 = model.initial_positions[name]
             n = len(q0)
             target = builder.AddNamedSystem(f"{name}.start", ConstantVectorSource(np.r_[q0, np.zeros(n)]))
-            pd = builder.AddNamedSystem(f"{name}.pd", PidController(np.full(n, KP), np.zeros(n), np.full(n, KD)))
+            pd = builder.AddNamedSystem(f"{name}.pd", PidController(np.full(n, kp), np.zeros(n), np.full(n, kd)))
             self._arm_plants.append(MakeArmPlant(arm))
             gravity = builder.AddNamedSystem(
                 f"{name}.gravity", InverseDynamics(self._arm_plants[-1],
@@ -79,7 +110,7 @@ def built_model(scenario):
     return MakeStation(scenario)[1]
 
 
-def static_sag(scenario, model):
+def static_sag(scenario, model, stiffness):
     """delta r_o = K_o^-1 (0, -m g, 0): the object's displacement where the
     arms' joint springs K_p carry its weight (small displacements about the
     start, rigid grasp)."""
@@ -92,7 +123,7 @@ def static_sag(scenario, model):
         h = 1e-7
         d = (rotate_planar(theta + h, arm.grasp.position) - rotate_planar(theta - h, arm.grasp.position)) / (2 * h)
         G = np.array([[1.0, 0.0, d[0]], [0.0, 1.0, d[1]], [0.0, 0.0, 1.0]])
-        K_o += G.T @ (KP * J_inv.T @ J_inv) @ G
+        K_o += G.T @ (stiffness * J_inv.T @ J_inv) @ G
     g = -model.plant.gravity_field().gravity_vector()[2]
     return np.linalg.solve(K_o, [0.0, -scenario.object.mass * g, 0.0])
 
@@ -104,10 +135,15 @@ def joint_pd():
     unregister("joint_pd")
 
 
+RUN = (f"{{name: joint_pd_hold, duration: {DURATION}, trajectory: {{type: hold}}, visualization: {{record: false}}, "
+       f"controller: {{type: joint_pd, joint_pd: {{stiffness: {KP}}}}}}}")
+
+
 def test_a_controller_registered_from_outside_holds_the_block(tmp_path, joint_pd):
-    scenario = load_scenario(text=f"{{name: joint_pd_hold, duration: {DURATION}, controller: {{type: joint_pd}}, "
-                                  "trajectory: {type: hold}, visualization: {record: false}}")
+    scenario = load_scenario(text=RUN)
     assert controller_for(scenario) is joint_pd
+    # Its section, typed by its dataclass, read in code as the shipped ones.
+    assert scenario.controller.joint_pd == JointPDConfig(stiffness=KP, damping=1.0)
     out = tmp_path / "run"
     summary = simulate(scenario, out_dir=out, progress=None)
     assert summary["complete"] is True
@@ -124,7 +160,8 @@ def test_a_controller_registered_from_outside_holds_the_block(tmp_path, joint_pd
         r_o = log["object.state_estimated"][:, :3]
         tau = log["arm_a.controller.sum"]
     drift = r_o[-1] - r_o[0]
-    assert drift == pytest.approx(static_sag(scenario, built_model(scenario)), rel=0.05)
+    # The springs are the section's K_p: the default's (20) would sag 2.5 times as far.
+    assert drift == pytest.approx(static_sag(scenario, built_model(scenario), KP), rel=0.05)
     assert np.linalg.norm(r_o[t > 0.15, :2] - r_o[-1, :2], axis=1).max() < 0.05 * np.linalg.norm(drift[:2])
     assert summary["object_max_distance_from_start_m"] < 1.2 * np.linalg.norm(drift[:2])
     # The torque is mostly the gravity compensation, bounded by it plus the
@@ -136,15 +173,128 @@ def test_a_controller_registered_from_outside_holds_the_block(tmp_path, joint_pd
     assert (out / "joint_pd.txt").read_text().split()[0] == str(len(r_o))
 
 
+@pytest.mark.parametrize("section, field, words", [
+    # A typo: by its dotted path, with the nearest name.
+    ("{stifness: 50}", "controller.joint_pd.stifness", "did you mean 'stiffness'"),
+    # A type error: what was expected.
+    ("{stiffness: fast}", "controller.joint_pd.stiffness", "expected a number, got 'fast'"),
+    ("{damping: [1, 2]}", "controller.joint_pd.damping", "expected a number, got [1, 2]"),
+    ("5", "controller.joint_pd", "expected a mapping of fields, got 5"),
+    # A bad value: the entry's own validation.
+    ("{stiffness: -1}", "controller.joint_pd.stiffness", "must be a finite number > 0"),
+    ("{damping: .nan}", "controller.joint_pd.damping", "must be a finite number >= 0"),
+])
+def test_its_section_is_checked_like_the_shipped_ones(joint_pd, section, field, words):
+    with pytest.raises(ScenarioError) as caught:
+        load_scenario(text=f"{{controller: {{type: joint_pd, joint_pd: {section}}}}}")
+    assert caught.value.field == field
+    assert words in str(caught.value)
+
+
+def test_a_bad_section_exits_2_from_the_command_line_with_one_line(joint_pd, tmp_path, capsys):
+    out = tmp_path / "run"
+    code = cli.main(["simulate", "--scenario-text", "{controller: {type: joint_pd, joint_pd: {stiffness: -1}}}",
+                     "--out", str(out)])
+    assert code == EXIT_BAD_INPUT == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith("coop: error: ") and "controller.joint_pd.stiffness" in line and "-1" in line
+    assert not out.exists()
+
+
+def test_only_the_selected_controllers_section_is_validated(joint_pd):
+    # Typed (a word for a number is refused whoever runs) ...
+    with pytest.raises(ScenarioError, match=r"controller\.joint_pd\.stiffness: expected a number"):
+        load_scenario(text="{controller: {type: hold, joint_pd: {stiffness: fast}}}")
+    # ... but its values are its controller's to check, when it runs.
+    s = load_scenario(text="{controller: {type: hold, joint_pd: {stiffness: -1}}}")
+    assert s.controller.joint_pd.stiffness == -1.0
+    # So are the shipped ones': Kawasaki's planar 3-entry gains do not stop a
+    # spatial hold, nor a 2-entry gain a planar one.
+    load_scenario(name="spatial_hold")
+    load_scenario(text="{controller: {type: hold, kawasaki: {arm_gain: [500, 500]}}}")
+    with pytest.raises(ScenarioError, match=r"controller\.kawasaki\.arm_gain.*3 entries"):
+        load_scenario(text="{controller: {type: kawasaki, kawasaki: {arm_gain: [500, 500]}}}")
+
+
+class PlanarOnly(JointPD):
+    task_spaces = ("planar",)
+
+
+def test_an_entry_says_which_task_spaces_it_runs_in():
+    register("planar_pd", PlanarOnly())
+    try:
+        assert load_scenario(text="{controller: {type: planar_pd}}").controller.planar_pd == JointPDConfig()
+        with pytest.raises(ScenarioError, match=r"controller\.type.*planar_pd.*runs in the planar task space"):
+            load_scenario(name="spatial_hold", text="{controller: {type: planar_pd}}")
+    finally:
+        unregister("planar_pd")
+
+
 def test_unregistered_it_is_refused_by_name():
     register("joint_pd", JointPD())
     unregister("joint_pd")
-    scenario = load_scenario(text="{controller: {type: joint_pd}}")
     with pytest.raises(ScenarioError, match="controller.type.*joint_pd.*is not a controller"):
-        controller_for(scenario)
+        load_scenario(text="{controller: {type: joint_pd}}")
+    # Its section went with it.
+    with pytest.raises(ScenarioError, match=r"controller\.joint_pd.*is not a field"):
+        load_scenario(text="{controller: {joint_pd: {stiffness: 50}}}")
+    s = Scenario()
+    s.controller.type = "joint_pd"
+    with pytest.raises(ScenarioError, match="controller.type.*joint_pd.*is not a controller"):
+        controller_for(s)
+
+
+def test_a_scenario_made_in_code_needs_the_loader_for_a_users_section(joint_pd):
+    s = Scenario()
+    s.controller.type = "joint_pd"
+    with pytest.raises(ScenarioError, match=r"controller\.joint_pd.*load_scenario"):
+        controller_for(s)
+    s.controller.sections["joint_pd"] = JointPDConfig(stiffness=30.0)
+    assert controller_for(s) is joint_pd and joint_pd.label(s) == "joint_pd/kp=30"
 
 
 def test_a_controller_name_must_be_an_identifier():
     with pytest.raises(ValueError, match="identifier"):
         register("joint pd", JointPD())
-    assert "joint pd" not in CONTROLLERS
+    with pytest.raises(ValueError, match="shared field"):
+        register("internal_force", JointPD())
+    assert "joint pd" not in CONTROLLERS and "internal_force" not in CONTROLLERS
+
+
+@dc.dataclass
+class Untyped:
+    gains: tuple = (1.0, 2.0)
+
+
+@dc.dataclass
+class NoDefault:
+    gain: float
+
+
+@pytest.mark.parametrize("config_type, words", [
+    (Untyped, r"controller\.odd\.gains: the type .*tuple.* cannot be read"),
+    (NoDefault, "needs a default"),
+    (dict, "must be a dataclass"),
+])
+def test_a_section_the_yaml_cannot_hold_is_refused_at_registration(config_type, words):
+    controller = JointPD()
+    controller.config_type = config_type
+    with pytest.raises(TypeError, match=words):
+        register("odd", controller)
+    assert "odd" not in CONTROLLERS
+
+
+def test_the_shipped_sections_of_a_scenario_made_in_code_are_the_registrys():
+    # Scenario() has the sections the registry types, no more, no less.
+    shipped = {name: kind for name, kind in section_types().items() if name in BUILT_IN_SECTIONS}
+    assert shipped == BUILT_IN_SECTIONS == {name: type(c) for name, c in Scenario().controller.sections.items()}
+    assert set(section_types()) == set(BUILT_IN_SECTIONS)
+
+
+def test_a_users_section_dumps_and_reloads(joint_pd, tmp_path):
+    s = load_scenario(text="{controller: {joint_pd: {stiffness: 7.5}}}")
+    text = scenario_yaml(s)
+    assert "joint_pd:\n    stiffness: 7.5\n    damping: 1.0\n" in text
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text)
+    assert scenario_data(load_scenario(filename=path)) == scenario_data(s)

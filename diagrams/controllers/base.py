@@ -40,13 +40,19 @@ class Controller:
     # The task spaces (``scenario.task_space``) the controller runs in.
     task_spaces = ("planar", "spatial")
 
+    def config(self, scenario):
+        """This controller's section of ``scenario`` (the selected one's:
+        ``scenario.controller.<controller.type>``), an object of ``config_type``."""
+        return scenario.controller.sections[scenario.controller.type]
+
     def validate(self, scenario, config):
         """Raises ScenarioError naming the first field of ``config`` (the
         scenario's ``controller.<name>``, already of ``config_type``; None
         without one) or of the scenario that this controller cannot run,
         before anything is built. The shared sections are already checked
         (diagrams/config/validation.py); the checks of
-        diagrams/config/checks.py name the field as every other message."""
+        diagrams/config/checks.py name the field as every other message
+        (the section's path: ``f"controller.{scenario.controller.type}"``)."""
 
     def label(self, scenario):
         """The summary's ``controller`` entry, e.g. ``"kawasaki/adaptive"``."""
