@@ -85,9 +85,15 @@ def test_a_type_error_inside_a_run_exits_3_with_its_traceback_and_an_incomplete_
          ["controller.kawasaki.arm_gain", "3 entries"]),
         (["--scenario", "kawasaki_experimnt"], ["no such named scenario", "did you mean 'kawasaki_experiment'"]),
         (["--scenario-text", "{controller: {type: kawasak}}"], ["controller.type", "did you mean 'kawasaki'"]),
+        (["--scenario-text", "{controller: {kawasaki: {rho: fast}}}"],
+         ["controller.kawasaki.rho: expected a number, got 'fast'"]),
+        (["--scenario-text", "{controller: {kawasaki: {arm_gain: 500}}}"],
+         ["controller.kawasaki.arm_gain: expected a list of 3 numbers, got 500"]),
+        (["--scenario", "spatial_kawasaki", "--scenario-text", "{controller: {kawasaki: {arm_gain: 500}}}"],
+         ["controller.kawasaki.arm_gain: expected a list of 6 numbers, got 500"]),
     ],
     ids=["unclosed-mapping", "unclosed-list", "unknown-key", "old-key", "wrong-length", "scenario-name",
-         "controller-name"],
+         "controller-name", "word-for-number", "scalar-for-list", "scalar-for-spatial-list"],
 )
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, args, expected):
     out = tmp_path / "run"
