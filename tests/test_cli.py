@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -24,7 +25,8 @@ def test_simulate_writes_replay_log_and_summary(tmp_path):
     assert result.returncode == 0, result.stderr
     # Exactly these (the hold controller has no figures): a list compared
     # with >= would pass with any first name after "log.npz".
-    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "recording.html", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "provenance.json", "recording.html", "scenario.yaml",
+                                                     "summary.json"]
     summary = json.loads((out / "summary.json").read_text())
     for key in ["scenario", "controller", "duration_s", "wall_time_s", "real_time_factor",
                 "max_grasp_violation_m"]:
@@ -43,6 +45,42 @@ def test_simulate_writes_replay_log_and_summary(tmp_path):
     assert "http://" not in html.split("<script")[0]
     # Nothing is left behind besides the output folder.
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
+
+
+# Summary entries that measure the machine, not the run.
+WALL_TIMES = ("wall_time_s", "real_time_factor")
+
+
+def test_the_resolved_scenario_in_the_folder_reruns_the_same_result(tmp_path):
+    """scenario.yaml holds the scenario after the file and every overlay
+    and option; run from it, the same summary and log come out (apart from
+    wall times), and provenance.json names the version and the command."""
+    first, second = tmp_path / "first", tmp_path / "second"
+    overlay = "{object: {mass: 0.06}, trajectory: {radius: 0.01}, visualization: {record: false}}"
+    result = coop("simulate", "--scenario", "kawasaki_experiment", "--scenario-text", overlay, "--duration", "0.4",
+                  "--out", str(first))
+    assert result.returncode == 0, result.stderr
+    written = yaml.safe_load((first / "scenario.yaml").read_text())
+    # The overlay and --duration are in it, every field is.
+    assert written["object"]["mass"] == 0.06 and written["trajectory"]["radius"] == 0.01
+    assert written["duration"] == 0.4 and written["controller"]["kawasaki"]["arm_gain"] == [500.0, 500.0, 5.0]
+    result = coop("simulate", "--scenario-file", str(first / "scenario.yaml"), "--out", str(second))
+    assert result.returncode == 0, result.stderr
+    summaries = [json.loads((out / "summary.json").read_text()) for out in (first, second)]
+    for summary in summaries:
+        for key in WALL_TIMES:
+            summary.pop(key)
+    assert summaries[0] == summaries[1]
+    assert summaries[0]["object_mass_estimate_kg"] > 0  # a Kawasaki run's metrics are among them
+    with np.load(first / "log.npz") as a, np.load(second / "log.npz") as b:
+        assert a.files == b.files
+        for key in a.files:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert (first / "scenario.yaml").read_text() == (second / "scenario.yaml").read_text()
+    provenance = json.loads((first / "provenance.json").read_text())
+    assert provenance["version"] == "0.1.0" and provenance["drake"] == "1.51.1"
+    assert "--scenario-text" in provenance["argv"] and overlay in provenance["command"]
+    assert str(first / "scenario.yaml") in json.loads((second / "provenance.json").read_text())["argv"]
 
 
 @pytest.mark.parametrize(

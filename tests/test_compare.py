@@ -81,7 +81,8 @@ def test_coop_compare_writes_the_table_the_figure_and_the_summaries(tmp_path, ca
     out = tmp_path / "compare"
     code, stdout, stderr = coop_compare(capsys, "--scenario-text", NO_REPLAY, "--duration", "3", "--out", str(out))
     assert code == 0, stderr
-    assert sorted(p.name for p in out.iterdir()) == ["compare.csv", "compare.json", "compare.png"]
+    assert sorted(p.name for p in out.iterdir()) == ["compare.csv", "compare.json", "compare.png",
+                                                     "provenance.json", "scenario.yaml"]
     result = json.loads((out / "compare.json").read_text())
     assert list(result["summaries"]) == ["sensorless", "adaptive"]
     with (out / "compare.csv").open() as f:

@@ -61,6 +61,8 @@ def test_a_type_error_inside_a_run_exits_3_with_its_traceback_and_an_incomplete_
     assert summary["stop_signal"] == "program"
     assert summary["stopped_at_s"] == pytest.approx(0.05, abs=1e-3)
     assert "TypeError" in summary["traceback"] and "in broken" in summary["traceback"]
+    # What ran is there too: the resolved scenario (the --duration option in it).
+    assert "duration: 0.3\n" in (out / "scenario.yaml").read_text()
     with np.load(out / "log.npz") as log:
         t = log["time"]
         assert 0.04 < t[-1] <= summary["stopped_at_s"] + 1e-9

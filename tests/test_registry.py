@@ -19,6 +19,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 from pydrake.systems.controllers import InverseDynamics, PidController
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
@@ -171,6 +172,10 @@ def test_a_controller_registered_from_outside_holds_the_block(tmp_path, joint_pd
     # The controller's own metric and figure are in the results.
     assert json.loads((out / "summary.json").read_text())["max_joint_torque_Nm"] == summary["max_joint_torque_Nm"]
     assert (out / "joint_pd.txt").read_text().split()[0] == str(len(r_o))
+    # The resolved scenario in the folder holds the section, and reloads as it is.
+    assert yaml.safe_load((out / "scenario.yaml").read_text())["controller"]["joint_pd"] == {
+        "stiffness": KP, "damping": 1.0}
+    assert scenario_data(load_scenario(filename=out / "scenario.yaml")) == scenario_data(scenario)
 
 
 @pytest.mark.parametrize("section, field, words", [

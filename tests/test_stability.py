@@ -18,6 +18,7 @@ from pydrake.systems.framework import DiagramBuilder
 from coopmanip.diagrams.analysis.stability import Analyzer, analyze, grid_poses
 from coopmanip.diagrams.analysis.stability_report import write_report
 from coopmanip.diagrams.analysis.stability_simulation import simulate_perturbed
+from coopmanip.diagrams.config.scenario import scenario_data
 from coopmanip.diagrams.controllers.choi.schedule import choi_configuration
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
@@ -279,6 +280,10 @@ def test_cli(tmp_path):
     assert "asymptotically_stable" in p.stdout
     data = json.loads((out / "stability.json").read_text())
     assert data["at"] == "trajectory" and len(data["results"]) == 3
+    # The scenario it analysed, resolved, and what ran it.
+    assert scenario_data(load_scenario(filename=out / "scenario.yaml")) == scenario_data(
+        load_scenario(name="choi_closed"))
+    assert "stability" in json.loads((out / "provenance.json").read_text())["argv"]
     p = _coop("stability", "--scenario", "choi_closed", "--pose", "0.5", "0.5", "0", "--out", str(tmp_path / "bad"))
     assert p.returncode == 2 and "out of reach" in p.stderr
     assert not (tmp_path / "bad").exists()

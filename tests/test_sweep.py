@@ -34,7 +34,7 @@ from coopmanip.diagrams.analysis.sweep import (
 )
 from coopmanip.diagrams.analysis.sweep.kinds import KINDS, register_kind
 from coopmanip.diagrams.analysis.sweep.metric_check import check_metrics
-from coopmanip.diagrams.config.scenario import per_arm
+from coopmanip.diagrams.config.scenario import per_arm, scenario_data
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import simulate
 
@@ -264,6 +264,17 @@ def test_table_matches_direct_simulate_calls_and_reruns_reproduce_it(tmp_path, s
         weight = float(row["final_wrench_measured.arm_a[1]"]) + float(row["final_wrench_measured.arm_b[1]"])
         assert weight == pytest.approx(9.81 * mass, rel=1e-3)
         assert row["success"] == str(float(row["object_max_distance_from_start_m"]) <= 1e-5)
+        # The sample's whole scenario, resolved: loaded as a file it is the
+        # scenario the sample ran, its own seed included.
+        resolved = tmp_path / f"sample_{i}.yaml"
+        resolved.write_text(row["resolved_scenario"])
+        sample = load_scenario(filename=resolved)
+        assert scenario_data(sample) == scenario_data(load_scenario(name=study.scenario, text=row["scenario_text"]))
+        assert sample.sensors.random_seed == seed and sample.object.mass == mass
+    # The study's folder: its base scenario resolved, and what ran it.
+    assert scenario_data(load_scenario(filename=tmp_path / "a" / "scenario.yaml")) == scenario_data(
+        load_scenario(name=study.scenario, text=study.scenario_text))
+    assert json.loads((tmp_path / "a" / "provenance.json").read_text())["version"] == "0.1.0"
     figures = sorted(p.name for p in (tmp_path / "a" / "figures").iterdir())
     assert figures == ["controller.hold.arm_damping.png", "object.mass.png"]
     assert all((tmp_path / "a" / "figures" / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for f in figures)

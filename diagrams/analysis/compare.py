@@ -133,7 +133,9 @@ def compare(scenario, *, variants=DEFAULT_VARIANTS, out_dir=None, progress=sys.s
     """Runs ``scenario`` once per Kawasaki variant; returns the table rows.
 
     With ``out_dir``, writes ``compare.png``, ``compare.csv`` and
-    ``compare.json`` (rows and each variant's summary) atomically.
+    ``compare.json`` (rows and each variant's summary) atomically, with the
+    resolved scenario (each variant is it with ``controller.type: kawasaki``
+    and that ``controller.kawasaki.variant``) and ``provenance.json``.
 
     Raises:
         ScenarioError: an unknown variant, or a run shorter than one
@@ -164,7 +166,7 @@ def compare(scenario, *, variants=DEFAULT_VARIANTS, out_dir=None, progress=sys.s
         writer.writerows(rows)
         write_results(
             out_dir, {}, {"scenario": scenario.name, "rows": rows, "summaries": summaries},
-            summary_name="compare.json",
+            scenario=scenario, summary_name="compare.json",
             files={"compare.csv": table.getvalue()},
             figures={"compare.png": lambda path: write_comparison_figure(path, logs, scenario)},
         )

@@ -164,7 +164,8 @@ def figure_writer(report):
     return write
 
 
-def write_report(report, out_dir):
-    """Writes stability.json and stability.png into ``out_dir`` atomically."""
-    return write_results(out_dir, {}, jsonable(report), summary_name="stability.json",
+def write_report(report, out_dir, *, scenario=None):
+    """Writes stability.json and stability.png into ``out_dir`` atomically
+    (with the resolved ``scenario`` and provenance, given it)."""
+    return write_results(out_dir, {}, jsonable(report), scenario=scenario, summary_name="stability.json",
                          figures={"stability.png": figure_writer(report)})

@@ -23,8 +23,8 @@ def _cmd_stability(args):
     )
     out = args.out or Path("out") / f"{scenario.name}_stability"
     print(table(report))
-    write_report(report, out)
-    print(f"wrote {out}/stability.json and stability.png")
+    write_report(report, out, scenario=scenario)
+    print(f"wrote {out}/stability.json and stability.png (and scenario.yaml, provenance.json)")
     return 0
 
 

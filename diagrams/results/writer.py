@@ -4,7 +4,9 @@ Everything a command writes goes through ``write_results``: into a temporary
 sibling folder first, renamed into place only once complete (the summary
 last of all), so a failed or killed run never leaves a folder that looks
 complete. A stopped run's folder holds its log so far, a summary with
-``"complete": false`` and an ``INCOMPLETE`` marker.
+``"complete": false`` and an ``INCOMPLETE`` marker. Given the scenario, the
+folder holds it resolved and the run's provenance too
+(``diagrams/results/provenance.py``).
 """
 
 import json
@@ -14,6 +16,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from coopmanip.diagrams.results.provenance import record_files
 
 # Name of the marker file of a run that did not finish.
 INCOMPLETE_MARKER = "INCOMPLETE"
@@ -57,7 +61,7 @@ def finite_or_null(value):
     return value
 
 
-def write_results(out_dir, log, summary, *, html=None, figures=None, files=None,
+def write_results(out_dir, log, summary, *, scenario=None, html=None, figures=None, files=None,
                   summary_name="summary.json"):
     """Writes the results into ``out_dir`` atomically: everything goes into a
     temporary sibling folder, renamed into place only once complete (the
@@ -66,6 +70,8 @@ def write_results(out_dir, log, summary, *, html=None, figures=None, files=None,
     Args:
         log: arrays for ``log.npz`` (nothing written if empty).
         summary: the JSON summary (NaN and infinities written as null).
+        scenario: the scenario that produced the result, written resolved
+            (``scenario.yaml``) with ``provenance.json``; None: neither.
         html: the meshcat replay, or None.
         figures: {file name: writer(path)}.
         files: {file name: text}.
@@ -82,7 +88,7 @@ def write_results(out_dir, log, summary, *, html=None, figures=None, files=None,
             np.savez(tmp / "log.npz", **log)
         if html is not None:
             (tmp / "recording.html").write_text(html)
-        for name, text in (files or {}).items():
+        for name, text in {**(record_files(scenario) if scenario is not None else {}), **(files or {})}.items():
             (tmp / name).write_text(text)
         for name, writer in (figures or {}).items():
             writer(tmp / name)
@@ -100,10 +106,12 @@ def write_results(out_dir, log, summary, *, html=None, figures=None, files=None,
     return out_dir
 
 
-def write_incomplete_results(out_dir, stopped):
+def write_incomplete_results(out_dir, stopped, *, scenario=None):
     """Writes a stopped run's log and summary (``"complete": false``) and an
-    ``INCOMPLETE`` marker, atomically as every result."""
+    ``INCOMPLETE`` marker (and the resolved ``scenario``), atomically as
+    every result."""
     log = {k: np.asarray(v) for k, v in (stopped.log or {}).items()}
     marker = f"{stopped}\nThis run did not finish: log.npz and summary.json stop at that time.\n"
-    stopped.out_dir = write_results(out_dir, log, stopped.summary, files={INCOMPLETE_MARKER: marker})
+    stopped.out_dir = write_results(out_dir, log, stopped.summary, scenario=scenario,
+                                    files={INCOMPLETE_MARKER: marker})
     return stopped.out_dir

@@ -3,7 +3,8 @@
 ``simulate(scenario, out_dir=...)`` builds the diagram once (the station, the
 path check, the controller), simulates it, and writes into ``out_dir``:
 ``log.npz``, ``summary.json``, ``recording.html`` (and the controller's
-figures), atomically (``diagrams/results/writer.py``). The log streams to disk
+figures), the resolved ``scenario.yaml`` and ``provenance.json``,
+atomically (``diagrams/results/writer.py``). The log streams to disk
 during the run (``diagrams/results/log_store.py``: anonymous files beside
 ``out_dir``, or in the temporary folder without one), so memory does not
 grow with the duration.
@@ -275,10 +276,10 @@ def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr, on_bu
                                         spool_dir=spool_dir)
     except RunStopped as stopped:
         if out_dir is not None:
-            write_incomplete_results(out_dir, stopped)
+            write_incomplete_results(out_dir, stopped, scenario=scenario)
         raise
     if out_dir is not None:
         html = meshcat.StaticHtml() if record else None
-        write_results(out_dir, log, summary, html=html,
+        write_results(out_dir, log, summary, scenario=scenario, html=html,
                       figures=built.controller.figures(scenario, built, log))
     return summary

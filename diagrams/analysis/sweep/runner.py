@@ -8,8 +8,9 @@ at ``scheduler`` (e.g. one started by dask-jobqueue, or ``dask scheduler``
 and ``dask worker`` by hand). The output folder holds ``results.jsonl`` (the
 journal; a rerun of the same study into the same folder skips the samples it
 holds), ``results.csv`` (rewritten from the journal at the end, and when
-stopped), ``figures/{field}.png``, ``study.yaml`` (the study as run) and
-``summary.json`` (counts and times).
+stopped), ``figures/{field}.png``, ``study.yaml`` (the study as run),
+``scenario.yaml`` (its base scenario resolved) and ``provenance.json``
+(diagrams/results/provenance.py), and ``summary.json`` (counts and times).
 """
 
 import contextlib
@@ -30,6 +31,7 @@ from coopmanip.diagrams.analysis.sweep.study import require
 from coopmanip.diagrams.analysis.sweep.table import read_journal, write_atomic, write_journal, write_table
 from coopmanip.diagrams.analysis.sweep.worker import failed_row, run_sample, warm
 from coopmanip.diagrams.config.errors import ScenarioError, StudyError
+from coopmanip.diagrams.results.provenance import record_files
 from coopmanip.diagrams.run.scenarios import apply_scenario_text
 
 # Shortest time (s) between two progress lines.
@@ -220,6 +222,10 @@ def run_study(study, out_dir, *, scheduler=None, workers=None, progress=sys.stde
         # (rows past a shrunk study's end stay, for when it grows again).
         write_journal(journal, written)
         write_atomic(out_dir / "study.yaml", lambda tmp: tmp.write_text(yaml_dump_typed(study)))
+        # The base scenario resolved, and the provenance (each sample's own
+        # resolved scenario is in its row).
+        for name, text in record_files(base).items():
+            write_atomic(out_dir / name, lambda tmp, text=text: tmp.write_text(text))
         interrupted = True
         try:
             if todo:

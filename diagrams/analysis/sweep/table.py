@@ -4,7 +4,9 @@ sample's success under the study's criteria.
 
 Table columns: ``sample``, ``seed``, ``status`` (ok/failed), ``success``,
 ``error``, the sampled fields, ``sample_wall_time_s``, the flattened
-metrics (``a.b`` for nested dicts, ``a[i]`` for lists), ``scenario_text``.
+metrics (``a.b`` for nested dicts, ``a[i]`` for lists), ``scenario_text``
+(the study's text with the sample's values) and ``resolved_scenario`` (the
+sample's whole scenario as YAML, empty if it did not load).
 Reruns reproduce every column except ``TIMING_COLUMNS``.
 """
 
@@ -115,9 +117,10 @@ def table_rows(study, rows):
                 metric_names.append(key)
             flat.setdefault(key, value)
         flat["scenario_text"] = row["scenario_text"]
+        flat["resolved_scenario"] = row.get("resolved_scenario", "")
         table.append(flat)
     columns = ["sample", "seed", "status", "success", "error", *fields, "sample_wall_time_s",
-               *metric_names, "scenario_text"]
+               *metric_names, "scenario_text", "resolved_scenario"]
     return columns, table
 
 

@@ -1,5 +1,7 @@
 """One sample, as a Dask worker runs it: the scenario from the sample's
-text, the study's kind called on it, the result flattened into a journal row.
+text, the study's kind called on it, the result flattened into a journal row
+(with the sample's resolved scenario, ``resolved_scenario``: the YAML that
+``coop simulate --scenario-file`` reruns).
 
 A sample that raises is a row with its error and traceback, never an
 exception: a failing sample is a result of the study, not its end.
@@ -13,6 +15,7 @@ import numpy as np
 
 from coopmanip.diagrams.analysis.sweep.kinds import KINDS, resolve_kind
 from coopmanip.diagrams.analysis.sweep.sampling import load_sample_scenario, plain
+from coopmanip.diagrams.config.scenario import scenario_yaml
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 
 
@@ -31,9 +34,11 @@ def warm(task):
 def run_sample(task):
     """Runs one sample (a SampleTask); returns its journal row."""
     start = time.perf_counter()
-    row = {**task.identity(), "values": task.values}
+    row = {**task.identity(), "values": task.values, "resolved_scenario": ""}
     try:
-        result = resolve_kind(task.kind)(load_sample_scenario(task))
+        scenario = load_sample_scenario(task)
+        row["resolved_scenario"] = scenario_yaml(scenario)
+        result = resolve_kind(task.kind)(scenario)
         row.update(status="ok", error="", metrics=flatten(_as_dict(result)))
     except Exception as e:  # noqa: BLE001 - any failure of a sample is that sample's row
         row.update(status="failed", error=f"{type(e).__name__}: {e}", traceback=traceback.format_exc(),
@@ -46,7 +51,7 @@ def failed_row(task, error):
     """The row of a sample whose task never returned (its worker died, or it
     was cancelled)."""
     what = f"{type(error).__name__}: {error}" if isinstance(error, BaseException) else str(error)
-    return {**task.identity(), "values": task.values, "status": "failed", "error": what,
+    return {**task.identity(), "values": task.values, "resolved_scenario": "", "status": "failed", "error": what,
             "metrics": {}, "sample_wall_time_s": 0.0}
 
 
