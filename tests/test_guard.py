@@ -387,7 +387,8 @@ def figures(self, scenario, built, log):
         time.sleep(600)
     return {"slow.png": slow}
 
-def in_place(out_dir, log, summary, *, html=None, figures=None, files=None, summary_name="summary.json"):
+def in_place(out_dir, log, summary, *, scenario=None, html=None, figures=None, files=None,
+             summary_name="summary.json"):
     out_dir = Path(out_dir)
     shutil.rmtree(out_dir, ignore_errors=True)
     out_dir.mkdir(parents=True)
@@ -496,7 +497,7 @@ def test_a_failing_figure_writer_leaves_the_earlier_result_untouched(tmp_path, m
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
 
 
-def _in_place_write_results(out_dir, log, summary, *, html=None, figures=None, files=None,
+def _in_place_write_results(out_dir, log, summary, *, scenario=None, html=None, figures=None, files=None,
                             summary_name="summary.json"):
     """The planted bug of the negative cases: a non-atomic writer."""
     shutil.rmtree(out_dir, ignore_errors=True)

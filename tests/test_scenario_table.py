@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from coopmanip.diagrams.cli import main as cli
-from coopmanip.diagrams.config.scenario import SCENARIO_DIR
+from coopmanip.diagrams.config.scenario import SCENARIO_DIR, scenario_data
 from coopmanip.diagrams.run.scenarios import load_scenario
 
 OK = None  # a valid run
@@ -113,7 +113,10 @@ CASES = [
     ("choi-open", "{controller: {type: choi, choi: {mode: open}}}", OK),
     ("hold-damping-old-key", "{controller: {hold_damping: 1}}", "controller.hold.arm_damping"),
     ("choi-mode-old-key", "{controller: {mode: open}}", "controller.choi.mode"),
-    ("choi-mode-unknown", "{controller: {choi: {mode: ajar}}}", "controller.choi.mode"),
+    ("choi-mode-unknown", "{controller: {type: choi, choi: {mode: ajar}}}", "controller.choi.mode"),
+    # A section's values are its controller's to check, when it runs (its
+    # keys and types always: "extra-robust", "robust-type-int").
+    ("choi-mode-unknown-not-running", "{controller: {choi: {mode: ajar}}}", OK),
     ("mass-misspelt", "{object: {mas: 0.1}}", "object.mas"),
     ("three-arms", ("{arms: [{name: arm_a}, {name: arm_b, model: 'package://coop/arms/arm_b.sdf', "
                     "base: [0.12, 0.0], grasp: {position: [0.022, 0.0], angle: 3.141592653589793}}, "
@@ -226,8 +229,9 @@ def test_a_valid_case_sets_what_it_says_and_nothing_else(base_file, text):
     """A valid run proves little if the loader dropped the override: every
     field the text names holds its value after loading, and every other field
     keeps the base scenario's."""
-    base = _leaves(load_scenario(filename=base_file))
-    loaded = _leaves(load_scenario(filename=base_file, text=text))
+    # (as plain data: the controller sections inline, as the text gives them)
+    base = _leaves(scenario_data(load_scenario(filename=base_file)))
+    loaded = _leaves(scenario_data(load_scenario(filename=base_file, text=text)))
     given = _leaves(yaml.safe_load(text))
     given.pop("", None)  # "{}": nothing given
     for path, value in given.items():
