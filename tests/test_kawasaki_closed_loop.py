@@ -18,7 +18,7 @@ import itertools
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.config.controller import KAWASAKI_VARIANTS
+from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS
 from coopmanip.diagrams.controllers.kawasaki.report import task_space_inertia, true_object_parameters
 from coopmanip.diagrams.controllers.kawasaki.wiring import Kawasaki
 from coopmanip.diagrams.controllers.registry import controller_for, register

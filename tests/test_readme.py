@@ -22,9 +22,9 @@ import pytest
 
 from coopmanip.diagrams.cli.arguments import add_scenario_options
 from coopmanip.diagrams.cli.main import make_parser
-from coopmanip.diagrams.config.controller import KAWASAKI_VARIANTS
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.config.scenario import named_scenarios
+from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS
 from coopmanip.diagrams.run.scenarios import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -25,7 +25,6 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource
 
 from coopmanip.diagrams.cli import main as cli
 from coopmanip.diagrams.config.checks import finite_nonnegative, finite_positive
-from coopmanip.diagrams.config.controller import BUILT_IN_SECTIONS
 from coopmanip.diagrams.config.errors import EXIT_BAD_INPUT, ScenarioError
 from coopmanip.diagrams.config.scenario import Scenario, scenario_data, scenario_yaml
 from coopmanip.diagrams.controllers.base import Controller
@@ -289,11 +288,14 @@ def test_a_section_the_yaml_cannot_hold_is_refused_at_registration(config_type, 
     assert "odd" not in CONTROLLERS
 
 
-def test_the_shipped_sections_of_a_scenario_made_in_code_are_the_registrys():
-    # Scenario() has the sections the registry types, no more, no less.
-    shipped = {name: kind for name, kind in section_types().items() if name in BUILT_IN_SECTIONS}
-    assert shipped == BUILT_IN_SECTIONS == {name: type(c) for name, c in Scenario().controller.sections.items()}
-    assert set(section_types()) == set(BUILT_IN_SECTIONS)
+def test_a_loaded_scenario_has_every_registered_section_and_one_made_in_code_none():
+    """The loader gives each registered controller its section, from its
+    dataclass's defaults when the file has none; nothing outside the
+    registry lists the controllers (a Scenario() made in code has no section)."""
+    assert {name: type(c) for name, c in load_scenario().controller.sections.items()} == section_types()
+    assert Scenario().controller.sections == {}
+    with pytest.raises(AttributeError, match="no field or section 'kawasaki'"):
+        _ = Scenario().controller.kawasaki
 
 
 def test_a_users_section_dumps_and_reloads(joint_pd, tmp_path):

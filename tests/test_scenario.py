@@ -13,13 +13,14 @@ from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.config.scenario import (
     SCENARIO_DIR,
     Scenario,
+    load_scenario_texts,
     named_scenarios,
     per_arm,
     scenario_data,
     stacked_per_arm,
 )
 from coopmanip.diagrams.config.typed_yaml import fields_of, is_struct, plain_data
-from coopmanip.diagrams.controllers.registry import controller_for
+from coopmanip.diagrams.controllers.registry import controller_for, section_types
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
@@ -176,9 +177,15 @@ def _yaml_at(segments, value):
     return yaml.safe_dump(value, default_flow_style=True, width=1 << 16).strip()
 
 
+def with_sections():
+    """A Scenario() with every registered controller's default section (what
+    the loader starts a file from)."""
+    return load_scenario_texts([], section_types=section_types())
+
+
 def every_wrongly_typed_field():
     """[(dotted path, scenario text)] over the whole schema."""
-    return [(_dotted(at), _yaml_at(at, value)) for at, value in _wrong_types(Scenario, Scenario())]
+    return [(_dotted(at), _yaml_at(at, value)) for at, value in _wrong_types(Scenario, with_sections())]
 
 
 def test_every_field_of_the_schema_given_a_wrong_type_is_named_by_its_dotted_path():
@@ -240,7 +247,7 @@ def test_the_reader_reads_every_shipped_scenario_as_drakes_loader_does(name):
     PyYAML's '5e-4' strings read as numbers, list entries from defaults."""
     data = yaml.safe_load((SCENARIO_DIR / f"{name}.yaml").read_text())
     mine = load_scenario(name=name)
-    default = Scenario()
+    default = with_sections()
     for key, value in data.items():
         if key == "controller":
             for field, sub in value.items():

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from test_decentralization import OBJECT_STATE, foreign_reads, station_reads
 
-from coopmanip.diagrams.config.controller import KAWASAKI_VARIANTS
 from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS
 from coopmanip.diagrams.controllers.kawasaki.report import (
     arm_model_plant,
     task_space_inertia,

@@ -8,8 +8,8 @@ import sys
 
 import numpy as np
 
-from coopmanip.diagrams.config.controller import KAWASAKI_VARIANTS
 from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS
 from coopmanip.diagrams.controllers.kawasaki.report import (
     FIGURE_DPI,
     draw_revolution_rms,

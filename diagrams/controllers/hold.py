@@ -10,13 +10,22 @@ ArmRegressor, UR5 PinocchioArmRegressor: ``station.arm_regressor``), its
 kinematics J (m x n).
 """
 
+import dataclasses as dc
+
 from coopmanip.diagrams.config.checks import finite_nonnegative
-from coopmanip.diagrams.config.controller import HoldConfig
 from coopmanip.diagrams.config.scenario import stacked_per_arm, task_space_of
 from coopmanip.diagrams.controllers.base import Controller
 from coopmanip.diagrams.station.station import arm_regressor
 from coopmanip.systems.common.grasp import distribute_wrench
 from coopmanip.systems.hold.controller import HoldController
+
+
+@dc.dataclass
+class HoldConfig:
+    # Joint damping (N m s/rad, every joint) about the start configuration.
+    arm_damping: float = 0.5
+    # Joint stiffness (N m/rad, every joint) about the start configuration.
+    arm_stiffness: float = 5.0
 
 
 def static_wrench_distribution(scenario, gravity):

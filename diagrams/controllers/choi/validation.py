@@ -18,9 +18,9 @@ from coopmanip.diagrams.config.checks import (
     task_space_length,
     vector,
 )
-from coopmanip.diagrams.config.controller import CHOI_MODES, ChoiConfig, ChoiScheduleConfig
 from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.config.validation import sizes
+from coopmanip.diagrams.controllers.choi.config import CHOI_MODES, ChoiConfig, ChoiScheduleConfig
 from coopmanip.systems.choi.controller import DECOUPLINGS
 
 FIELD = "controller.choi"

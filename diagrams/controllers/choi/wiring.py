@@ -25,9 +25,9 @@ import dataclasses as dc
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
-from coopmanip.diagrams.config.controller import ChoiConfig
 from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.controllers.base import Controller, RunHooks
+from coopmanip.diagrams.controllers.choi.config import ChoiConfig
 from coopmanip.diagrams.controllers.choi.report import choi_figure, choi_metrics
 from coopmanip.diagrams.controllers.choi.schedule import REFERENCE_NAME, ChoiReference, make_schedule
 from coopmanip.diagrams.controllers.choi.validation import validate_choi

@@ -15,8 +15,8 @@ plant (``arm_model_plant``).
 
 import numpy as np
 
-from coopmanip.diagrams.config.controller import KAWASAKI_VARIANTS
 from coopmanip.diagrams.config.scenario import task_space_of
+from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS
 from coopmanip.diagrams.results.log_metrics import external_and_internal_forces, per_cycle, rms
 from coopmanip.diagrams.station.desired_motion import make_reference
 from coopmanip.diagrams.station.station import MakeArmPlant

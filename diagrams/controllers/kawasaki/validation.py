@@ -16,8 +16,8 @@ from coopmanip.diagrams.config.checks import (
     task_space_length,
     vector,
 )
-from coopmanip.diagrams.config.controller import KAWASAKI_VARIANTS, KawasakiConfig
 from coopmanip.diagrams.config.scenario import task_space_of
+from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS, KawasakiConfig
 from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.kawasaki.robust_adaptation import NONE as NO_ROBUST_ADAPTATION
 from coopmanip.systems.kawasaki.robust_adaptation import TYPES as ROBUST_ADAPTATION_TYPES

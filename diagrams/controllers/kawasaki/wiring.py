@@ -23,10 +23,10 @@ diagrams/controllers/kawasaki/validation.py).
 import numpy as np
 from pydrake.systems.primitives import ConstantVectorSource
 
-from coopmanip.diagrams.config.controller import KAWASAKI_VARIANTS, KawasakiConfig
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.config.scenario import per_arm, stacked_per_arm, task_space_of
 from coopmanip.diagrams.controllers.base import Controller
+from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS, KawasakiConfig
 from coopmanip.diagrams.controllers.kawasaki.fault_report import fault_report
 from coopmanip.diagrams.controllers.kawasaki.report import (
     kawasaki_metrics,
