@@ -4,6 +4,7 @@ systems/common/task_space.py says what a task space owns; this module is the
 plane's answers.
 """
 
+import functools
 import math
 
 import numpy as np
@@ -33,6 +34,9 @@ class PlanarTaskSpace(TaskSpace):
     object_parameter_names = ("mass_kg", "inertia_kg_m2")
     # (v_x, v_z, ω) = (v_x, v_z, −ω_y) of Drake's (ω_x, ω_y, ω_z, v_x, v_y, v_z).
     _S = np.array([[0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 0, 1], [0, -1, 0, 0, 0, 0]], dtype=float)
+    # The scene's object joint (a PlanarJoint whose frames are turned so that
+    # its coordinates are (x, z, θ) and (ẋ, ż, θ̇)) in the object-state order.
+    object_joint_order = (0, 1, 2)
 
     def _motion(self, x):
         return ObjectMotion(pose=x[:3], twist=x[3:], R=float(x[2]), omega=float(x[5]))
@@ -164,3 +168,102 @@ class PlanarTaskSpace(TaskSpace):
         """Y_o (3 × 2) with Y_o σ_o = M_o r̈_r + g_o (K 7, K 14); depends on r̈_r alone:
         [[v̇_x, 0], [v̇_z + g, 0], [0, v̇_θ]]."""
         return np.array([[rdd_r[0], 0.0], [rdd_r[1] + gravity, 0.0], [0.0, rdd_r[2]]])
+
+
+    # --- Choi's closed chain: T-generic (float or AutoDiffXd) and stacks ------
+
+    def frame_parts(self, X):
+        """(position (x, z), orientation θ) of a RigidTransform in the plane."""
+        r = self.from_drake_pose(X)
+        return r[:2], float(r[2])
+
+    def pose_parts(self, poses):
+        """(positions (…, 2), orientations θ (…)) of pose vectors (…, 3)."""
+        poses = np.asarray(poses)
+        return poses[..., :2], poses[..., 2]
+
+    def orientation_from_grasp(self, R_WG, R_OG):
+        """The object's orientation from a grasp frame's, R_WO = R_WG R_OGᵀ: θ = φ − a."""
+        return R_WG - R_OG
+
+    def rotate(self, R, p):
+        """R(θ) p of a grasp vector p (…, 2) at the angle θ (…)."""
+        if isinstance(R, float):  # one float state (the control tick): on Python floats
+            c, s = math.cos(R), math.sin(R)
+            x, z = float(p[0]), float(p[1])
+            return np.array([c * x - s * z, s * x + c * z])
+        c, s = np.cos(R), np.sin(R)
+        p = np.asarray(p)
+        return _last_axis([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]])
+
+    def grasp_blocks(self, p):
+        """W_i (K 4) of grasp vectors p (…, 2): [[1, 0, 0], [0, 1, 0], [−p_z, p_x, 1]]."""
+        p = np.asarray(p)
+        W = np.zeros(p.shape[:-1] + (3, 3), dtype=p.dtype if p.dtype == object else float)
+        W[..., 0, 0] = W[..., 1, 1] = W[..., 2, 2] = 1.0
+        W[..., 2, 0], W[..., 2, 1] = -p[..., 1], p[..., 0]
+        return W
+
+    def constraint_block(self, J, p):
+        """A_i = W_i⁻ᵀ J_i (C 4), W_i⁻ᵀ = [[1, 0, p_z], [0, 1, −p_x], [0, 0, 1]]: the
+        object twist seen through arm i is A_i q̇_i."""
+        if J.ndim == 2 and J.dtype != object and p.dtype != object:  # one float state: fewer numpy calls
+            return J + np.outer((p[1], -p[0], 0.0), J[2])
+        A = J.copy()
+        A[..., 0, :] += p[..., 1, None] * J[..., 2, :]
+        A[..., 1, :] -= p[..., 0, None] * J[..., 2, :]
+        return A
+
+    def constraint_block_dot(self, J, Jdot, p, v):
+        """Ȧ_i = (W_i⁻ᵀ)˙ J_i + W_i⁻ᵀ J̇_i along the joint rates v, with ṗ = ω (−p_z, p_x),
+        ω = J_θ v the grasp frame's (and the object's) angular velocity."""
+        if J.ndim == 2 and _dtype(J, Jdot, p, v) is float:  # one float state: fewer numpy calls
+            w, p_x, p_z = float(J[2] @ v), float(p[0]), float(p[1])
+            return Jdot + np.array([[w * p_x, p_z], [w * p_z, -p_x], [0.0, 0.0]]) @ np.array((J[2], Jdot[2]))
+        w = np.asarray((J[..., 2, :] * v).sum(axis=-1))[..., None]
+        Ad = Jdot.copy()
+        Ad[..., 0, :] += w * p[..., 0, None] * J[..., 2, :] + p[..., 1, None] * Jdot[..., 2, :]
+        Ad[..., 1, :] += w * p[..., 1, None] * J[..., 2, :] - p[..., 0, None] * Jdot[..., 2, :]
+        return Ad
+
+    def pose_residual(self, position, orientation, poses):
+        """(p − p_0, θ − θ_0 wrapped) of a pose given by its parts against pose
+        vectors (…, 3): the constraint α of C 4 and the configuration error of C 8."""
+        poses = np.asarray(poses)
+        if isinstance(orientation, float) and poses.dtype != object and getattr(position, "dtype", None) != object:
+            # One float state (the control tick): on Python floats.
+            angle = float(wrap_angle(orientation - float(poses[2])))
+            return np.array([position[0] - poses[0], position[1] - poses[1], angle])
+        angle = wrap_angle(orientation - poses[..., 2])
+        return np.concatenate([position - poses[..., :2], np.asarray(angle)[..., None]], axis=-1)
+
+    def object_gain(self, poses, gain):
+        """The m × m gain matrix of a task-space gain (3 entries): diag(gain) at every pose
+        (read-only, made once per gain: the control tick asks twice)."""
+        return _diagonal(tuple(gain))
+
+    def interpolate_pose(self, start, goal, s):
+        """The pose a fraction s of the way from ``start`` to ``goal``: start + s (goal − start)."""
+        start = np.asarray(start, dtype=float)
+        return start + s * (np.asarray(goal, dtype=float) - start)
+
+
+@functools.lru_cache(maxsize=64)
+def _diagonal(gain):
+    D = np.diag(np.asarray(gain, dtype=float))
+    D.setflags(write=False)
+    return D
+
+
+def _dtype(*arrays):
+    """object if any of the arrays holds AutoDiffXd, else float."""
+    for a in arrays:
+        if getattr(a, "dtype", None) == object:
+            return object
+    return float
+
+
+def _last_axis(parts):
+    """np.stack(parts, axis=-1), faster for scalars (a control tick's case)."""
+    out = np.array(parts)
+    return out if out.ndim == 1 else np.moveaxis(out, 0, -1)

@@ -5,14 +5,19 @@ the answers in space (docs/conventions.md, the spatial case).
 """
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RotationMatrix, matmul
 
 from coopmanip.systems.common import grasp
 from coopmanip.systems.common.object_model import STANDARD_GRAVITY
 from coopmanip.systems.common.rotations import (
+    X_from_vector,
+    cross,
     hat,
     left_jacobian_inverse,
+    pose_vector,
     rotation_angles,
+    rotation_log,
     rotation_matrix,
     rotation_to_rpy,
     rotation_vector,
@@ -39,6 +44,9 @@ class SpatialTaskSpace(TaskSpace):
     object_parameter_names = ("mass_kg", "Ixx_kg_m2", "Iyy_kg_m2", "Izz_kg_m2", "Ixy_kg_m2", "Ixz_kg_m2",
                               "Iyz_kg_m2")
     _S = np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]])
+    # The scene's object joint (an RpyFloatingJoint: positions (rpy, p),
+    # velocities (ω, v)) in the object-state order (p, rpy) and (v, ω).
+    object_joint_order = (3, 4, 5, 0, 1, 2)
 
     def _motion(self, x):
         R = rpy_matrix(x[3:6])
@@ -199,6 +207,86 @@ class SpatialTaskSpace(TaskSpace):
         RL_vel = R @ _inertia_columns(R.T @ rd_r[3:])
         Y[3:, 1:] = RL_acc + hat(omega) @ RL_vel
         return Y
+
+    # --- Choi's closed chain: T-generic (float or AutoDiffXd) and stacks ------
+
+    def frame_parts(self, X):
+        """(position p, orientation R (3 × 3)) of a RigidTransform."""
+        return self.from_drake_pose(X)
+
+    def pose_parts(self, poses):
+        """(positions (…, 3), orientations R (…, 3, 3)) of pose vectors (…, 6)."""
+        poses = np.asarray(poses)
+        return poses[..., :3], rpy_matrix(poses[..., 3:6])
+
+    def orientation_from_grasp(self, R_WG, R_OG):
+        """The object's orientation from a grasp frame's: R_WO = R_WG R_OGᵀ."""
+        return R_WG @ np.asarray(R_OG).T
+
+    def rotate(self, R, p):
+        """R p of a grasp vector p (3) at the orientations R (…, 3, 3)."""
+        return R @ p
+
+    def grasp_blocks(self, p):
+        """W_i = [[I, 0], [S(p), I]] (K 4) of grasp vectors p (…, 3)."""
+        p = np.asarray(p)
+        if p.ndim == 1 and p.dtype != object:
+            return grasp.spatial_grasp_block(p)
+        S = hat(p)
+        eye = np.broadcast_to(np.eye(3), S.shape) + 0.0 * S
+        zero = 0.0 * S
+        return np.concatenate([np.concatenate([eye, zero], axis=-1), np.concatenate([S, eye], axis=-1)], axis=-2)
+
+    def constraint_block(self, J, p):
+        """A_i = W_i⁻ᵀ J_i = (J_v + p × J_ω, J_ω) (C 4): W_i⁻ᵀ = [[I, S(p)], [0, I]]
+        maps the grasp frame's twist to the object's, v_o = v_c + p × ω."""
+        return np.concatenate([J[..., :3, :] + hat(p) @ J[..., 3:, :], J[..., 3:, :]], axis=-2)
+
+    def constraint_block_dot(self, J, Jdot, p, v):
+        """Ȧ_i = (W_i⁻ᵀ)˙ J_i + W_i⁻ᵀ J̇_i along the joint rates v, with ṗ = ω × p,
+        ω = J_ω v the grasp frame's (and the object's) angular velocity."""
+        w = (J[..., 3:, :] @ np.asarray(v)[..., None])[..., 0]
+        top = Jdot[..., :3, :] + hat(p) @ Jdot[..., 3:, :] + hat(cross(w, p)) @ J[..., 3:, :]
+        return np.concatenate([top, Jdot[..., 3:, :]], axis=-2)
+
+    def pose_residual(self, position, orientation, poses):
+        """(p − p_0, log(R R_0ᵀ)) of a pose given by its parts against pose vectors
+        (…, 6): the constraint α of C 4 and the configuration error of C 8 (the
+        rotation vector in the world, whose rate at zero is ω − ω_0)."""
+        poses = np.asarray(poses)
+        R0_T = np.swapaxes(rpy_matrix(poses[..., 3:6]), -1, -2)
+        return np.concatenate([position - poses[..., :3], rotation_log(_matmul(orientation, R0_T))], axis=-1)
+
+    def object_gain(self, poses, gain):
+        """The m × m gain matrix of a task-space gain (6 entries) at pose vectors
+        (…, 6): blockdiag(diag(force rows), R diag(moment rows) Rᵀ), the moment
+        rows about the object's own axes (R its orientation), so that a stiff
+        axis stays with the object as it turns."""
+        k = np.asarray(gain, dtype=float)
+        R = rpy_matrix(np.asarray(poses)[..., 3:6])
+        R_T = np.swapaxes(R, -1, -2)
+        rotational = _matmul(R * k[3:][..., None, :], R_T)
+        zero = np.zeros(rotational.shape, dtype=rotational.dtype)
+        translational = np.broadcast_to(np.diag(k[:3]), rotational.shape) + zero
+        return np.concatenate([np.concatenate([translational, zero], axis=-1),
+                               np.concatenate([zero, rotational], axis=-1)], axis=-2)
+
+    def interpolate_pose(self, start, goal, s):
+        """The pose a fraction s of the way from ``start`` to ``goal`` (pose
+        vectors): p along the line, R(s) = exp(s S(e)) R_0, e = log(R_goal R_0ᵀ)."""
+        X0, Xg = X_from_vector(start), X_from_vector(goal)
+        e = rotation_vector(Xg.rotation().matrix() @ X0.rotation().matrix().T)
+        angle = np.linalg.norm(e)
+        turn = RotationMatrix(AngleAxis(s * angle, e / angle)) if angle > 0 else RotationMatrix()
+        dp = Xg.translation() - X0.translation()
+        return pose_vector(RigidTransform(turn @ X0.rotation(), X0.translation() + s * dp))
+
+
+def _matmul(A, B):
+    """A @ B; for a 3 × 3 AutoDiffXd product Drake's matmul (in C++)."""
+    if A.dtype == object and A.ndim == 2:
+        return matmul(A, B)
+    return A @ B
 
 
 def _floats(a):

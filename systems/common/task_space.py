@@ -43,6 +43,16 @@ Each instance gives:
   Christoffel-consistent (Ṁ_o − 2C_o = −(S(ω) I_w + I_w S(ω)) is skew, K P2);
   g_o = m g e_z in the force rows, the force the arms must supply against
   gravity (−g along z; in the plane, z is the task z axis);
+- for Choi's closed chain (systems/choi/), for float or AutoDiffXd and
+  stacks: the parts of a pose (``frame_parts``, ``pose_parts``), the
+  object's orientation through a grasp and a grasp vector turned with it
+  (``orientation_from_grasp``, ``rotate``), W_i and A_i = W_i⁻ᵀ J_i with its
+  rate (``grasp_blocks``, ``constraint_block``, ``constraint_block_dot``),
+  the pose difference of the constraint α and of C 8's configuration error
+  (``pose_residual``: planar the angle wrapped, spatial log(R R_0ᵀ)), the
+  object gain matrix (``object_gain``), the carry between two poses
+  (``interpolate_pose``) and the scene's object joint's coordinate order
+  (``object_joint_order``);
 - the one conversion to and from Drake, whose ``SpatialVelocity``,
   ``SpatialForce`` and 6 × n Jacobians store the angular part first: a fixed
   selection S (m × 6) with twist = S V_drake, wrench = S F_drake,
