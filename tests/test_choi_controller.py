@@ -18,9 +18,8 @@ from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc
-from coopmanip.systems.choi.controller import (
-    ChoiDecouplingController,
-    ChoiGains,
+from coopmanip.systems.choi.controller import ChoiDecouplingController, ChoiGains
+from coopmanip.systems.choi.decoupling import (
     closed_loop_matrices,
     control,
     decoupling_residuals,
@@ -50,7 +49,7 @@ def test_arm_arm_residuals_vanish_at_random_states(scenario, chain):
         for key in ("K1_12", "K1_21", "K2_12", "K2_21"):
             assert res[key] < 1e-12 * res["scale"], (key, res)
         # The r_ij terms are not negligible here: leaving them out breaks C 10.
-        K1_no_r, _ = gain_matrices(cc.ChainTerms(**{**T.__dict__, "R": np.zeros_like(T.R)}), gains)
+        K1_no_r, _ = gain_matrices(dataclasses.replace(T, R=np.zeros_like(T.R)), gains)
         A1 = T.P @ K1_no_r + T.R
         assert np.linalg.norm(A1[:3, 3:6]) > 1e3 * res["K1_12"]
 

@@ -28,16 +28,16 @@ from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
 from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc
-from coopmanip.systems.choi.controller import (
-    ChoiDecouplingController,
+from coopmanip.systems.choi.controller import ChoiDecouplingController
+from coopmanip.systems.choi.decoupling import (
     closed_loop_matrices,
     control,
     decoupling_residuals,
     feedforward,
     gain_matrices,
-    object_gain,
 )
-from coopmanip.systems.choi.spatial_chain_kinematics import ProductOfExponentials
+from coopmanip.systems.choi.product_of_exponentials import ProductOfExponentials
+from coopmanip.systems.choi.task_terms import object_gain
 from coopmanip.systems.common.desired_trajectory import minimum_jerk
 from coopmanip.systems.common.rotations import rotation_vector, rpy_matrix
 
@@ -106,7 +106,8 @@ def test_product_of_exponentials_is_the_station_kinematics(chain):
     arm at q = 0) give the station's pose, J and J' anywhere, to rounding,
     and AutoDiffXd values equal the float ones."""
     rng = np.random.default_rng(1)
-    for kin, poe in zip(chain.layout.kinematics, chain.layout.chains):
+    for kin, arm in zip(chain.layout.kinematics, chain.layout.chains):
+        poe = arm.product_of_exponentials
         assert isinstance(poe, ProductOfExponentials)
         for _ in range(5):
             q, v = rng.uniform(-3, 3, 6), rng.normal(size=6)
@@ -224,7 +225,7 @@ def test_decoupled_blocks_vanish(scenario, chain):
             if decoupling == "arm_arm":
                 T = terms_at(chain, x, xdot)
                 res = decoupling_residuals(T, *gain_matrices(T, gains))
-                K1_no_r, _ = gain_matrices(cc.ChainTerms(**{**T.__dict__, "R": np.zeros_like(T.R)}), gains)
+                K1_no_r, _ = gain_matrices(dataclasses.replace(T, R=np.zeros_like(T.R)), gains)
                 assert np.linalg.norm((T.P @ K1_no_r + T.R)[:6, 6:12]) > 1e3 * res["K1_12"]
 
 
@@ -555,7 +556,7 @@ def test_closed_chain_run_holds_the_grasp():
 def test_open_chain_run_reaches_the_grasp_with_the_box_locked():
     """spatial_choi_open shortened: free arms from the offset start to the
     grasp in 0.6 s, then held; the box stays in its locked fixture. The
-    slowest modes (-1.54 +- 3.4j 1/s, damping ratio 0.36) overshoot after the
+    slowest modes (-1.5403 +- 4.0411j 1/s, damping ratio 0.36) overshoot after the
     approach: measured 0.036 rad at its end, 0.091 at 0.8 s, 0.030 at 1.6 s."""
     s = load_scenario(name="spatial_choi_open",
                       text="{duration: 1.6, controller: {choi: {schedule: {approach_time: 0.6}}}}")

@@ -16,7 +16,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
 from coopmanip.diagrams.analysis.stability import Analyzer, analyze, grid_poses
-from coopmanip.diagrams.analysis.stability_report import write_report
+from coopmanip.diagrams.analysis.stability_report import table, write_report
 from coopmanip.diagrams.analysis.stability_simulation import simulate_perturbed
 from coopmanip.diagrams.config.scenario import scenario_data
 from coopmanip.diagrams.controllers.choi.schedule import choi_configuration
@@ -25,7 +25,7 @@ from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
 from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc
-from coopmanip.systems.choi.controller import control
+from coopmanip.systems.choi.decoupling import control
 from coopmanip.systems.choi.stability import lyapunov_condition, verdict_of
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -98,7 +98,7 @@ def effective_object_inertia(scenario, pose):
     context = plant.CreateDefaultContext()
     layout = cc.chain_layout(plant, arm_names=scenario.arm_names(), arm_instances=model.arm_instances,
                              object_instance=model.object_instance, kinematics=model.arm_kinematics,
-                             grasps={a.name: (a.grasp.position, a.grasp.angle) for a in scenario.arms})
+                             grasp_frames=model.grasp_frames, task_space=model.task_space)
     x = choi_configuration(scenario, layout, pose)
     for i, arm in enumerate(scenario.arms):
         plant.SetPositions(context, model.arm_instances[arm.name], x[3 * i : 3 * i + 3])
@@ -262,10 +262,13 @@ def test_report_files(tmp_path):
     assert (out / "stability.png").stat().st_size > 10_000
     for r in data["results"]:
         assert {"residuals", "eigenvalues_analytic", "eigenvalues_drake", "lyapunov", "verdict",
-                "max_real_part"} <= set(r)
+                "max_real_part", "max_relative_residual", "max_absolute_residual", "mode_labels"} <= set(r)
+        assert r["max_absolute_residual"] == pytest.approx(r["max_relative_residual"] * r["residuals"]["scale"])
         assert {"lambda_d", "lambda_p", "lambda_3", "lambda_2", "Lambda_2", "certified"} <= set(r["lyapunov"])
         assert len(r["eigenvalues_drake"]["fast"]) + len(r["eigenvalues_drake"]["slow"]) == (
             18 if r["chain"] == "closed" else 12)
+    assert data["pose_names"] == ["x", "z", "theta"]
+    assert "resid  abs.res" in table(report).splitlines()[0]
 
 
 def _coop(*args):

@@ -4,12 +4,12 @@
 ``Linearize`` can take: the discrete SAP plant built with
 ``use_sampled_output_ports = False``, the feed-through controller
 (``ChoiDecouplingController``) and a constant desired configuration (a
-``ConstantVectorSource``, its value a parameter), single-rate; spatially the
-box's state goes to the controller through the station's permutation of the
-free joint's (rpy, p, w, v) into (p, rpy, v, w) (a ``MatrixGain``), and the
-plant's state has 36 entries (the spatial reference scenario's probe, with a quaternion joint,
-had 37). It is built
-once; every configuration is a new state in the same context
+``ConstantVectorSource``, its value a parameter), single-rate; the object's
+joint state goes to the controller through the permutation of the task
+space's ``object_joint_order`` (a ``MatrixGain``: spatially the free joint's
+(rpy, p, w, v) into (p, rpy, v, w), planar the identity), and the spatial
+plant's state has 36 entries (the spatial reference scenario's probe, with a
+quaternion joint, had 37). It is built once; every configuration is a new state in the same context
 (``linearize_at``), and the Jacobian of the discrete update,
 A = d x[n+1] / d x[n], comes from one AutoDiffXd copy of the diagram made
 once, evaluated as ``Linearize`` evaluates it (``Linearize`` converts the
@@ -54,12 +54,10 @@ from coopmanip.diagrams.controllers.choi.wiring import (
     close_grasp,
     release_grasp,
 )
-from coopmanip.diagrams.station import spatial_scene as spatial_station
 from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
 from coopmanip.systems.choi import closed_chain as cc
 from coopmanip.systems.choi.controller import ChoiDecouplingController
 from coopmanip.systems.choi.stability import MARGINAL_FLOOR
-from coopmanip.systems.common.task_space import PLANAR
 
 # Angle (rad) by which the object is turned off the arms' grasp: with a
 # weld's rotation error exactly zero, the AutoDiffXd gradient of the SAP weld
@@ -124,34 +122,40 @@ class LinearizationDiagram:
         return np.concatenate([q, nq + v])
 
 
-def MakeLinearizationDiagram(scenario, *, chain_model=None):
+def object_state_permutation(task_space):
+    """P (2m x 2m): the object state in the task space's layout = P (the
+    object joint's positions, velocities)."""
+    order = np.asarray(task_space.object_joint_order)
+    return np.eye(2 * task_space.m)[np.concatenate([order, task_space.m + order])]
+
+
+def MakeLinearizationDiagram(scenario, *, chain_model=None, add_plant=AddPlantWithArmsAndObject):
     """The single-rate discrete loop of Choi's controller (module docstring).
 
     Args:
         chain_model: the controller's model to reuse (a ChainModel of the
             same scenario), or None to make one.
+        add_plant: the scene builder, ``add_plant(builder, scenario)`` ->
+            StationModel (the station's).
     """
     s = copy.deepcopy(scenario)
     s.plant.use_sampled_output_ports = False
     builder = DiagramBuilder()
-    model = AddPlantWithArmsAndObject(builder, s)
+    model = add_plant(builder, s)
     plant = model.plant
-    chain = chain_model or MakeChainModel(s)
+    chain = chain_model or MakeChainModel(s, add_plant=add_plant)
     layout = chain_layout_of(s, model)
     controller = builder.AddNamedSystem(
-        CONTROLLER_NAME, ChoiDecouplingController(chain.plant, chain.layout, choi_gains(s), model_owner=chain),
+        CONTROLLER_NAME,
+        ChoiDecouplingController(chain.plant, chain.layout, choi_gains(s, chain.layout), model_owner=chain),
     )
     for name in layout.arm_names:
         instance = model.arm_instances[name]
         builder.Connect(plant.get_state_output_port(instance), controller.GetInputPort(f"{name}.estimated_state"))
         builder.Connect(controller.GetOutputPort(f"{name}.actuation"), plant.get_actuation_input_port(instance))
-    object_state = plant.get_state_output_port(model.object_instance)
-    if model.task_space is not PLANAR:
-        reorder = builder.AddNamedSystem("object.state_layout",
-                                         MatrixGain(spatial_station.OBJECT_STATE_PERMUTATION))
-        builder.Connect(object_state, reorder.get_input_port())
-        object_state = reorder.get_output_port()
-    builder.Connect(object_state, controller.GetInputPort("object.estimated_state"))
+    reorder = builder.AddNamedSystem("object.state_layout", MatrixGain(object_state_permutation(model.task_space)))
+    builder.Connect(plant.get_state_output_port(model.object_instance), reorder.get_input_port())
+    builder.Connect(reorder.get_output_port(), controller.GetInputPort("object.estimated_state"))
     desired = builder.AddNamedSystem("desired", ConstantVectorSource(np.zeros(2 * layout.size())))
     builder.Connect(desired.get_output_port(), controller.GetInputPort("desired_state"))
     diagram = builder.Build()
@@ -169,7 +173,7 @@ def set_configuration(lin, x, *, closed):
     plant_context = lin.plant.GetMyMutableContextFromRoot(context)
     x_plant = np.array(x, dtype=float)
     size = lin.layout.size()
-    # The object's last angle: planar theta, spatial the yaw.
+    # The object's last pose entry, an angle (planar theta, spatial the yaw).
     x_plant[size - 1] += WELD_ANGLE_OFFSET
     cc.set_choi_state(lin.plant, plant_context, lin.layout, x_plant, np.zeros(size))
     if closed:

@@ -21,7 +21,16 @@ rest) and for each chain the scenario's mode uses (closed, open, or both for
     (b); ``lyapunov_3n`` the same test on the paper's 3n x 3n matrices of
     C 9, unrestricted;
 (e) ``verdict`` from (b), and ``verdict_drake`` the same test on the slow
-    Drake modes.
+    Drake modes;
+(f) ``mode_labels``: each analytic eigenvalue labelled "object" or
+    "self_motion" (a redundant arm's, by participation factors,
+    systems/choi/redundant_chain.py; all "object" for n = m).
+
+The residuals of (a) are given absolute and relative to the scale
+||P K_1 + R|| + ||P K_2||: the relative one says how well the decoupling
+holds against the loop it acts in, the absolute one is what remains when
+that scale vanishes (zero object gains: every block cancels, the scale is
+rounding, and a relative residual of 1e-2 of it is still 1e-14 absolute).
 
 The analytic part, (a), (b), (d), (e), is evaluated for all poses of a
 request at once (``Analyzer.analytic_batch``: one stack of configurations
@@ -33,7 +42,6 @@ or over a grid of object poses, and returns the report (diagrams/analysis/stabil
 prints and writes it).
 """
 
-import math
 import time
 
 import numpy as np
@@ -44,17 +52,18 @@ from coopmanip.diagrams.analysis.linearization import (
     linearize_at,
 )
 from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.diagrams.controllers.choi.schedule import (
-    choi_configuration,
-    choi_configurations,
-    spatial_carry_pose,
-)
+from coopmanip.diagrams.config.scenario import task_space_of
+from coopmanip.diagrams.controllers.choi.schedule import choi_configuration, choi_configurations
 from coopmanip.diagrams.controllers.choi.wiring import MakeChainModel, choi_gains
 from coopmanip.diagrams.controllers.registry import controller_for
-from coopmanip.diagrams.station.desired_motion import SPATIAL_YAW_AMPLITUDE
+from coopmanip.diagrams.station.desired_motion import make_reference
+from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
+from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc
 from coopmanip.systems.choi import stability as cs
-from coopmanip.systems.choi.controller import closed_loop_matrices, decoupling_residuals, gain_matrices
+from coopmanip.systems.choi.decoupling import closed_loop_matrices, decoupling_residuals, gain_matrices
+from coopmanip.systems.choi.redundant_chain import stack_modes
+from coopmanip.systems.common.desired_trajectory import minimum_jerk
 
 # Default grid: 10 x 10 object positions, +- 40 mm about the start, theta fixed.
 DEFAULT_GRID = (10, 10)
@@ -72,18 +81,20 @@ class Analyzer:
     """The analysis of one scenario at many configurations.
 
     Keeps one model plant and context (``MakeChainModel``) for the analytic
-    part and one ``LinearizationDiagram`` (made on first use) for Drake's.
+    part and one ``LinearizationDiagram`` (made on first use) for Drake's,
+    both from ``add_plant(builder, scenario)`` (the station's scene builder).
     """
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, *, add_plant=AddPlantWithArmsAndObject):
         if scenario.controller.type != "choi":
             raise ScenarioError("controller.type", scenario.controller.type,
                                 "the stability analysis is of the 'choi' controller")
         controller_for(scenario)
         self.scenario = scenario
-        self.chain = MakeChainModel(scenario)
+        self._add_plant = add_plant
+        self.chain = MakeChainModel(scenario, add_plant=add_plant)
         self.context = self.chain.plant.CreateDefaultContext()
-        self.gains = choi_gains(scenario)
+        self.gains = choi_gains(scenario, self.chain.layout)
         self._linearization = None
 
     @property
@@ -94,28 +105,31 @@ class Analyzer:
     def linearization(self):
         """The LinearizationDiagram of the scenario (built once)."""
         if self._linearization is None:
-            self._linearization = MakeLinearizationDiagram(self.scenario, chain_model=self.chain)
+            self._linearization = MakeLinearizationDiagram(self.scenario, chain_model=self.chain,
+                                                           add_plant=self._add_plant)
         return self._linearization
 
     def analytic_batch(self, poses, closed):
         """(a), (b), (d), (e) at every pose; a list of dicts (numpy values),
         ``reachable`` False (with ``why``) where the arms cannot take it."""
         chain = "closed" if closed else "open"
-        poses = np.asarray(poses, dtype=float).reshape(-1, self.layout.m)
+        poses = np.asarray(poses, dtype=float).reshape(-1, self.layout.task_space.pose_size)
         X, errors = choi_configurations(self.scenario, self.layout, poses)
         ok = np.flatnonzero([e is None for e in errors])
         results = [{"chain": chain, "pose": p.tolist(), "reachable": False, "why": str(e)}
                    for p, e in zip(poses, errors)]
         if not len(ok):
             return results
-        x = X[ok] if closed else X[ok][:, : 2 * self.layout.n]
+        x = X[ok] if closed else X[ok][:, : self.layout.num_arm_joints]
         M = cc.mass_matrices(self.chain.plant, self.context, self.layout, x, closed=closed)
         terms = cc.chain_terms_from(self.layout, x, np.zeros_like(x), M, closed=closed)
         K1, K2 = gain_matrices(terms, self.gains)
         residuals = decoupling_residuals(terms, K1, K2)
-        relative = cs.max_relative_residual(residuals, closed=closed, decoupling=self.gains.decoupling)
+        absolute = cs.max_imposed_residual(residuals, closed=closed, decoupling=self.gains.decoupling)
+        relative = absolute / residuals["scale"]
         Kr, Dr, leak = cs.reduced_closed_loop(terms, K1, K2, self.layout)
-        eig = cs.second_order_eigenvalues(Kr, Dr)
+        self_motion = np.concatenate(ck.self_motion_columns(self.layout)) if closed else []
+        eig, labels = stack_modes(Kr, Dr, self_motion)
         verdicts, max_real = cs.verdicts_of(eig)
         A1, A2 = closed_loop_matrices(terms, K1, K2)
         lyapunov = cs.lyapunov_condition(Kr, Dr)
@@ -133,10 +147,12 @@ class Analyzer:
                 "configuration": X[k].tolist(),
                 "residuals": {key: float(v[b]) for key, v in residuals.items()},
                 "max_relative_residual": float(relative[b]),
+                "max_absolute_residual": float(absolute[b]),
                 "manifold_leak": float(leak[b]),
                 "K_r": Kr[b],
                 "D_r": Dr[b],
                 "eigenvalues_analytic": eig[b],
+                "mode_labels": labels[b].tolist() if closed else ["arm"] * len(eig[b]),
                 "lyapunov": entry(lyapunov, b),
                 "lyapunov_3n": entry(lyapunov_3n, b),
                 "verdict": str(verdicts[b]),
@@ -177,42 +193,47 @@ class Analyzer:
         return self.analyze_poses([pose], closed, drake=drake, finite_difference=finite_difference)[0]
 
 
+def _phase_time(fraction):
+    """tau in [0, 1] where the minimum-jerk profile s(tau) reaches ``fraction``
+    (bisection to the last bit: s is increasing)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(64):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if minimum_jerk(mid)[0] < fraction else (lo, mid)
+    return hi if fraction > 0 else 0.0
+
+
 def trajectory_poses(scenario, samples=DEFAULT_SAMPLES):
-    """Object poses along the desired path: one revolution of the circle
-    (spatial: the spatial reference scenario's, with its yaw), the carry of the mode switch, or
-    the start alone (hold)."""
+    """Object poses along the desired path: one revolution of the circle at
+    evenly spaced phases (the scenario's reference, diagrams/station/desired_motion.py,
+    at the times its minimum-jerk phase reaches them), the carry of the mode
+    switch (the task space's ``interpolate_pose``), or the start alone (hold)."""
     r0 = np.asarray(scenario.object.initial_pose, dtype=float)
     c = scenario.controller.choi
-    spatial = scenario.task_space != "planar"
     if c.mode == "switch":
-        goal = np.asarray(c.schedule.goal_pose, dtype=float)
-        if spatial:
-            return [spatial_carry_pose(r0, goal, s)[0] for s in np.linspace(0.0, 1.0, samples)]
-        return [r0 + s * (goal - r0) for s in np.linspace(0.0, 1.0, samples)]
+        task_space = task_space_of(scenario)
+        return [task_space.interpolate_pose(r0, c.schedule.goal_pose, s) for s in np.linspace(0.0, 1.0, samples)]
     t = scenario.trajectory
     if t.type == "circle" and t.radius > 0:
-        phis = np.linspace(0.0, 2 * math.pi, samples, endpoint=False)
-        if spatial:
-            # R^d = R_z(psi) R_0 has the angles (r_0, p_0, y_0 + psi).
-            return [r0 + np.array([t.radius * (math.cos(phi) - 1.0), 0.0, t.radius * math.sin(phi),
-                                   0.0, 0.0, SPATIAL_YAW_AMPLITUDE * math.sin(phi)]) for phi in phis]
-        return [r0 + t.radius * np.array([math.cos(phi) - 1.0, math.sin(phi), 0.0]) for phi in phis]
+        reference = make_reference(scenario)
+        return [reference(t.period * _phase_time(k / samples))[0] for k in range(samples)]
     return [r0]
 
 
 def grid_poses(scenario, shape=DEFAULT_GRID, extent=DEFAULT_EXTENT):
     """(xs, zs, poses) of an nx x nz grid of object positions about the start
-    (the orientation, and spatially y, at the start's), poses in row-major
-    order over (z, x)."""
+    (the orientation, and the other position entries, at the start's), poses
+    in row-major order over (z, x)."""
     r0 = np.asarray(scenario.object.initial_pose, dtype=float)
-    z_index = 1 if scenario.task_space == "planar" else 2
-    xs = r0[0] + np.linspace(-extent[0], extent[0], shape[0])
+    names = task_space_of(scenario).pose_names
+    x_index, z_index = names.index("x"), names.index("z")
+    xs = r0[x_index] + np.linspace(-extent[0], extent[0], shape[0])
     zs = r0[z_index] + np.linspace(-extent[1], extent[1], shape[1])
     poses = []
     for z in zs:
         for x in xs:
             pose = r0.copy()
-            pose[0], pose[z_index] = x, z
+            pose[x_index], pose[z_index] = x, z
             poses.append(pose)
     return xs, zs, poses
 
@@ -245,9 +266,9 @@ def analyze(scenario, *, at="pose", pose=None, samples=DEFAULT_SAMPLES, grid=DEF
     grid_axes = None
     if at == "pose":
         poses = [np.asarray(scenario.object.initial_pose if pose is None else pose, dtype=float)]
-        if poses[0].shape != (analyzer.layout.m,):
-            raise ScenarioError("pose", poses[0].tolist(), "must be (x, z, theta)" if analyzer.layout.m == 3
-                                else "must be (x, y, z, roll, pitch, yaw)")
+        names = analyzer.layout.task_space.pose_names
+        if poses[0].shape != (len(names),):
+            raise ScenarioError("pose", poses[0].tolist(), f"must be ({', '.join(names)})")
         # A single pose must be reachable: that is bad input, not a finding.
         choi_configuration(scenario, analyzer.layout, poses[0])
     elif at == "trajectory":
@@ -264,6 +285,7 @@ def analyze(scenario, *, at="pose", pose=None, samples=DEFAULT_SAMPLES, grid=DEF
     report = {
         "scenario": scenario.name,
         "at": at,
+        "pose_names": list(analyzer.layout.task_space.pose_names),
         "controller": {
             "decoupling": c.decoupling,
             "mode": c.mode,
@@ -271,6 +293,8 @@ def analyze(scenario, *, at="pose", pose=None, samples=DEFAULT_SAMPLES, grid=DEF
             "arm_stiffness": list(c.arm_stiffness),
             "object_damping": list(c.object_damping),
             "object_stiffness": list(c.object_stiffness),
+            "self_motion_damping": list(c.self_motion_damping),
+            "self_motion_stiffness": list(c.self_motion_stiffness),
         },
         "time_step": scenario.plant.time_step,
         "chains": chains,
@@ -297,6 +321,7 @@ def summarize(results):
                 "certified_3n": sum(r["lyapunov_3n"]["certified"] for r in rs),
                 "max_real_part_range": [min(mr), max(mr)],
                 "max_relative_residual": max(r["max_relative_residual"] for r in rs),
+                "max_absolute_residual": max(r["max_absolute_residual"] for r in rs),
             })
             with_drake = [r for r in rs if "eigenvalues_drake" in r]
             if with_drake:

@@ -1,11 +1,11 @@
 """``coop stability``: Choi's stability analysis printed and written.
 
-Runs ``diagrams.stability_analysis.analyze`` (C 9-23, docs/choi.md: decoupling
+Runs ``diagrams.analysis.stability.analyze`` (C 9-23, docs/choi.md: decoupling
 residuals, eigenvalues on the constraint manifold against Drake's
-linearization, the Lyapunov condition, a verdict) at one pose, along the
-desired path or over a grid of object poses; prints a table and writes
-``stability.json`` and ``stability.png`` atomically
-(``diagrams.results.write_results``).
+linearization, the Lyapunov condition, a verdict, and a redundant arm's
+self-motion modes labelled) at one pose, along the desired path or over a
+grid of object poses; prints a table and writes ``stability.json`` and
+``stability.png`` atomically (``diagrams.results.write_results``).
 """
 
 import math
@@ -47,11 +47,9 @@ def table(report):
                          f"{_fmt_range(s.get('max_real_part_range'))}")
         lines.append(f"(analysis took {report['elapsed_s']:.2f} s)")
         return "\n".join(lines)
-    spatial = any(len(r["pose"]) == 6 for r in report["results"])
-    names = ("x", "y", "z", "roll", "pitch", "yaw") if spatial else ("x", "z", "theta")
-    pose_head = " ".join(f"{n:>7}" for n in names)
+    pose_head = " ".join(f"{n:>7}" for n in report["pose_names"])
     head = (f"{'chain':6} {pose_head}  {'max Re (C)':>10} {'max Re (D)':>10} "
-            f"{'rel.err':>8} {'resid':>8} {'lam_2':>8} {'Lam_2':>8} {'cert':>5}  verdict")
+            f"{'rel.err':>8} {'resid':>8} {'abs.res':>8} {'lam_2':>8} {'Lam_2':>8} {'cert':>5}  verdict")
     lines.append(head)
     for r in report["results"]:
         pose = " ".join(f"{v:7.4f}" for v in r["pose"])
@@ -59,25 +57,45 @@ def table(report):
             lines.append(f"{r['chain']:6} {pose}  unreachable")
             continue
         d = r.get("eigenvalues_drake")
-        res = r["max_relative_residual"]
         ly = r["lyapunov"]
         lines.append(
             f"{r['chain']:6} {pose}  {r['max_real_part']:10.4f} "
             f"{(d['max_real_part'] if d else float('nan')):10.4f} "
-            f"{(d['max_relative_error'] if d else float('nan')):8.1e} {res:8.1e} "
+            f"{(d['max_relative_error'] if d else float('nan')):8.1e} {r['max_relative_residual']:8.1e} "
+            f"{r['max_absolute_residual']:8.1e} "
             f"{ly['lambda_2']:8.3g} {ly['Lambda_2']:8.3g} {str(ly['certified'])[0]:>5}  {r['verdict']}"
         )
+        lines += _label_lines(r)
     lines.append(f"(analysis took {report['elapsed_s']:.2f} s)")
     lines += [
         "columns: the object pose (m and rad); max Re (C): the largest real part of the reduced",
         "closed-loop eigenvalues, analytic (1/s); max Re (D): the same from Drake's Linearize of the",
         "simulated discrete diagram; rel.err: their largest relative difference; resid: the largest",
         "norm of a block the decoupling imposes to vanish (C 10-12), relative to ||P K_1 + R|| +",
-        "||P K_2|| (stability.json lists every block, imposed or not, with that scale);",
-        "lam_2, Lam_2: the coupling bound and the margin of the Lyapunov condition",
-        "(C 13-23); cert: T if lam_2 < Lam_2 (certified); verdict: from the eigenvalues.",
+        "||P K_2||; abs.res: that norm itself (with zero object gains every block cancels, the scale",
+        "is rounding and only the absolute residual means something; stability.json lists every",
+        "block, imposed or not, with the scale); lam_2, Lam_2: the coupling bound and the margin of",
+        "the Lyapunov condition (C 13-23); cert: T if lam_2 < Lam_2 (certified); verdict: from the",
+        "eigenvalues. A redundant arm's self-motion modes are listed under their configuration.",
     ]
     return "\n".join(lines)
+
+
+def _label_lines(result):
+    """The self-motion modes of a closed-chain result, if it has any: their
+    number, largest real part and the slowest pair."""
+    labels = np.asarray(result.get("mode_labels", []))
+    if not (labels == "self_motion").any():
+        return []
+    eig = np.asarray(result["eigenvalues_analytic"])
+    out = []
+    for label in ("object", "self_motion"):
+        e = eig[labels == label]
+        slowest = e[np.argmax(e.real)]
+        out.append(f"{'':6} {label} modes ({len(e)}): max Re {e.real.max():.4f}, slowest "
+                   f"{slowest.real:.4f} {'+-' if slowest.imag else ''}"
+                   f"{f' {abs(slowest.imag):.4f}j' if slowest.imag else ''}")
+    return out
 
 
 def _fmt_range(r):
@@ -88,17 +106,16 @@ def figure_writer(report):
     """A writer of ``stability.png`` for the report."""
 
     def write(path):
-        # matplotlib is imported only when a figure is drawn (a heavy import
-        # the analysis itself does not need).
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        # matplotlib is imported only when a figure is drawn (the analysis
+        # itself does not need it), through its object API: no backend or
+        # global figure state is touched.
+        from matplotlib.figure import Figure
 
         chains = report["chains"]
         if report["at"] == "grid":
             g = report["grid"]
-            fig, axes = plt.subplots(len(chains), 2, figsize=(10, 4.2 * len(chains)), squeeze=False)
+            fig = Figure(figsize=(10, 4.2 * len(chains)))
+            axes = fig.subplots(len(chains), 2, squeeze=False)
             xs, zs = 1e3 * np.array(g["x"]), 1e3 * np.array(g["z"])
             for row, chain in zip(axes, chains):
                 mr = np.array([[np.nan if v is None else v for v in line] for line in g[chain]["max_real_part"]])
@@ -115,7 +132,8 @@ def figure_writer(report):
                     ax.set_aspect("equal")
         else:
             rs = [r for r in report["results"] if r["reachable"]]
-            fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+            fig = Figure(figsize=(11, 4.5))
+            axes = fig.subplots(1, 2)
             for chain, marker in zip(chains, ("o", "s")):
                 for k, r in enumerate(x for x in rs if x["chain"] == chain):
                     a = np.asarray(r["eigenvalues_analytic"])
@@ -159,7 +177,6 @@ def figure_writer(report):
         fig.suptitle(f"{report['scenario']}: Choi ({report['controller']['decoupling']}), {report['at']}")
         fig.tight_layout()
         fig.savefig(path, dpi=110)
-        plt.close(fig)
 
     return write
 

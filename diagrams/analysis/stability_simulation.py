@@ -17,32 +17,35 @@ from coopmanip.diagrams.station.station import OBJECT_NAME
 from coopmanip.systems.choi import closed_chain as cc
 
 
-def object_error(log, length=0.03):
-    """||(dx, dz, length * dtheta)|| (m) of the object from its desired pose."""
-    r_o = log[f"{OBJECT_NAME}.state_estimated"][:, :3]
-    d = log[f"{REFERENCE_NAME}.desired_state"][:, 6:9]
-    e = r_o - d
-    e[:, 2] *= length
-    return np.linalg.norm(e, axis=1)
+def object_error(log, layout, length=0.03):
+    """sqrt(d^2 + (length a)^2) (m) of the object from its desired pose, d the
+    distance of the positions and a the rotation angle between the
+    orientations (the task space's ``pose_errors``)."""
+    ts, arms = layout.task_space, layout.num_arm_joints
+    r_o = log[f"{OBJECT_NAME}.state_estimated"][:, : ts.pose_size]
+    r_d = log[f"{REFERENCE_NAME}.desired_state"][:, arms : arms + ts.pose_size]
+    distance, angle = ts.pose_errors(r_d, r_o)
+    return np.hypot(distance, length * angle)
 
 
 def run_from_pose(scenario, initial_pose, **kwargs):
-    """``diagrams.simulate.run_built`` of a Choi scenario started with the
+    """``diagrams.run.simulate.run_built`` of a Choi scenario started with the
     object at ``initial_pose`` (arms by inverse kinematics, at rest); the
-    desired configuration stays the scenario's."""
+    desired configuration stays the scenario's. Returns what ``run_built``
+    returns, then the CooperativeDiagram that ran."""
     built = MakeCooperativeDiagram(scenario, meshcat=kwargs.pop("meshcat", None))
     prepare = built.prepare_context
 
     def start_elsewhere(root):
         if prepare is not None:
             prepare(root)
-        schedule = built.controllers[REFERENCE_NAME].schedule
-        x = choi_configuration(scenario, schedule.layout, initial_pose)
+        layout = built.controllers[REFERENCE_NAME].schedule.layout
+        x = choi_configuration(scenario, layout, initial_pose)
         plant = built.model.plant
-        cc.set_choi_state(plant, plant.GetMyMutableContextFromRoot(root), schedule.layout, x, np.zeros(9))
+        cc.set_choi_state(plant, plant.GetMyMutableContextFromRoot(root), layout, x, np.zeros(layout.size()))
 
     built.prepare_context = start_elsewhere
-    return run_built(scenario, built, **kwargs)
+    return (*run_built(scenario, built, **kwargs), built)
 
 
 def simulate_perturbed(scenario, perturbation, *, duration=1.0):
@@ -60,8 +63,8 @@ def simulate_perturbed(scenario, perturbation, *, duration=1.0):
     s.visualization.record = False
     s.log_period = 0.005
     start = np.asarray(s.object.initial_pose, dtype=float) + np.asarray(perturbation, dtype=float)
-    log, summary, _ = run_from_pose(s, start)
-    e = object_error(log)
+    log, summary, _, built = run_from_pose(s, start)
+    e = object_error(log, built.controllers[REFERENCE_NAME].schedule.layout)
     return {"time": log["time"], "error": e, "initial": float(e[0]), "final": float(e[-1]),
             "peak": float(e.max()), "ratio": float(e[-1] / e[0]),
             "max_grasp_violation_m": summary["max_grasp_violation_m"]}

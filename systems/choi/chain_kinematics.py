@@ -1,29 +1,27 @@
-"""Kinematics of two arms holding one object through their grasps, planar or spatial (C 3-4, docs/choi.md).
+"""Kinematics of two arms holding one object through their grasps (C 3-4, docs/choi.md).
 
-For Choi's coordinates x = (q_1, q_2, x_0) (``systems.closed_chain``), the
-task space of the layout (systems/common/task_space.py: planar m = 3, spatial m = 6)
-deciding what x_0 is: planar (x, z, theta); spatial the configuration
-(p, roll, pitch, yaw), its velocity coordinates the twist (v, w) in the world,
-linear first (6 numbers, docs/conventions.md). Per arm: the grasp-frame
-Jacobians J_i and J_i' (planar: closed forms, those of ``PlanarArm``;
-spatial: the station's kinematics object for float, the product of
-exponentials of systems/choi/spatial_chain_kinematics.py for AutoDiffXd), the
-grasp vectors p_oci = R_i p_oci^O, taken through arm i's own kinematics (R_i
-the object orientation implied by the wrist) so that the identities below
-hold everywhere, not only on alpha = 0; the constraint of C 3-4,
+For Choi's coordinates x = (q_1, q_2, x_0) (``systems.choi.closed_chain``),
+x_0 the object's pose vector in the layout's task space
+(systems/common/task_space.py), its velocity coordinates the object's twist
+(linear first, docs/conventions.md). Per arm, its grasp frame's orientation
+R_WG, position p_WG, Jacobian J_i and J_i' from the arm's own kinematics
+(``layout.chains``, systems/choi/arm_chains.py); from them the object pose
+implied by the arm, R_i = R_WG R_OC^T, p_oci = R_i p_oci^O,
+p_i = p_WG - p_oci, so that the identities below hold everywhere, not only
+on alpha = 0; the constraint of C 3-4,
 
     alpha(x) = (r_1(q_1) - x_0, r_2(q_2) - x_0),
 
-r_i(q_i) the object pose seen through arm i's grasp (spatial: the difference
-is (p_i - p_0, log(R_i R_0^T)), whose rate at alpha = 0 is the difference of
-the twists), its Jacobian in velocity coordinates
-alpha_x = [[A_1, 0, -I], [0, A_2, -I]] with A_i = W_i^{-T} J_i and alpha_x';
-the grasp map G = [[J_1^T, 0], [0, J_2^T], [-W_1, -W_2]] of C 2, for which
-alpha_x = blockdiag(L_1^{-1}, L_2^{-1}) G^T; and N = [A_1^{-1}; A_2^{-1}; I],
-a basis of null(alpha_x).
+the difference taken by the task space (``pose_residual``: planar the angle
+wrapped; spatial (p_i - p_0, log(R_i R_0^T)), whose rate at alpha = 0 is the
+difference of the twists), its Jacobian in velocity coordinates
+alpha_x = [[A_1, 0, -I], [0, A_2, -I]] with A_i = W_i^{-T} J_i (m x n_i) and
+alpha_x'; the grasp map G = [[J_1^T, 0], [0, J_2^T], [-W_1, -W_2]] of C 2,
+for which alpha_x = blockdiag(L_1^{-1}, L_2^{-1}) G^T; and a basis N of
+null(alpha_x) (``manifold_basis``).
 
 Every function accepts float or AutoDiffXd arrays (numpy ``object`` arrays)
-and, float, stacks of states x of shape (..., 2n + m): the stability
+and, float, stacks of states x of shape (..., n_1 + n_2 + m): the stability
 analysis evaluates a grid of configurations in one pass. ``layout`` is a
 ``closed_chain.ChainLayout``.
 """
@@ -31,9 +29,7 @@ analysis evaluates a grid of configurations in one pass. ``layout`` is a
 import numpy as np
 import pydrake.math as drake_math
 
-from coopmanip.systems.choi import spatial_chain_kinematics as sk
-from coopmanip.systems.common import rotations
-from coopmanip.systems.common.task_space import PLANAR
+from coopmanip.systems.arms import null_space as ns
 
 
 def _dtype(*arrays):
@@ -45,19 +41,9 @@ def _dtype(*arrays):
     return float
 
 
-def _is_float(*arrays):
-    return _dtype(*arrays) is float
-
-
 def matrix_transpose(A):
     """A^T of a matrix or of each matrix of a stack."""
     return A.T if A.ndim == 2 else np.swapaxes(A, -1, -2)
-
-
-def _last_axis(parts):
-    """np.stack(parts, axis=-1), faster for scalars (the per-tick case)."""
-    out = np.array(parts)
-    return out if out.ndim == 1 else np.moveaxis(out, 0, -1)
 
 
 def matmul(A, B):
@@ -80,259 +66,182 @@ def matrix_inverse(A):
 
 
 def split_arms(layout, x):
-    """Per arm, its joints' entries of x (..., 2n + m or 2n)."""
-    n = layout.n
-    return [x[..., i * n : (i + 1) * n] for i in range(len(layout.arm_names))]
+    """Per arm, its joints' entries of x (..., n_1 + n_2 [+ m])."""
+    o = layout.offsets(closed=False)
+    return [x[..., o[i] : o[i + 1]] for i in range(2)]
 
 
 def object_part(layout, x):
-    """x_0, the object's entries of x (..., 2n + m)."""
-    return x[..., 2 * layout.n : 2 * layout.n + layout.m]
+    """x_0, the object's entries of x (..., n_1 + n_2 + m)."""
+    return x[..., layout.num_arm_joints : layout.size()]
 
 
-def wrist_pose(kin, q):
-    """(x, z, phi) of planar arm ``kin``'s wrist sensor frame (T-generic)."""
-    phi = np.asarray(q).cumsum(axis=-1)
-    L = np.asarray(kin.lengths, dtype=float)
-    return _last_axis([kin.base[0] + np.cos(phi) @ L, kin.base[1] + np.sin(phi) @ L, phi[..., -1]])
+def arm_frames(layout, x, xdot=None):
+    """Per arm, (R_WG, p_WG, J_i) of its grasp frame, and J_i' with ``xdot``."""
+    qs = split_arms(layout, x)
+    if xdot is None:
+        return [chain.grasp_pose_and_jacobian(q) for chain, q in zip(layout.chains, qs)]
+    vs = split_arms(layout, xdot)
+    return [chain.grasp_pose_and_jacobian(q, v) for chain, q, v in zip(layout.chains, qs, vs)]
 
 
-def _rotate(theta, p):
-    c, s = np.cos(theta), np.sin(theta)
-    return _last_axis([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]])
-
-
-# tail.T for n joints: tail[j, k] = 1 for k >= j, so that column j of J
-# sums the links j..n-1 (made once per n: this runs every control tick).
-_TAIL_T = {}
-
-
-def _tail_transpose(n):
-    if n not in _TAIL_T:
-        _TAIL_T[n] = np.tril(np.ones((n, n)))
-    return _TAIL_T[n]
-
-
-def arm_jacobian(kin, q, v=None):
-    """J (3 x n) of a planar arm's wrist sensor frame, and J' if ``v`` is given.
-
-    The same closed forms as ``PlanarArm.jacobian`` / ``jacobian_dot``
-    (column j is (-(z_t - z_j), x_t - x_j, 1)), written once for both and
-    for float or AutoDiffXd.
-    """
-    n = len(kin.lengths)
-    phi = np.asarray(q).cumsum(axis=-1)
-    L = np.asarray(kin.lengths, dtype=float)
-    lx, lz = L * np.cos(phi), L * np.sin(phi)
-    tail_T = _tail_transpose(n)
-    dtype = _dtype(q) if v is None else _dtype(q, v)
-    J = np.empty(np.shape(q)[:-1] + (3, n), dtype=dtype)
-    J[..., 0, :], J[..., 1, :], J[..., 2, :] = -(lz @ tail_T), lx @ tail_T, 1.0
-    if v is None:
-        return J
-    w = np.asarray(v).cumsum(axis=-1)
-    Jdot = np.empty(J.shape, dtype=dtype)
-    Jdot[..., 0, :], Jdot[..., 1, :], Jdot[..., 2, :] = -((lx * w) @ tail_T), -((lz * w) @ tail_T), 0.0
-    return J, Jdot
-
-
-def _spatial_arm(layout, i, q, v=None):
-    """(R_WG, p_WG, J) of spatial arm i's grasp frame at q, and J' with ``v``.
-
-    Float: the station's kinematics object (Pinocchio; a stack one state at a
-    time); AutoDiffXd: the arm's product of exponentials (the same numbers to
-    rounding, tests/test_spatial_choi.py).
-    """
-    if not _is_float(q) or (v is not None and not _is_float(v)):
-        chain = layout.chains[i]
-        R, p = chain.pose(q)
-        J = chain.pose_and_jacobian(q)[2] if v is None else chain.jacobian_and_dot(q, v)
-        return (R, p, J) if v is None else (R, p, *J)
-    kin = layout.kinematics[i]
-    q = np.asarray(q, dtype=float)
-    if q.ndim > 1:
-        qs = q.reshape(-1, q.shape[-1])
-        vs = [None] * len(qs) if v is None else np.asarray(v, dtype=float).reshape(qs.shape)
-        parts = [_spatial_arm(layout, i, qk, vk) for qk, vk in zip(qs, vs)]
-        return tuple(np.stack(c).reshape(q.shape[:-1] + c[0].shape) for c in zip(*parts))
-    X = kin.pose(q)
-    out = (X.rotation().matrix(), X.translation(), kin.jacobian(q))
-    return out if v is None else out + (kin.jacobian_dot(q, v),)
-
-
-def _spatial_object_through_arm(layout, i, q):
+def _object_through_arm(layout, i, R_WG, p_WG):
     """(R_i, p_i, p_oci): the object orientation and position implied by arm
     i's grasp frame, R_i = R_WG R_OC^T, p_oci = R_i p_oci^O, p_i = p_WG - p_oci."""
-    R_WG, p_WG, _ = _spatial_arm(layout, i, q)
-    R = R_WG @ layout.grasp_rotations[i].T
-    p_oc = R @ layout.grasp_positions[i]
+    ts = layout.task_space
+    R = ts.orientation_from_grasp(R_WG, layout.grasp_orientations[i])
+    p_oc = ts.rotate(R, layout.grasp_positions[i])
     return R, p_WG - p_oc, p_oc
 
 
-def grasp_vectors(layout, x):
+def grasp_vectors(layout, x, *, frames=None):
     """p_oci = R_i p_oci^O per arm, R_i through arm i's kinematics."""
-    qs = split_arms(layout, x)
-    if layout.task_space is not PLANAR:
-        return [_spatial_object_through_arm(layout, i, q)[2] for i, q in enumerate(qs)]
-    return [
-        _rotate(q.sum(axis=-1) - a, p)
-        for q, a, p in zip(qs, layout.grasp_angles, layout.grasp_positions)
-    ]
+    frames = arm_frames(layout, x) if frames is None else frames
+    return [_object_through_arm(layout, i, f[0], f[1])[2] for i, f in enumerate(frames)]
 
 
 def object_pose_through_arm(layout, i, q):
-    """r_i(q_i) of C 3: the object pose implied by arm i's joint angles;
-    planar (x, z, theta), spatial (p_i, R_i)."""
-    if layout.task_space is not PLANAR:
-        R, p, _ = _spatial_object_through_arm(layout, i, q)
-        return p, R
-    kin, a, p_O = layout.kinematics[i], layout.grasp_angles[i], layout.grasp_positions[i]
-    r_w = wrist_pose(kin, q)
-    theta = r_w[..., 2] - a
-    p = _rotate(theta, p_O)
-    return _last_axis([r_w[..., 0] - p[..., 0], r_w[..., 1] - p[..., 1], theta])
+    """r_i(q_i) of C 3, (p_i, R_i): the object pose implied by arm i's joint
+    angles (R_i in the task space's terms: planar the angle)."""
+    R_WG, p_WG, _ = layout.chains[i].grasp_pose_and_jacobian(q)
+    R, p, _ = _object_through_arm(layout, i, R_WG, p_WG)
+    return p, R
 
 
 def arm_jacobians(layout, x):
-    """J_i (m x n) of every arm's grasp frame."""
-    qs = split_arms(layout, x)
-    if layout.task_space is not PLANAR:
-        return [_spatial_arm(layout, i, q)[2] for i, q in enumerate(qs)]
-    return [arm_jacobian(kin, q) for kin, q in zip(layout.kinematics, qs)]
+    """J_i (m x n_i) of every arm's grasp frame."""
+    return [f[2] for f in arm_frames(layout, x)]
 
 
 def arm_jacobians_and_dots(layout, x, xdot):
     """([J_i], [J_i']) of every arm."""
-    qs, vs = split_arms(layout, x), split_arms(layout, xdot)
-    if layout.task_space is not PLANAR:
-        pairs = [_spatial_arm(layout, i, q, v)[2:] for i, (q, v) in enumerate(zip(qs, vs))]
-    else:
-        pairs = [arm_jacobian(kin, q, v) for kin, q, v in zip(layout.kinematics, qs, vs)]
-    J, Jdot = zip(*pairs)
-    return list(J), list(Jdot)
+    frames = arm_frames(layout, x, xdot)
+    return [f[2] for f in frames], [f[3] for f in frames]
 
 
 def arm_jacobian_dots(layout, x, xdot):
-    """J_i' (m x n) of every arm."""
+    """J_i' (m x n_i) of every arm."""
     return arm_jacobians_and_dots(layout, x, xdot)[1]
 
 
-def grasp_constraint_block(J, p):
-    """Planar A_i = W_i^{-T} J_i, W_i^{-T} = [[1, 0, p_z], [0, 1, -p_x], [0, 0, 1]]
-    (C 4): the object twist seen through arm i is A_i q_i'. (The last row of
-    a planar arm's J_i is ones.)"""
-    A = J.copy()
-    A[..., 0, :] += p[..., 1, None]
-    A[..., 1, :] -= p[..., 0, None]
-    return A
-
-
-def _grasp_constraint_block_dot(Jdot, p, w):
-    """Planar A_i' = (W_i^{-T})' J_i + W_i^{-T} J_i' with p' = w (-p_z, p_x); the
-    last row of J_i is ones, that of J_i' zero."""
-    Ad = Jdot.copy()
-    Ad[..., 0, :] += np.asarray(w * p[..., 0])[..., None]
-    Ad[..., 1, :] += np.asarray(w * p[..., 1])[..., None]
-    return Ad
-
-
 def constraint_block(layout, J, p):
-    """A_i = W_i^{-T} J_i (C 4) in the layout's task space (spatial:
-    W_i^{-T} = [[I, p^], [0, I]], so A_i = (J_v + p x J_w, J_w))."""
-    if layout.task_space is PLANAR:
-        return grasp_constraint_block(J, p)
-    return sk.grasp_constraint_block(J, p)
+    """A_i = W_i^{-T} J_i (C 4): the object twist seen through arm i is A_i q_i'."""
+    return layout.task_space.constraint_block(J, p)
 
 
 def grasp_block(layout, p):
     """W_i = L_i^T (K 4) of the grasp vector p (T-generic, stacks)."""
-    return _W(p) if layout.task_space is PLANAR else sk.grasp_block(p)
-
-
-def _W(p):
-    """W_i = L_i^T (K 4, planar), T-generic form of ``systems.grasp.grasp_block``."""
-    W = np.zeros(np.shape(p)[:-1] + (3, 3), dtype=_dtype(p))
-    W[..., 0, 0] = W[..., 1, 1] = W[..., 2, 2] = 1.0
-    W[..., 2, 0], W[..., 2, 1] = -p[..., 1], p[..., 0]
-    return W
+    return layout.task_space.grasp_blocks(p)
 
 
 # --- C 3-4: the constraint ------------------------------------------------------
 
 
 def alpha(layout, x):
-    """alpha(x) = (r_1(q_1) - x_0, r_2(q_2) - x_0) (C 4); planar angles
-    wrapped, spatial (p_i - p_0, log(R_i R_0^T))."""
-    qs = split_arms(layout, x)
+    """alpha(x) = (r_1(q_1) - x_0, r_2(q_2) - x_0) (C 4), the differences the
+    task space's (``pose_residual``)."""
     x0 = object_part(layout, x)
     parts = []
-    if layout.task_space is not PLANAR:
-        R0_T = matrix_transpose(rotations.rpy_matrix(x0[..., 3:6]))
-        for i, q in enumerate(qs[:2]):
-            p, R = object_pose_through_arm(layout, i, q)
-            parts.append(np.concatenate([p - x0[..., :3], rotations.rotation_log(R @ R0_T)], axis=-1))
-        return np.concatenate(parts, axis=-1)
-    for i, q in enumerate(qs[:2]):
-        d = object_pose_through_arm(layout, i, q) - x0
-        # The angle residual is defined modulo 2 pi (the joint angles are).
-        if _is_float(d):
-            d[..., 2] = np.angle(np.exp(1j * d[..., 2]))
-        parts.append(d)
+    for i, f in enumerate(arm_frames(layout, x)):
+        R, p, _ = _object_through_arm(layout, i, f[0], f[1])
+        parts.append(layout.task_space.pose_residual(p, R, x0))
     return np.concatenate(parts, axis=-1)
 
 
-def _assemble_alpha_x(blocks, n, m, dtype, eye):
-    out = np.zeros(blocks[0].shape[:-2] + (2 * m, 2 * n + m), dtype=dtype)
+def _assemble_alpha_x(blocks, offsets, m, dtype, eye):
+    out = np.zeros(blocks[0].shape[:-2] + (2 * m, offsets[-1]), dtype=dtype)
     for i, A in enumerate(blocks):
-        out[..., i * m : (i + 1) * m, i * n : (i + 1) * n] = A
+        out[..., i * m : (i + 1) * m, offsets[i] : offsets[i + 1]] = A
         if eye:
-            out[..., i * m : (i + 1) * m, 2 * n :] = -np.eye(m)
+            out[..., i * m : (i + 1) * m, offsets[2] :] = -np.eye(m)
     return out
 
 
 def constraint_jacobian(layout, x, *, J=None, p=None):
-    """alpha_x = [[A_1, 0, -I], [0, A_2, -I]], A_i = W_i^{-T} J_i (C 4), 2m x (2n + m)."""
+    """alpha_x = [[A_1, 0, -I], [0, A_2, -I]], A_i = W_i^{-T} J_i (C 4), 2m x (n_1 + n_2 + m)."""
     J = arm_jacobians(layout, x) if J is None else J
     p = grasp_vectors(layout, x) if p is None else p
     blocks = [constraint_block(layout, J[i], p[i]) for i in range(2)]
-    return _assemble_alpha_x(blocks, layout.n, layout.m, _dtype(x, *J), True)
+    return _assemble_alpha_x(blocks, layout.offsets(), layout.m, _dtype(x, *J), True)
 
 
 def constraint_jacobian_dot(layout, x, xdot, *, Jdot=None, p=None, J=None):
     """alpha_x' = [[A_1', 0, 0], [0, A_2', 0]] with
-    A_i' = (W_i^{-T})' J_i + W_i^{-T} J_i', p_oci' = w_i x p_oci (planar
-    phi_i' (-p_z, p_x)), w_i arm i's grasp-frame angular velocity."""
+    A_i' = (W_i^{-T})' J_i + W_i^{-T} J_i', p_oci' = w_i x p_oci, w_i arm i's
+    grasp-frame angular velocity (the task space's ``constraint_block_dot``)."""
     if Jdot is None:
         J_, Jdot = arm_jacobians_and_dots(layout, x, xdot)
         J = J_ if J is None else J
+    J = arm_jacobians(layout, x) if J is None else J
     p = grasp_vectors(layout, x) if p is None else p
-    vs = split_arms(layout, xdot)[:2]
-    if layout.task_space is PLANAR:
-        w = [v.sum(axis=-1) for v in vs]
-        blocks = [_grasp_constraint_block_dot(Jdot[i], p[i], w[i]) for i in range(2)]
-    else:
-        J = arm_jacobians(layout, x) if J is None else J
-        blocks = [sk.grasp_constraint_block_dot(J[i], Jdot[i], p[i], vs[i]) for i in range(2)]
-    return _assemble_alpha_x(blocks, layout.n, layout.m, _dtype(x, xdot, *Jdot), False)
+    vs = split_arms(layout, xdot)
+    blocks = [layout.task_space.constraint_block_dot(J[i], Jdot[i], p[i], vs[i]) for i in range(2)]
+    return _assemble_alpha_x(blocks, layout.offsets(), layout.m, _dtype(x, xdot, *Jdot), False)
 
 
 def grasp_map(layout, x, *, J=None, p=None):
-    """G = [[J_1^T, 0], [0, J_2^T], [-W_1, -W_2]] (C 2), (2n + m) x 2m."""
-    n, m = layout.n, layout.m
+    """G = [[J_1^T, 0], [0, J_2^T], [-W_1, -W_2]] (C 2), (n_1 + n_2 + m) x 2m."""
+    o, m = layout.offsets(), layout.m
     J = arm_jacobians(layout, x) if J is None else J
     p = grasp_vectors(layout, x) if p is None else p
-    out = np.zeros(J[0].shape[:-2] + (2 * n + m, 2 * m), dtype=_dtype(x, *J))
+    out = np.zeros(J[0].shape[:-2] + (o[3], 2 * m), dtype=_dtype(x, *J))
     for i in range(2):
-        out[..., i * n : (i + 1) * n, i * m : (i + 1) * m] = matrix_transpose(J[i])
-        out[..., 2 * n :, i * m : (i + 1) * m] = -grasp_block(layout, p[i])
+        out[..., o[i] : o[i + 1], i * m : (i + 1) * m] = matrix_transpose(J[i])
+        out[..., o[2] :, i * m : (i + 1) * m] = -grasp_block(layout, p[i])
     return out
 
 
 def manifold_basis(layout, x, *, J=None, p=None):
-    """N = [A_1^{-1}; A_2^{-1}; I] ((2n + m) x m): alpha_x N = 0, and x' = N z'
-    with z the object pose error (the reduced coordinates of docs/choi.md)."""
-    n, m = layout.n, layout.m
+    """N of null(alpha_x), (n_1 + n_2 + m) x d, d = m + sum_i (n_i - m), in
+    blocks of columns (object, self-motion of arm 1, of arm 2):
+
+        N = [[A_1^+, Z_1, 0], [A_2^+, 0, Z_2], [I, 0, 0]],
+
+    A_i^+ the Moore-Penrose inverse (A_i^{-1} for a square A_i: then
+    N = [A_1^{-1}; A_2^{-1}; I]) and Z_i an orthonormal basis of null(A_i) =
+    null(J_i) (docs/redundant_arms.md). alpha_x N = 0 block by block, N has
+    full column rank (its object block is I, the Z_i are orthonormal), and
+    x' = N z' with z = (z_o, zeta_1, zeta_2): z_o the object pose error, zeta_i
+    arm i's self-motion (the reduced coordinates of docs/choi.md; for n_i = m
+    there is none). Square arms: float or AutoDiffXd, stacks; a redundant
+    arm's Z_i is an SVD's: float, a stack one state at a time.
+
+    Raises:
+        numpy.linalg.LinAlgError: an A_i of a redundant arm has less than
+            full row rank (a singular arm: the manifold's dimension changes).
+    """
+    o, m = layout.offsets(), layout.m
     Ax = constraint_jacobian(layout, x, J=J, p=p)
-    eye = np.broadcast_to(np.eye(m), Ax.shape[:-2] + (m, m))
-    return np.concatenate([matrix_inverse(Ax[..., :m, :n]), matrix_inverse(Ax[..., m:, n : 2 * n]), eye],
-                          axis=-2)
+    A = [Ax[..., :m, o[0] : o[1]], Ax[..., m:, o[1] : o[2]]]
+    if layout.arm_sizes == (m, m):
+        eye = np.broadcast_to(np.eye(m), Ax.shape[:-2] + (m, m))
+        return np.concatenate([matrix_inverse(A[0]), matrix_inverse(A[1]), eye], axis=-2)
+    if Ax.ndim > 2:
+        flat = [a.reshape((-1,) + a.shape[-2:]) for a in A]
+        bases = [_structured_basis([a1, a2], o, m) for a1, a2 in zip(*flat)]
+        return np.stack(bases).reshape(Ax.shape[:-2] + bases[0].shape)
+    return _structured_basis(A, o, m)
+
+
+def _structured_basis(A, offsets, m):
+    """``manifold_basis`` at one state from the blocks A_i (float)."""
+    Z = [ns.null_space_basis(a) for a in A]
+    N = np.zeros((offsets[3], m + sum(z.shape[1] for z in Z)))
+    column = m
+    for i in range(2):
+        N[offsets[i] : offsets[i + 1], :m] = ns.pseudo_inverse(A[i])
+        N[offsets[i] : offsets[i + 1], column : column + Z[i].shape[1]] = Z[i]
+        column += Z[i].shape[1]
+    N[offsets[2] :, :m] = np.eye(m)
+    return N
+
+
+def self_motion_columns(layout):
+    """Per arm, the columns of ``manifold_basis`` (entries of z) that are its
+    self-motion zeta_i (none for a square arm)."""
+    m = layout.m
+    out, start = [], m
+    for n in layout.arm_sizes:
+        out.append(np.arange(start, start + n - m))
+        start += n - m
+    return out

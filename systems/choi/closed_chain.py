@@ -1,17 +1,17 @@
-"""Two arms and one object as a closed kinematic chain, planar or spatial (C 1-7, docs/choi.md).
+"""Two arms and one object as a closed kinematic chain, in either task space (C 1-7, docs/choi.md).
 
 Pure functions over a ``MultibodyPlant`` at a context (double or AutoDiffXd)
 and over Choi's coordinates
 
-    x = (q_1, q_2, x_0)  (2n + m),  x' = (q_1', q_2', x_0'),
+    x = (q_1, q_2, x_0)  (n_1 + n_2 + m),  x' = (q_1', q_2', x_0'),
 
-n joints per arm, m the task dimension (systems/common/task_space.py: planar 3,
-spatial 6; the arms non-redundant, n = m): planar x_0 = (x, z, theta);
-spatial x_0 = (p, roll, pitch, yaw), its velocity coordinates the twist
-x_0' = (v, w) in the world, linear first (docs/conventions.md; the object's
-``RpyFloatingJoint`` stores (rpy, p) and (w, v): ``choi_state`` permutes).
-Wherever x is differentiated or multiplied (alpha_x, M, P, R, the gains) it
-is in velocity coordinates. They give the terms of C 2
+n_i joints of arm i (n_i >= m: a redundant arm has n_i > m), m and x_0 those
+of the task space (systems/common/task_space.py: x_0 is the object's pose
+vector, its velocity coordinates the object's twist, linear first,
+docs/conventions.md; the object joint's own coordinates are reordered by the
+task space's ``object_joint_order``). Wherever x is differentiated or
+multiplied (alpha_x, M, P, R, the gains) it is in velocity coordinates. They
+give the terms of C 2
 
     M(x) x'' = u - C(x, x') + G(x) F,
 
@@ -19,36 +19,36 @@ with M = blockdiag(H_1, H_2, M_0), C the bias (Coriolis, gravity and joint
 damping: everything but actuation and grasp forces), F = (F_1, F_2) the
 grasp wrenches **on the arms** (Choi's sign, opposite of Kawasaki's), and
 G, the constraint alpha(x) of C 3-4, alpha_x and alpha_x' from the arms'
-kinematics (``systems.chain_kinematics``); and the constrained dynamics of
-C 6-7 as corrected by docs/choi.md,
+kinematics (``systems.choi.chain_kinematics``); and the constrained dynamics
+of C 6-7 as corrected by docs/choi.md,
 
     x'' = P (u - C) - R x',
     P = M^{-1} [I - G (alpha_x M^{-1} G)^{-1} alpha_x M^{-1}],
-    R = M^{-1} G (alpha_x M^{-1} G)^{-1} alpha_x'.
+    R = M^{-1} G (alpha_x M^{-1} G)^{-1} alpha_x',
 
-Since alpha_x = blockdiag(L_1^{-1}, L_2^{-1}) G^T holds everywhere (the grasp
-vectors are taken through each arm's own kinematics), P G = 0 identically,
-P is symmetric and P = N (N^T M N)^{-1} N^T with N = [A_1^{-1}; A_2^{-1}; I]
-a basis of null(alpha_x).
+for any block sizes. Since alpha_x = blockdiag(L_1^{-1}, L_2^{-1}) G^T holds
+everywhere (the grasp vectors are taken through each arm's own kinematics),
+P G = 0 identically, P is symmetric and P = N (N^T M N)^{-1} N^T for any
+basis N of null(alpha_x) (``chain_kinematics.manifold_basis``, of dimension
+m + sum_i (n_i - m): the object's motion and each arm's self-motion).
 
 The open chain (two free arms, no object) has x = (q_1, q_2), P = M^{-1} and
 R = 0 (docs/choi.md).
 
 Every function here accepts float or AutoDiffXd arrays (numpy ``object``
 arrays); ``chain_terms_from`` also stacks of states (float, x of shape
-(..., 2n + m)): the stability analysis evaluates a grid of configurations in
-one pass. Nothing is cached and nothing is mutated except the context given
-to ``set_choi_state`` or ``mass_matrices``.
+(..., n_1 + n_2 + m)): the stability analysis evaluates a grid of
+configurations in one pass. Nothing is cached and nothing is mutated except
+the context given to ``set_choi_state`` or ``mass_matrices``.
 """
 
 import dataclasses as dc
+import functools
 
 import numpy as np
 
 from coopmanip.systems.choi import chain_kinematics as ck
-from coopmanip.systems.choi.spatial_chain_kinematics import ProductOfExponentials
-from coopmanip.systems.common.rotations import rpy_matrix
-from coopmanip.systems.common.task_space import PLANAR
+from coopmanip.systems.choi.arm_chains import arm_chain
 
 
 @dc.dataclass(frozen=True)
@@ -59,24 +59,22 @@ class ChainLayout:
         arm_names: the arms, in Choi's order (arm 1, arm 2).
         arm_q: per arm, the plant position indices of its joints.
         arm_v: per arm, the plant velocity indices of its joints.
-        object_q: plant position indices of x_0: planar (x, z, theta),
-            spatial (x, y, z, roll, pitch, yaw).
-        object_v: plant velocity indices of x_0': planar (x', z', theta'),
-            spatial (v, w).
-        kinematics: per arm, the station's kinematics object (``PlanarArm``,
-            closed forms; ``SpatialArm``, Pinocchio).
-        grasp_positions: per arm, p_oci^O in the object frame (m): planar
-            (x, z), spatial (x, y, z).
-        grasp_angles: per arm, planar: the wrist frame's angle in the object
-            frame; spatial: 0.
+        object_q: plant position indices of x_0, in the task space's
+            pose-vector order.
+        object_v: plant velocity indices of x_0', in its twist order.
+        kinematics: per arm, the station's kinematics object (its inverse
+            kinematics is the schedule's).
+        chains: per arm, its grasp kinematics for any scalar
+            (systems/choi/arm_chains.py).
+        grasp_positions: per arm, p_oci^O in the object frame (the task
+            space's position entries).
+        grasp_orientations: per arm, the grasp frame's orientation in the
+            object frame, in the task space's terms (planar the angle,
+            spatial R_OC).
         joint_damping: per arm, the viscous damping of its joints (N m s/rad).
         num_positions: the plant's number of positions.
         num_velocities: the plant's number of velocities.
-        task_space: systems/common/task_space.py's PLANAR or SPATIAL.
-        grasp_rotations: spatial, per arm, R_OC (3 x 3), the grasp frame's
-            orientation in the object frame; planar ().
-        chains: spatial, per arm, its ``ProductOfExponentials`` (the
-            kinematics for AutoDiffXd); planar ().
+        task_space: systems/common/task_space.py's task space.
     """
 
     arm_names: tuple
@@ -85,47 +83,73 @@ class ChainLayout:
     object_q: np.ndarray
     object_v: np.ndarray
     kinematics: tuple
+    chains: tuple
     grasp_positions: tuple
-    grasp_angles: tuple
+    grasp_orientations: tuple
     joint_damping: tuple
     num_positions: int
     num_velocities: int
-    task_space: object = PLANAR
-    grasp_rotations: tuple = ()
-    chains: tuple = ()
+    task_space: object
+
+    # Cached (``functools.cached_property`` writes the instance's __dict__,
+    # which a frozen dataclass allows): the control tick asks a dozen times.
+    @functools.cached_property
+    def arm_sizes(self):
+        """(n_1, n_2): the joints of each arm."""
+        return tuple(len(q) for q in self.arm_q)
 
     @property
     def n(self):
-        """Joints per arm (3 planar, 6 spatial)."""
-        return len(self.arm_q[0])
+        """The joints of each arm when both have as many.
+
+        Raises:
+            ValueError: the arms have different numbers of joints.
+        """
+        n1, n2 = self.arm_sizes
+        if n1 != n2:
+            raise ValueError(f"the arms have {n1} and {n2} joints: no common n (use arm_sizes)")
+        return n1
 
     @property
     def m(self):
-        """Task dimension m (3 planar, 6 spatial) = n (non-redundant arms)."""
+        """Task dimension m."""
         return self.task_space.m
 
+    @functools.cached_property
+    def num_arm_joints(self):
+        """n_1 + n_2."""
+        return sum(self.arm_sizes)
+
+    @functools.cached_property
+    def _offsets(self):
+        n1, n2 = self.arm_sizes
+        return (0, n1, n1 + n2, n1 + n2 + self.m)
+
+    def offsets(self, closed=True):
+        """Start of each block of x, and its end: (0, n_1, n_1 + n_2[, n_1 + n_2 + m])."""
+        return self._offsets if closed else self._offsets[:3]
+
     def size(self, closed=True):
-        """Length of x: 2n + m closed, 2n open."""
-        return 2 * self.n + self.m if closed else 2 * self.n
+        """Length of x: n_1 + n_2 + m closed, n_1 + n_2 open."""
+        return self.num_arm_joints + (self.m if closed else 0)
 
 
-def chain_layout(plant, *, arm_names, arm_instances, object_instance, kinematics, grasps, task_space=PLANAR):
+def chain_layout(plant, *, arm_names, arm_instances, object_instance, kinematics, grasp_frames, task_space):
     """Builds the ChainLayout of two arms and an object in ``plant``.
 
     Args:
         plant: a finalized MultibodyPlant (any scalar type).
         arm_names: the two arms' names, in Choi's order.
         arm_instances: {name: ModelInstanceIndex}.
-        object_instance: the object's ModelInstanceIndex (a planar joint;
-            spatial an ``RpyFloatingJoint``).
-        kinematics: {name: PlanarArm or SpatialArm}.
-        grasps: {name: (p_oci^O, orientation)}: planar the angle, spatial
-            the roll-pitch-yaw of the grasp frame in the object frame.
-        task_space: PLANAR or SPATIAL.
+        object_instance: the object's ModelInstanceIndex (its one joint with
+            m velocities, coordinates in the task space's
+            ``object_joint_order``).
+        kinematics: {name: the station's kinematics object of the arm}.
+        grasp_frames: {name: X_OC}, the grasp frame in the object frame.
+        task_space: the station's task space.
 
     Raises:
-        ValueError: not two arms, or an arm without m joints (Choi's arms
-            are non-redundant).
+        ValueError: not two arms, or an arm with fewer than m joints.
     """
     if len(arm_names) != 2:
         raise ValueError(f"Choi's closed chain has two arms, not {len(arm_names)}")
@@ -137,33 +161,26 @@ def chain_layout(plant, *, arm_names, arm_instances, object_instance, kinematics
         arm_q.append(np.array([j.position_start() for j in joints]))
         arm_v.append(np.array([j.velocity_start() for j in joints]))
         damping.append(np.array([float(j.default_damping()) for j in joints]))
-        if len(joints) != m:
-            raise ValueError(f"arm {name} has {len(joints)} joints; the {task_space.name} chain needs {m}")
+        if len(joints) < m:
+            raise ValueError(f"arm {name} has {len(joints)} joints; the {task_space.name} chain needs at least {m}")
     (obj,) = [plant.get_joint(j) for j in plant.GetJointIndices(object_instance)
               if plant.get_joint(j).num_velocities() == m]
-    start_q, start_v = obj.position_start(), obj.velocity_start()
-    # The RpyFloatingJoint's (rpy, p) and (w, v) into (p, rpy) and (v, w).
-    order = np.arange(m) if task_space is PLANAR else np.array([3, 4, 5, 0, 1, 2])
-    spatial = {}
-    if task_space is not PLANAR:
-        spatial = {
-            "task_space": task_space,
-            "grasp_rotations": tuple(rpy_matrix(np.asarray(grasps[name][1], dtype=float)) for name in arm_names),
-            "chains": tuple(ProductOfExponentials.from_kinematics(kinematics[name]) for name in arm_names),
-        }
+    order = np.asarray(task_space.object_joint_order)
+    grasps = [task_space.frame_parts(grasp_frames[name]) for name in arm_names]
     return ChainLayout(
         arm_names=tuple(arm_names),
         arm_q=tuple(arm_q),
         arm_v=tuple(arm_v),
-        object_q=start_q + order,
-        object_v=start_v + order,
+        object_q=obj.position_start() + order,
+        object_v=obj.velocity_start() + order,
         kinematics=tuple(kinematics[name] for name in arm_names),
-        grasp_positions=tuple(np.asarray(grasps[name][0], dtype=float) for name in arm_names),
-        grasp_angles=tuple(float(grasps[name][1]) if task_space is PLANAR else 0.0 for name in arm_names),
+        chains=tuple(arm_chain(kinematics[name]) for name in arm_names),
+        grasp_positions=tuple(np.asarray(p, dtype=float) for p, _ in grasps),
+        grasp_orientations=tuple(R for _, R in grasps),
         joint_damping=tuple(damping),
         num_positions=plant.num_positions(),
         num_velocities=plant.num_velocities(),
-        **spatial,
+        task_space=task_space,
     )
 
 
@@ -202,7 +219,7 @@ def mass_matrix(plant, context, layout, *, closed=True):
 
 
 def mass_matrices(plant, context, layout, X, *, closed=True):
-    """M (C 2) at every configuration of the stack X (..., 2n + m) (float):
+    """M (C 2) at every configuration of the stack X (..., size) (float):
     the positions are written into ``context`` one after the other."""
     X = np.asarray(X, dtype=float)
     idx_q, idx_v = _indices(layout, closed, "q"), _indices(layout, closed, "v")
@@ -253,17 +270,31 @@ class ChainTerms:
     P: np.ndarray
     R: np.ndarray
     W_pinv: np.ndarray = None
-    task_space: object = PLANAR
+    task_space: object = None
+
+    @functools.cached_property
+    def arm_sizes(self):
+        """(n_1, n_2): the joints of each arm."""
+        return tuple(J.shape[-1] for J in self.J)
 
     @property
-    def sizes(self):
-        """(n, m): joints per arm and task dimension."""
-        return self.J[0].shape[-1], self.J[0].shape[-2]
+    def m(self):
+        """The task dimension."""
+        return self.J[0].shape[-2]
+
+    @functools.cached_property
+    def _offsets(self):
+        n1, n2 = self.arm_sizes
+        return (0, n1, n1 + n2) + ((n1 + n2 + self.m,) if self.closed else ())
+
+    def offsets(self):
+        """Start of each block of x, and its end (``ChainLayout.offsets``)."""
+        return self._offsets
 
     def accelerations(self, u):
-        """x'' = P (u - C) - R x' (C 7) at one state; ``u`` has 2n + m
-        (closed) or 2n entries, or 2n for the arms only (the object row is
-        then zero)."""
+        """x'' = P (u - C) - R x' (C 7) at one state; ``u`` has n_1 + n_2 + m
+        (closed) or n_1 + n_2 entries, or those of the arms only (the object
+        row is then zero)."""
         u = np.asarray(u)
         if u.shape[0] < self.C.shape[0]:
             u = np.concatenate([u, np.zeros(self.C.shape[0] - u.shape[0])])
@@ -272,14 +303,15 @@ class ChainTerms:
 
 def chain_terms_from(layout, x, xdot, M, C=None, *, closed=True):
     """C 1-7 from the state (x, x') and the plant's M and C in Choi's order
-    (one state, or stacks with M of shape (..., 2n + m, 2n + m)); returns
+    (one state, or stacks with M of shape (..., size, size)); returns
     ChainTerms."""
-    J, Jdot = ck.arm_jacobians_and_dots(layout, x, xdot)
+    frames = ck.arm_frames(layout, x, xdot)
+    J, Jdot = [f[2] for f in frames], [f[3] for f in frames]
     Minv = ck.matrix_inverse(M)
     if not closed:
         return ChainTerms(False, x, xdot, M, C, J, Jdot, None, None, None, None, Minv, np.zeros_like(Minv),
                           task_space=layout.task_space)
-    p = ck.grasp_vectors(layout, x)
+    p = ck.grasp_vectors(layout, x, frames=frames)
     G = ck.grasp_map(layout, x, J=J, p=p)
     Ax = ck.constraint_jacobian(layout, x, J=J, p=p)
     Axd = ck.constraint_jacobian_dot(layout, x, xdot, Jdot=Jdot, p=p, J=J)
@@ -292,7 +324,7 @@ def chain_terms_from(layout, x, xdot, M, C=None, *, closed=True):
     MinvGS = mm(MinvG, S)
     P = Minv - mm(MinvGS, mm(Ax, Minv))
     R = mm(MinvGS, Axd)
-    W = -G[..., 2 * layout.n :, :]
+    W = -G[..., layout.num_arm_joints :, :]
     W_T = ck.matrix_transpose(W)
     W_pinv = mm(W_T, ck.matrix_inverse(mm(W, W_T)))
     return ChainTerms(True, x, xdot, M, C, J, Jdot, p, G, Ax, Axd, P, R, W_pinv, task_space=layout.task_space)

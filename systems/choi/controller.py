@@ -1,57 +1,13 @@
-"""Choi's dynamic decoupling by full-state feedback (C 8-12, docs/choi.md).
+"""Choi's controller (C 8-12, docs/choi.md): the user's gains and the system that applies the law.
 
-    u = -K_1(x) x' - K_2(x) x + C_hat                                   (C 8)
-
-with x the error from a desired configuration that satisfies alpha = 0, the
-bottom block row of K_1 and K_2 zero (the object has no actuator), and the
-closed loop (C 9, with the corrected x'' = P (u - C) - R x' of docs/choi.md)
-
-    x'' + (P K_1 + R) x' + P K_2 x = 0.
-
-The gains are recomputed from P and R at every evaluation.
-
-Blocks, their sizes from the chain (systems/choi/closed_chain.py: n joints per
-arm, m task dimensions, n = m: planar 3, spatial 6), x and x' in velocity
-coordinates (spatial: the object's twist (v, w); its pose error
-(p - p_d, log(R R_d^T)), world frame):
-
-- Diagonal blocks, the user's ``arm_damping`` and ``arm_stiffness``, one
-  per joint: k_11 = k_22 = diag(arm_damping), g_11 = g_22 = diag(arm_stiffness).
-- Object-column blocks, from the user's ``object_damping`` D_o and
-  ``object_stiffness`` K_o (m each), read as a task-space spring-damper on
-  the object pose error (planar N/m, N/m, N m/rad and N s/m, N s/m,
-  N m s/rad; spatial N/m along the world's x, y, z and N m/rad about the
-  object's own x, y, z axes, likewise the damping: ``object_gain``): the
-  object wrench -K_o e_o - D_o e_o' is distributed to the grasps by W^+
-  (K 17-18) and mapped to joint torques by J_i^T, i.e.
-  g_i3 = J_i^T (W^+)_i K_o and k_i3 = J_i^T (W^+)_i D_o
-  ((W^+)_i the m x m block row of arm i).
-- ``decoupling: arm_arm`` (C 10), off-diagonal arm blocks from C 11 as
-  corrected by docs/choi.md:
-  k_12 = -p_11^{-1}(p_12 k_22 + r_12), k_21 = -p_22^{-1}(p_21 k_11 + r_21),
-  g_12 = -p_11^{-1} p_12 g_22,       g_21 = -p_22^{-1} p_21 g_11.
-- ``decoupling: arm_object`` (C 12), zeroing (P K_1 + R)_13, (P K_1 + R)_31,
-  (P K_2)_13 and (P K_2)_31 instead: the 13 blocks through arm 1's object
-  column, k_13 = -p_11^{-1}(p_12 k_23 + r_13), g_13 = -p_11^{-1} p_12 g_23
-  (k_23, g_23 from D_o, K_o as above); the 31 blocks do not involve the
-  object column at all, (P K_1 + R)_31 = p_31 k_11 + p_32 k_21 + r_31, so they
-  take k_21 = -p_32^{-1}(p_31 k_11 + r_31), g_21 = -p_32^{-1} p_31 g_11. This
-  is why C 10 and C 12 cannot both hold: both need k_21. C 10 is not
-  imposed in this mode (k_12 = g_12 = 0).
-- Open chain (no object): x = (q_1, q_2), every off-diagonal block zero.
-
-C_hat: the paper's C_hat = (c_1, c_2, 0) cannot cancel the object's own bias
-C_0 (its weight), which then acts as a constant disturbance. Here the arms
-also carry it through the grasp: C_hat = (C_1 + J_1^T F'_1, C_2 + J_2^T F'_2, 0)
-with F' = W^+ C_0 (so W F' = C_0). Then C_hat - C = G F' lies in
-range(G) = null(P), so P (C_hat - C) = 0 at every state and C 9 holds
-exactly (with the exact model the controller has of the plant).
-
-The gain functions are pure and T-generic (float or AutoDiffXd; the
-matrix ones also take stacks of states, for the stability analysis);
-``ChoiDecouplingController`` is the ``TemplateSystem`` around them, with its
-model plant's context in a cache entry (``plant_context_cache``, as Drake's
-``InverseDynamics``).
+- ``ChoiGains``: the scenario's numbers (arm, self-motion and object gains,
+  the decoupling), checked against a chain by ``check_chain``.
+- ``ChoiDecouplingController``: u = -K_1(x) x' - K_2(x) x + C_hat (C 8) for
+  two arms as a ``TemplateSystem`` (any scalar: it is converted for Drake's
+  ``Linearize``), the gains recomputed from P and R at every evaluation by
+  the pure functions of systems/choi/decoupling.py (whose docstring says
+  which blocks the gains make), with its model plant's context in a cache
+  entry (``plant_context_cache``, as Drake's ``InverseDynamics``).
 """
 
 import dataclasses as dc
@@ -62,39 +18,46 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc
-from coopmanip.systems.choi.task_terms import configuration_error, object_gain
+from coopmanip.systems.choi.decoupling import control
 
 DECOUPLINGS = ("arm_arm", "arm_object")
-# A @ B for float, AutoDiffXd (in C++) and stacks of matrices.
-mm = ck.matmul
 
 
-# Lengths a gain may have: one entry per joint (= per task dimension) of a
-# planar or a spatial chain.
-GAIN_LENGTHS = (3, 6)
+class GainError(ValueError):
+    """Gains that cannot be used, or not on a chain: ``field`` (a ChoiGains
+    attribute), ``value`` and why."""
+
+    def __init__(self, field, value, why):
+        super().__init__(f"{field} = {value!r}: {why}")
+        self.field, self.value, self.why = field, value, why
 
 
 @dc.dataclass(frozen=True)
 class ChoiGains:
-    """The user's numbers (see the module docstring for the blocks they make).
+    """The user's numbers (systems/choi/decoupling.py says the blocks they make).
 
     Attributes:
         arm_damping: diagonal of k_11 = k_22 (N m s/rad), one per joint.
         arm_stiffness: diagonal of g_11 = g_22 (N m/rad).
-        object_damping: D_o, m entries (planar N s/m, N s/m, N m s/rad;
-            spatial force rows first).
-        object_stiffness: K_o, m entries (planar N/m, N/m, N m/rad).
+        object_damping: D_o, m entries (the task space's wrench order: force
+            rows first).
+        object_stiffness: K_o, m entries.
         decoupling: "arm_arm" (C 10-11) or "arm_object" (C 12).
+        self_motion_damping, self_motion_stiffness: k_s of a redundant arm's
+            self-motion gains, one per joint, or empty (zero). Arms with
+            n = m have no self-motion: they must be empty there
+            (``check_chain``).
 
     Any finite values are accepted, negative ones too: the stability
-    analysis crosses the boundary on purpose.
+    analysis crosses the boundary on purpose. Their sizes are checked
+    against a chain by ``check_chain``.
 
     Raises:
-        ValueError: a gain is not 3 (planar) or 6 (spatial) finite numbers,
-            the four are not of one length, or the decoupling is not one of
-            ``DECOUPLINGS``.
+        GainError: a gain is not finite numbers, the arm gains are empty or
+            not of one length, the object gains likewise, a self-motion gain
+            neither empty nor of the arm gains' length, or the decoupling is
+            not one of ``DECOUPLINGS``.
     """
 
     arm_damping: tuple = (0.3, 0.3, 0.3)
@@ -102,175 +65,57 @@ class ChoiGains:
     object_damping: tuple = (80.0, 80.0, 1.0)
     object_stiffness: tuple = (500.0, 500.0, 5.0)
     decoupling: str = "arm_arm"
+    self_motion_damping: tuple = ()
+    self_motion_stiffness: tuple = ()
 
     def __post_init__(self):
-        names = ("arm_damping", "arm_stiffness", "object_damping", "object_stiffness")
-        for name in names:
+        for name in ("arm_damping", "arm_stiffness", "object_damping", "object_stiffness",
+                     "self_motion_damping", "self_motion_stiffness"):
             value = getattr(self, name)
             try:
                 value = tuple(float(v) for v in value)
             except (TypeError, ValueError):
-                raise ValueError(f"{name} must be {GAIN_LENGTHS} numbers, not {value!r}") from None
-            if len(value) not in GAIN_LENGTHS or not all(math.isfinite(v) for v in value):
-                raise ValueError(f"{name} must be 3 (planar) or 6 (spatial) finite numbers, not {value!r}")
+                raise GainError(name, value, "must be finite numbers") from None
+            if not all(math.isfinite(v) for v in value):
+                raise GainError(name, value, "must be finite numbers")
             # Frozen: store the checked tuple of floats.
             object.__setattr__(self, name, value)
-        if len({len(getattr(self, name)) for name in names}) != 1:
-            raise ValueError(f"{', '.join(names)} must have one length (n = m), not "
-                             f"{[len(getattr(self, name)) for name in names]}")
+        for pair in (("arm_damping", "arm_stiffness"), ("object_damping", "object_stiffness")):
+            lengths = [len(getattr(self, name)) for name in pair]
+            if lengths[0] == 0 or lengths[0] != lengths[1]:
+                raise GainError(pair[0], getattr(self, pair[0]),
+                                f"{' and '.join(pair)} must be of one length, not empty: {lengths}")
+        for name in ("self_motion_damping", "self_motion_stiffness"):
+            if len(getattr(self, name)) not in (0, self.size):
+                raise GainError(name, getattr(self, name), f"must be empty or one per joint ({self.size})")
         if self.decoupling not in DECOUPLINGS:
-            raise ValueError(f"decoupling must be one of {DECOUPLINGS}, not {self.decoupling!r}")
+            raise GainError("decoupling", self.decoupling, f"must be one of {DECOUPLINGS}")
 
     @property
     def size(self):
-        """The number of joints per arm (= task dimensions) the gains are for."""
+        """The number of joints per arm the gains are for."""
         return len(self.arm_damping)
 
-
-def _offsets(terms):
-    """Start of each block of x: arm 1, arm 2, object, end (n, n, m)."""
-    n, m = terms.sizes
-    return (0, n, 2 * n, 2 * n + m)
-
-
-def _block(A, i, j, offsets):
-    return A[..., offsets[i] : offsets[i + 1], offsets[j] : offsets[j + 1]]
-
-
-def _set_block(A, i, j, value, offsets):
-    A[..., offsets[i] : offsets[i + 1], offsets[j] : offsets[j + 1]] = value
-
-
-def _grasp_pinv_rows(terms):
-    """(W^+)_i, i = 1, 2: the m x m block rows of W^+ = W^T (W W^T)^{-1} (K 18),
-    W = [W_1 W_2] with the grasp vectors the chain terms use."""
-    m = terms.sizes[1]
-    return [terms.W_pinv[..., :m, :], terms.W_pinv[..., m:, :]]
-
-
-def object_column(terms, task_gain):
-    """[J_i^T (W^+)_i K] for both arms, K = ``object_gain(terms, task_gain)``:
-    a task-space gain on the object pose error made into object-column joint
-    blocks."""
-    D = object_gain(terms, task_gain)
-    return [mm(mm(ck.matrix_transpose(J), Wp), D) for J, Wp in zip(terms.J, _grasp_pinv_rows(terms))]
-
-
-def _check_size(terms, gains):
-    n, m = terms.sizes
-    if gains.size != n or n != m:
-        raise ValueError(f"the gains are for {gains.size} joints per arm; the chain has n = {n}, m = {m}")
-
-
-def gain_matrices(terms, gains):
-    """K_1, K_2 of C 8 at the state of ``terms`` ((2n + m) squared closed,
-    2n open; stacks of states give stacks).
-
-    Returns:
-        (K_1, K_2), the last block row zero on the closed chain.
-
-    Raises:
-        ValueError: the gains are not of the chain's size.
-    """
-    _check_size(terms, gains)
-    o = _offsets(terms)
-    kd = np.diag(np.asarray(gains.arm_damping, dtype=float))
-    kp = np.diag(np.asarray(gains.arm_stiffness, dtype=float))
-    size = o[3] if terms.closed else o[2]
-    shape = terms.P.shape[:-2] + (size, size)
-    K1 = np.zeros(shape, dtype=terms.P.dtype)
-    K2 = np.zeros(shape, dtype=terms.P.dtype)
-    for i in range(2):
-        _set_block(K1, i, i, kd, o)
-        _set_block(K2, i, i, kp, o)
-    if not terms.closed:
-        return K1, K2
-    P, R = terms.P, terms.R
-    p = lambda i, j: _block(P, i - 1, j - 1, o)
-    r = lambda i, j: _block(R, i - 1, j - 1, o)
-    k_obj = object_column(terms, gains.object_damping)
-    g_obj = object_column(terms, gains.object_stiffness)
-    if gains.decoupling == "arm_arm":
-        # C 11 (corrected, docs/choi.md).
-        p11_inv, p22_inv = ck.matrix_inverse(p(1, 1)), ck.matrix_inverse(p(2, 2))
-        _set_block(K1, 0, 1, -mm(p11_inv, mm(p(1, 2), kd) + r(1, 2)), o)
-        _set_block(K1, 1, 0, -mm(p22_inv, mm(p(2, 1), kd) + r(2, 1)), o)
-        _set_block(K2, 0, 1, -mm(mm(p11_inv, p(1, 2)), kp), o)
-        _set_block(K2, 1, 0, -mm(mm(p22_inv, p(2, 1)), kp), o)
-        for i in range(2):
-            _set_block(K1, i, 2, k_obj[i], o)
-            _set_block(K2, i, 2, g_obj[i], o)
-    else:
-        # C 12: zero the 13 blocks through arm 1's object column ...
-        p11_inv = ck.matrix_inverse(p(1, 1))
-        _set_block(K1, 1, 2, k_obj[1], o)
-        _set_block(K2, 1, 2, g_obj[1], o)
-        _set_block(K1, 0, 2, -mm(p11_inv, mm(p(1, 2), k_obj[1]) + r(1, 3)), o)
-        _set_block(K2, 0, 2, -mm(mm(p11_inv, p(1, 2)), g_obj[1]), o)
-        # ... and the 31 blocks through k_21, g_21.
-        p32_inv = ck.matrix_inverse(p(3, 2))
-        _set_block(K1, 1, 0, -mm(p32_inv, mm(p(3, 1), kd) + r(3, 1)), o)
-        _set_block(K2, 1, 0, -mm(mm(p32_inv, p(3, 1)), kp), o)
-    return K1, K2
-
-
-def feedforward(terms):
-    """C_hat (module docstring) at one state: the arms' bias plus, on the
-    closed chain, the torques J_i^T F'_i that carry the object's bias C_0
-    through the grasp."""
-    o = _offsets(terms)
-    C = terms.C
-    if not terms.closed:
-        return C.copy()
-    C0 = C[o[2] :]
-    rows = _grasp_pinv_rows(terms)
-    out = np.zeros_like(C)
-    for i in range(2):
-        out[o[i] : o[i + 1]] = C[o[i] : o[i + 1]] + mm(terms.J[i].T, mm(rows[i], C0))
-    return out
-
-
-def closed_loop_matrices(terms, K1, K2):
-    """(P K_1 + R, P K_2) of C 9."""
-    return mm(terms.P, K1) + terms.R, mm(terms.P, K2)
-
-
-def decoupling_residuals(terms, K1, K2):
-    """Frobenius norms of the blocks C 10 and C 12 ask to vanish.
-
-    Returns:
-        {"K1_12": ||(P K_1 + R)_12||, "K1_21", "K2_12", "K2_21", "K1_13",
-        "K1_31", "K2_13", "K2_31", and "scale": ||P K_1 + R|| + ||P K_2||}
-        (floats, or arrays over a stack; the 13 and 31 entries only on the
-        closed chain).
-    """
-    A1, A2 = closed_loop_matrices(terms, K1, K2)
-    o = _offsets(terms)
-    pairs = [(0, 1), (1, 0)] + ([(0, 2), (2, 0)] if terms.closed else [])
-    out = {}
-    for name, A in (("K1", A1), ("K2", A2)):
-        for i, j in pairs:
-            out[f"{name}_{i + 1}{j + 1}"] = np.linalg.norm(_block(A, i, j, o), axis=(-2, -1))
-    out["scale"] = np.linalg.norm(A1, axis=(-2, -1)) + np.linalg.norm(A2, axis=(-2, -1))
-    if A1.ndim == 2:
-        out = {k: float(v) for k, v in out.items()}
-    return out
-
-
-def control(terms, gains, x_desired, xdot_desired):
-    """u of C 8 for the arms (2n torques) at the state of ``terms``.
-
-    Args:
-        terms: ChainTerms at the measured state.
-        gains: ChoiGains.
-        x_desired, xdot_desired: the desired configuration and velocity in
-            Choi's order, of the same length as terms.x.
-    """
-    K1, K2 = gain_matrices(terms, gains)
-    e = configuration_error(terms, x_desired)
-    edot = terms.xdot - xdot_desired
-    u = -mm(K1, edot) - mm(K2, e) + feedforward(terms)
-    return u[: 2 * terms.sizes[0]]
+    def check_chain(self, arm_sizes, m):
+        """Raises GainError unless the gains fit arms of ``arm_sizes`` joints
+        in an m-dimensional task space: the arm gains one per joint of each
+        arm, the object gains m; self-motion gains only for redundant arms
+        (n_i > m; for n = m they must be empty: there is no self-motion);
+        ``arm_object`` only for square arms (systems/choi/decoupling.py)."""
+        for n in arm_sizes:
+            if n != self.size:
+                raise GainError("arm_damping", self.arm_damping,
+                                    f"the arms have {' and '.join(map(str, arm_sizes))} joints: one gain per joint")
+        if len(self.object_damping) != m:
+            raise GainError("object_damping", self.object_damping, f"one per task-space direction ({m})")
+        redundant = any(n > m for n in arm_sizes)
+        for name in ("self_motion_damping", "self_motion_stiffness"):
+            if getattr(self, name) and not redundant:
+                raise GainError(name, getattr(self, name),
+                                    f"must be empty: the arms have n = m = {m} joints (no self-motion)")
+        if redundant and self.decoupling != "arm_arm":
+            raise GainError("decoupling", self.decoupling,
+                                "the arm_object decoupling (C 12) needs non-redundant arms (p_32 is m x n_2)")
 
 
 @TemplateSystem.define("ChoiDecouplingController_")
@@ -292,11 +137,10 @@ def ChoiDecouplingController_(T):
             - {arm_1}.actuation
             - {arm_2}.actuation
 
-        ``{arm}.estimated_state`` is (q_i, q_i') (2n), ``object.estimated_state``
-        (x_0, x_0') (2m: planar (x, z, theta) and its rates; spatial the
-        station's (p, rpy, v, w)), ``desired_state`` (x_d, x_d') in Choi's
-        order (2 (2n + m): 18 planar, 36 spatial; the object part is ignored
-        on the open chain). The numeric
+        ``{arm}.estimated_state`` is (q_i, q_i') (2 n_i), ``object.estimated_state``
+        the object state in the task space's layout (its pose vector and
+        twist), ``desired_state`` (x_d, x_d') in Choi's order
+        (2 (n_1 + n_2 + m); the object part is ignored on the open chain). The numeric
         parameter ``closed_chain`` (1: grasped, closed-chain gains; 0: free
         arms, open-chain gains) is what a grasp switches. No state: the
         system is feed-through, so a diagram with it and a SAP plant built
@@ -318,13 +162,13 @@ def ChoiDecouplingController_(T):
             self._layout = layout
             self._gains = gains
             self._closed_default = bool(closed)
-            if gains.size != layout.n:
-                raise ValueError(f"the gains are for {gains.size} joints per arm, the chain's arms have {layout.n}")
-            n, m = layout.n, layout.m
+            gains.check_chain(layout.arm_sizes, layout.m)
             self._arm_ports = [
-                self.DeclareVectorInputPort(f"{name}.estimated_state", 2 * n) for name in layout.arm_names
+                self.DeclareVectorInputPort(f"{name}.estimated_state", 2 * n)
+                for name, n in zip(layout.arm_names, layout.arm_sizes)
             ]
-            self._object_port = self.DeclareVectorInputPort("object.estimated_state", 2 * m)
+            self._object_port = self.DeclareVectorInputPort("object.estimated_state",
+                                                            layout.task_space.object_state_size)
             self._desired_port = self.DeclareVectorInputPort("desired_state", 2 * layout.size())
             self._closed_index = self.DeclareNumericParameter(
                 BasicVector_[T]([1.0 if closed else 0.0])
@@ -346,11 +190,12 @@ def ChoiDecouplingController_(T):
                 prerequisites_of_calc={self._plant_context_cache.ticket(), self._desired_port.ticket(),
                                        self.all_parameters_ticket()},
             )
+            o = layout.offsets(closed=False)
             for i, name in enumerate(layout.arm_names):
                 self.DeclareVectorOutputPort(
-                    f"{name}.actuation", n,
+                    f"{name}.actuation", layout.arm_sizes[i],
                     lambda context, output, i=i: output.SetFromVector(
-                        self._u_cache.Eval(context)[i * n : (i + 1) * n]
+                        self._u_cache.Eval(context)[o[i] : o[i + 1]]
                     ),
                     prerequisites_of_calc={self._u_cache.ticket()},
                 )
@@ -383,15 +228,15 @@ def ChoiDecouplingController_(T):
 
         def _calc_plant_context(self, context, abstract_value):
             layout, plant = self._layout, self._plant
-            n, m = layout.n, layout.m
+            pose_size = layout.task_space.pose_size
             plant_context = abstract_value.get_mutable_value()
             q = np.array(plant.GetPositions(plant_context))
             v = np.array(plant.GetVelocities(plant_context))
             for port, qi, vi in zip(self._arm_ports, layout.arm_q, layout.arm_v):
                 s = port.Eval(context)
-                q[qi], v[vi] = s[:n], s[n:]
+                q[qi], v[vi] = s[: len(qi)], s[len(qi) :]
             s = self._object_port.Eval(context)
-            q[layout.object_q], v[layout.object_v] = s[:m], s[m:]
+            q[layout.object_q], v[layout.object_v] = s[:pose_size], s[pose_size:]
             plant.SetPositions(plant_context, q)
             plant.SetVelocities(plant_context, v)
 

@@ -1,4 +1,4 @@
-"""Stability of Choi's closed loop at rest, planar or spatial (C 9, C 13-23, docs/choi.md): pure algebra.
+"""Stability of Choi's closed loop at rest (C 9, C 13-23, docs/choi.md): pure algebra.
 
 At a configuration on the constraint manifold, at rest (x' = 0), R = 0 and
 the r_ij terms of k_12, k_21 vanish, and P (C_hat - C) = 0 at every state
@@ -6,15 +6,17 @@ the r_ij terms of k_12, k_21 vanish, and P (C_hat - C) = 0 at every state
 
     x'' = -P K_1 x' - P K_2 x.
 
-With x = N z, N = [A_1^{-1}; A_2^{-1}; I] (alpha_x N = 0, z the object pose
-error in velocity coordinates: spatially (dp, the rotation vector)) and
-range(P) in range(N) (``systems.closed_chain``):
+With x = N z, N the basis of null(alpha_x) of
+``systems.choi.chain_kinematics.manifold_basis`` (N = [A_1^{-1}; A_2^{-1}; I]
+for n_i = m; z the object pose error in velocity coordinates, and a
+redundant arm's self-motion) and range(P) in range(N)
+(``systems.choi.closed_chain``):
 
     z'' + D_r z' + K_r z = 0,   K_r = N^+ P K_2 N,   D_r = N^+ P K_1 N,
 
-whose eigenvalues are those of [[0, I], [-K_r, -D_r]] (2m: 6 planar, 12
-spatial). Open chain: x = (q_1, q_2), K_r = M^{-1} K_2, D_r = M^{-1} K_1
-(4n: 12 planar, 24 spatial).
+whose eigenvalues are those of [[0, I], [-K_r, -D_r]] (2d, d = m +
+sum_i (n_i - m): 6 planar, 12 spatial, 16 for two 7-joint arms). Open chain:
+x = (q_1, q_2), K_r = M^{-1} K_2, D_r = M^{-1} K_1 (2 (n_1 + n_2)).
 
 The Lyapunov condition is C 13-23 as corrected by docs/choi.md, on that reduced
 loop: K_d = diag(D_r), K_p = diag(K_r) (the diagonal entries), Q the rest,
@@ -37,7 +39,7 @@ Every function takes one configuration or a stack of them (leading axes).
 import numpy as np
 
 from coopmanip.systems.choi import chain_kinematics as ck
-from coopmanip.systems.choi.controller import closed_loop_matrices
+from coopmanip.systems.choi.decoupling import closed_loop_matrices
 
 # |Re(lambda)| below max(MARGINAL_FLOOR, MARGINAL_TOLERANCE * max |lambda|)
 # counts as zero. The floor (1/s: a time constant over 100 s, longer than any
@@ -77,18 +79,6 @@ def reduced_closed_loop(terms, K1, K2, layout=None):
 
     leak = np.maximum(relative_leak(KN), relative_leak(DN))
     return N_pinv @ KN, N_pinv @ DN, float(leak) if leak.ndim == 0 else leak
-
-
-def second_order_eigenvalues(K, D):
-    """Eigenvalues of [[0, I], [-K, -D]] (z'' + D z' + K z = 0), sorted by
-    real part, then imaginary part."""
-    m = K.shape[-1]
-    A = np.zeros(K.shape[:-2] + (2 * m, 2 * m))
-    A[..., :m, m:] = np.eye(m)
-    A[..., m:, :m] = -K
-    A[..., m:, m:] = -D
-    # numpy orders complex numbers by real part, then imaginary part.
-    return np.sort(np.linalg.eigvals(A), axis=-1)
 
 
 def lyapunov_condition(K, D):
@@ -136,8 +126,9 @@ def verdict_of(eigenvalues):
     return str(verdict), float(max_real)
 
 
-def max_relative_residual(residuals, *, closed, decoupling):
+def max_imposed_residual(residuals, *, closed, decoupling):
     """The largest residual the gains make vanish (``IMPOSED_RESIDUALS``; on
-    the open chain every one), relative to ``residuals["scale"]``."""
+    the open chain every one), absolute (divide by ``residuals["scale"]``
+    for the relative one)."""
     keys = [k for k in residuals if k != "scale" and (not closed or k in IMPOSED_RESIDUALS[decoupling])]
-    return np.max([residuals[k] for k in keys], axis=0) / residuals["scale"]
+    return np.max([residuals[k] for k in keys], axis=0)

@@ -47,6 +47,12 @@ class ChoiConfig:
     arm_damping: list[float] = dc.field(default_factory=lambda: [0.3, 0.3, 0.3])
     # Diagonal joint stiffness g_11 = g_22 = diag(arm_stiffness) (N m/rad).
     arm_stiffness: list[float] = dc.field(default_factory=lambda: [2.0, 2.0, 2.0])
+    # Self-motion damping and stiffness k_s of redundant arms (n > m), one per
+    # joint: N^T diag(k_s) N on each arm's self-motion, N = I - J^+ J
+    # (docs/redundant_arms.md). Empty: none (zero). Arms with n = m have no
+    # self-motion: these must be empty (checked when the station is built).
+    self_motion_damping: list[float] = dc.field(default_factory=list)
+    self_motion_stiffness: list[float] = dc.field(default_factory=list)
     # Object damping D_o (N s/m, N s/m, N m s/rad), a task-space damper on the
     # object pose error; object-column blocks k_i3 = J_i^T (W^+)_i D_o.
     object_damping: list[float] = dc.field(default_factory=lambda: [80.0, 80.0, 1.0], metadata=M_ENTRIES)

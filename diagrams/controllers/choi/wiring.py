@@ -25,35 +25,39 @@ import dataclasses as dc
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
-from coopmanip.diagrams.config.scenario import task_space_of
+from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.controllers.base import Controller, RunHooks
 from coopmanip.diagrams.controllers.choi.config import ChoiConfig
 from coopmanip.diagrams.controllers.choi.report import choi_figure, choi_metrics
 from coopmanip.diagrams.controllers.choi.schedule import REFERENCE_NAME, ChoiReference, make_schedule
 from coopmanip.diagrams.controllers.choi.validation import validate_choi
-from coopmanip.diagrams.station import spatial_scene as spatial_station
 from coopmanip.diagrams.station.station import OBJECT_NAME, AddPlantWithArmsAndObject
 from coopmanip.systems.choi import closed_chain as cc
-from coopmanip.systems.choi.controller import ChoiDecouplingController, ChoiGains
-from coopmanip.systems.common.task_space import PLANAR
+from coopmanip.systems.choi.controller import ChoiDecouplingController, ChoiGains, GainError
 
 CONTROLLER_NAME = "choi.controller"
 
 
-def choi_gains(scenario):
-    """The ChoiGains of ``controller.choi``."""
+def choi_gains(scenario, layout=None):
+    """The ChoiGains of ``controller.choi``, checked against the chain of
+    ``layout`` if given (the arms' joints, the task space: self-motion gains
+    only for redundant arms, empty for n = m).
+
+    Raises:
+        ScenarioError: naming the ``controller.choi`` field that does not fit.
+    """
     c = scenario.controller.choi
-    return ChoiGains(arm_damping=tuple(c.arm_damping), arm_stiffness=tuple(c.arm_stiffness),
-                     object_damping=tuple(c.object_damping), object_stiffness=tuple(c.object_stiffness),
-                     decoupling=c.decoupling)
-
-
-def grasps_of(scenario):
-    """{arm: (p_oci^O, orientation)} of the scenario: planar the angle,
-    spatial the grasp frame's roll-pitch-yaw in the object frame."""
-    if task_space_of(scenario) is PLANAR:
-        return {a.name: (list(a.grasp.position), float(a.grasp.angle)) for a in scenario.arms}
-    return {a.name: (list(a.grasp.position), list(a.grasp.orientation)) for a in scenario.arms}
+    try:
+        gains = ChoiGains(arm_damping=tuple(c.arm_damping), arm_stiffness=tuple(c.arm_stiffness),
+                          object_damping=tuple(c.object_damping), object_stiffness=tuple(c.object_stiffness),
+                          decoupling=c.decoupling, self_motion_damping=tuple(c.self_motion_damping),
+                          self_motion_stiffness=tuple(c.self_motion_stiffness))
+        if layout is not None:
+            gains.check_chain(layout.arm_sizes, layout.m)
+    except GainError as e:
+        raise ScenarioError(f"controller.choi.{e.field}", list(e.value) if isinstance(e.value, tuple) else e.value,
+                            e.why) from None
+    return gains
 
 
 def chain_layout_of(scenario, model):
@@ -64,7 +68,7 @@ def chain_layout_of(scenario, model):
         arm_instances=model.arm_instances,
         object_instance=model.object_instance,
         kinematics=model.arm_kinematics,
-        grasps=grasps_of(scenario),
+        grasp_frames=model.grasp_frames,
         task_space=model.task_space,
     )
 
@@ -82,19 +86,22 @@ class ChainModel:
         return self.model.plant
 
 
-def MakeChainModel(scenario):
+def MakeChainModel(scenario, *, add_plant=AddPlantWithArmsAndObject):
     """The controller's (and the analysis') own model of the chain: a plant
-    built exactly as the station's, in a diagram of its own."""
+    built exactly as the station's (``add_plant(builder, scenario)``, the
+    station's scene builder), in a diagram of its own."""
     builder = DiagramBuilder()
-    model = AddPlantWithArmsAndObject(builder, scenario)
+    model = add_plant(builder, scenario)
     diagram = builder.Build()
     return ChainModel(diagram=diagram, model=model, layout=chain_layout_of(scenario, model))
 
 
 def object_joint(plant, model):
-    """The object's joint: planar ``object_planar``, spatial the free joint."""
-    name = "object_planar" if model.task_space is PLANAR else spatial_station.OBJECT_JOINT
-    return plant.GetJointByName(name, model.object_instance)
+    """The object's joint: its one joint with m velocities (the planar
+    joint, or the spatial box's free joint)."""
+    (joint,) = [plant.get_joint(j) for j in plant.GetJointIndices(model.object_instance)
+                if plant.get_joint(j).num_velocities() == model.task_space.m]
+    return joint
 
 
 def release_grasp(plant, plant_context, model):
@@ -121,7 +128,7 @@ def AddChoiController(builder, scenario, station, model):
     schedule = make_schedule(scenario, chain.layout)
     controller = builder.AddNamedSystem(
         CONTROLLER_NAME,
-        ChoiDecouplingController(chain.plant, chain.layout, choi_gains(scenario),
+        ChoiDecouplingController(chain.plant, chain.layout, choi_gains(scenario, chain.layout),
                                  closed=schedule.closed_at(0.0), model_owner=chain),
     )
     reference = builder.AddNamedSystem(REFERENCE_NAME, ChoiReference(schedule))
@@ -170,7 +177,9 @@ class ChoiController(Controller):
         return f"choi/{c.mode}/{c.decoupling}"
 
     def check_path(self, scenario, model):
-        make_schedule(scenario, chain_layout_of(scenario, model))
+        layout = chain_layout_of(scenario, model)
+        choi_gains(scenario, layout)
+        make_schedule(scenario, layout)
 
     def add_systems(self, builder, scenario, station, model):
         return AddChoiController(builder, scenario, station, model)
@@ -188,7 +197,7 @@ class ChoiController(Controller):
         return choi_metrics(scenario, built, log)
 
     def figures(self, scenario, built, log):
-        return {"choi.png": choi_figure(scenario, log)}
+        return {"choi.png": choi_figure(scenario, built, log)}
 
 
 CHOI = ChoiController()

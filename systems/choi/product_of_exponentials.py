@@ -1,11 +1,12 @@
-"""Grasp-frame kinematics of a 6-DOF arm for Choi's closed chain in 3-D, for any scalar (C 3-4, K 4, K 20).
+"""A fixed-base arm of revolute joints as a product of exponentials, for any scalar (C 3-4, K 20).
 
-What ``systems.chain_kinematics`` needs of a spatial arm, written once for
-float, AutoDiffXd (numpy ``object`` arrays: the controller is converted for
-Drake's ``Linearize``) and stacks of configurations (leading axes: the
-stability analysis evaluates grids in one pass). Pinocchio, which the station's
-``SpatialArm`` uses, is float only; so the arm is taken as a product of
-exponentials (Brockett), read once from the station's own kinematics object:
+What Choi's chain needs of a spatial arm (systems/choi/arm_chains.py), written
+once for float, AutoDiffXd (numpy ``object`` arrays: the controller is
+converted for Drake's ``Linearize``) and stacks of configurations (leading
+axes: the stability analysis evaluates grids in one pass). Pinocchio, which
+the station's ``SpatialArm`` uses, is float only; so the arm is taken as a
+product of exponentials (Brockett), read once from the station's own
+kinematics object:
 
     X_WG(q) = exp(xi_1 q_1) ... exp(xi_n q_n) X_WG(0),
 
@@ -19,19 +20,14 @@ those of q = 0 moved by the first j - 1 exponentials, and
 
 with a_j' = w_{j-1} x a_j, o_j' = w_{j-1} x o_j - sum_{k<j} (a_k x o_k) q_k',
 p' = w_n x p - sum_k (a_k x o_k) q_k' and w_j = sum_{k<=j} a_k q_k' (the
-angular velocity of link j). tests/test_spatial_choi.py checks pose, J and J'
-against Pinocchio.
-
-Also here, for any scalar: ``rpy_matrix`` (Drake's roll-pitch-yaw,
-R = R_z(y) R_y(p) R_x(r)), ``rotation_log`` (the rotation vector, the
-orientation error of systems/common/task_space.py), ``cross`` and ``hat``.
+angular velocity of link j). Any number of joints (a redundant arm's too).
+tests/test_spatial_choi.py checks pose, J and J' against Pinocchio.
 """
 
 import dataclasses as dc
 
 import numpy as np
 
-from coopmanip.systems.common import grasp
 from coopmanip.systems.common.rotations import cross, hat
 
 
@@ -131,33 +127,3 @@ class ProductOfExponentials:
         Jdot = np.concatenate([cross(a_dot, r) + cross(a, p_dot[..., None, :] - o_dot), a_dot], axis=-1)
         return np.swapaxes(J, -1, -2), np.swapaxes(Jdot, -1, -2)
 
-
-def _columns_cross(p, A):
-    """p x (each column of A) = p^ A: (..., 3) and (..., 3, n) -> (..., 3, n)."""
-    return hat(p) @ A
-
-
-def grasp_block(p):
-    """W_i = [[I, 0], [p^, I]] (K 4) of the grasp vector p (..., 3), any scalar."""
-    p = np.asarray(p)
-    if p.ndim == 1 and p.dtype != object:
-        return grasp.spatial_grasp_block(p)
-    S = hat(p)
-    eye = np.broadcast_to(np.eye(3), S.shape) + 0.0 * S
-    zero = 0.0 * S
-    return np.concatenate([np.concatenate([eye, zero], axis=-1), np.concatenate([S, eye], axis=-1)], axis=-2)
-
-
-def grasp_constraint_block(J, p):
-    """A_i = W_i^{-T} J_i = (J_v + p x J_w, J_w) (C 4): W_i^{-T} = [[I, p^], [0, I]]
-    maps the grasp frame's twist to the object's, v_o = v_c + p x w."""
-    return np.concatenate([J[..., :3, :] + _columns_cross(p, J[..., 3:, :]), J[..., 3:, :]], axis=-2)
-
-
-def grasp_constraint_block_dot(J, Jdot, p, v):
-    """A_i' = (W_i^{-T})' J_i + W_i^{-T} J_i' along the joint rates v, with
-    p' = w x p, w = J_w v the grasp frame's (and the object's) angular velocity."""
-    w = (J[..., 3:, :] @ np.asarray(v)[..., None])[..., 0]
-    p_dot = cross(w, p)
-    top = Jdot[..., :3, :] + _columns_cross(p, Jdot[..., 3:, :]) + _columns_cross(p_dot, J[..., 3:, :])
-    return np.concatenate([top, Jdot[..., 3:, :]], axis=-2)
