@@ -7,7 +7,8 @@
 # of the UR5's joint inertia at the grasp configuration (1.05, 2.26, 0.84,
 # 0.24, 0.25, 0.017 kg m^2): stiffness about 36 H_jj (6 rad/s), damping
 # about 6 H_jj (damping ratio about 0.5); on the coupled arm the 24 modes
-# run from -1.54 +- 3.4j to -10 1/s (coop stability), h |lambda| < 0.011 at
+# run from -1.5403 +- 4.0411j to -8.26 +- 5.80j 1/s (coop stability; the
+# README's table, checked by tests/test_stability.py), h |lambda| < 0.011 at
 # h = 1 ms, so Drake's sampled loop is within 0.8 % of the analysis.
 name: spatial_choi_open
 task_space: spatial
