@@ -14,6 +14,7 @@ from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
 from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc
+from coopmanip.systems.choi.task_terms import configuration_error
 
 
 @pytest.fixture(scope="module")
@@ -51,6 +52,26 @@ def test_layout_of_the_reference_station(chain):
     assert [list(q) for q in layout.arm_q] == [[0, 1, 2], [3, 4, 5]]
     assert list(layout.object_q) == [6, 7, 8]
     np.testing.assert_allclose(layout.joint_damping[0], 0.005)
+
+
+def test_angles_count_modulo_two_pi(scenario, chain):
+    """alpha and C 8's configuration error take every angle modulo 2 pi (the task space's
+    wrapping): a joint or the object turned by a whole turn is where it was; a small offset
+    across the +-pi cut stays small. Float and AutoDiffXd alike."""
+    layout = chain.layout
+    (x, xdot), = random_states(scenario, layout, 1, seed=7)
+    T = terms_at(chain, x, xdot)
+    turned = x.copy()
+    turned[1] += 2 * np.pi
+    turned[8] -= 4 * np.pi
+    assert np.abs(ck.alpha(layout, turned)).max() < 1e-12
+    np.testing.assert_allclose(configuration_error(T, turned), 0.0, atol=1e-12)
+    x_ad = InitializeAutoDiff(turned).flatten()
+    np.testing.assert_allclose(ExtractValue(ck.alpha(layout, x_ad)).ravel(), 0.0, atol=1e-12)
+    # Across the cut: the object at theta and its desired angle at theta + 2 pi - 0.01.
+    desired = x.copy()
+    desired[8] += 2 * np.pi - 0.01
+    assert configuration_error(T, desired)[8] == pytest.approx(0.01, abs=1e-12)
 
 
 def test_constraint_and_its_jacobians_against_finite_differences(scenario, chain):
