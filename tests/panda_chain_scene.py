@@ -28,7 +28,8 @@ from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, RpyFloatingJoint
 from redundant_arm_models import LOWER, UPPER, panda_urdf_text, redundant_ik
 
-from coopmanip.diagrams.config.scenario import Scenario, load_scenario_text
+from coopmanip.diagrams.config.scenario import Scenario
+from coopmanip.diagrams.run.scenarios import apply_scenario_text
 from coopmanip.diagrams.station import spatial_scene
 from coopmanip.diagrams.station.station import (
     OBJECT_BODY,
@@ -49,7 +50,7 @@ PENDING = Path(__file__).resolve().parents[1] / "diagrams" / "scenarios" / "pend
 def pending_scenario(name):
     """The scenario of diagrams/scenarios/pending/<name>.yaml, not validated."""
     path = PENDING / f"{name}.yaml"
-    return load_scenario_text(path.read_text(), source=str(path), defaults=Scenario())
+    return apply_scenario_text(path.read_text(), source=str(path), defaults=Scenario())
 
 
 def posture_objective():

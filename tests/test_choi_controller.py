@@ -212,11 +212,17 @@ def test_autodiff_conversion(scenario, chain):
     np.testing.assert_allclose(ExtractGradient(u_ad), fd, rtol=0, atol=1e-6 * np.abs(fd).max())
 
 
+def test_a_gain_per_joint_is_checked_against_the_arm(scenario):
+    """Checked when the station is built: the planar arms have 3 joints."""
+    with pytest.raises(ScenarioError) as info:
+        MakeCooperativeDiagram(load_scenario(name="choi_closed", text="{controller: {choi: {arm_damping: [1, 2]}}}"))
+    assert info.value.field == "controller.choi.arm_damping"
+
+
 def test_scenario_fields_are_validated(scenario):
     for text, field in (
         ("{controller: {type: choi, choi: {decoupling: arm_leg}}}", "controller.choi.decoupling"),
         ("{controller: {type: choi, choi: {mode: half}}}", "controller.choi.mode"),
-        ("{controller: {type: choi, choi: {arm_damping: [1, 2]}}}", "controller.choi.arm_damping"),
         ("{controller: {type: choi, choi: {object_stiffness: [1, .nan, 2]}}}",
          "controller.choi.object_stiffness"),
         ("{controller: {type: choi, choi: {schedule: {grasp_time: 0.5, approach_time: 1.0}}}}",

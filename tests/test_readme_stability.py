@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from coopmanip.diagrams.analysis.stability import analyze
-from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.scenarios import load_scenario
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 UNSTABLE = "{controller: {choi: {object_stiffness: [-100.0, 500.0, 5.0]}}}"

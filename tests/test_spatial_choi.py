@@ -23,6 +23,7 @@ from coopmanip.diagrams.analysis.stability_report import jsonable, write_report
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.controllers.choi.schedule import ChoiReference, choi_configuration, make_schedule
 from coopmanip.diagrams.controllers.choi.wiring import MakeChainModel, chain_layout_of, choi_gains
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
@@ -525,16 +526,27 @@ def test_choi_reference_on_the_spatial_path(scenario, chain):
 
 def test_spatial_fields_are_validated():
     for text, field in (
-        ("{controller: {choi: {arm_damping: [1, 2, 3]}}}", "controller.choi.arm_damping"),
         ("{controller: {choi: {object_stiffness: [1, 1, 1]}}}", "controller.choi.object_stiffness"),
-        (("{controller: {choi: {mode: open, schedule: {approach_offset: {arm_a: [0.1, 0.1, 0.1], "
-          "arm_b: [0, 0, 0, 0, 0, 0]}}}}}"), "controller.choi.schedule.approach_offset.arm_a"),
         (("{controller: {choi: {mode: switch, schedule: {approach_offset: {arm_a: [0, 0, 0, 0, 0, 0], "
           "arm_b: [0, 0, 0, 0, 0, 0]}, goal_pose: [0, 0.4, 0]}}}}"), "controller.choi.schedule.goal_pose"),
     ):
         with pytest.raises(ScenarioError) as info:
             load_scenario(name="spatial_choi_closed", text=text)
         assert info.value.field == field
+
+
+def test_per_joint_fields_are_checked_against_the_arms_models():
+    """One entry per joint of the arm's model, checked when the station is
+    built (the loader cannot know the models' joints): a planar-sized gain or
+    offset on the UR5s is refused by name, before anything runs."""
+    for text, field in (
+        ("{controller: {choi: {arm_damping: [1, 2, 3]}}}", "controller.choi.arm_damping"),
+        (("{controller: {choi: {mode: open, schedule: {approach_offset: {arm_a: [0.1, 0.1, 0.1], "
+          "arm_b: [0, 0, 0, 0, 0, 0]}}}}}"), "controller.choi.schedule.approach_offset.arm_a"),
+    ):
+        with pytest.raises(ScenarioError) as info:
+            MakeCooperativeDiagram(load_scenario(name="spatial_choi_closed", text=text))
+        assert info.value.field == field, info.value
 
 
 def test_closed_chain_run_holds_the_grasp():

@@ -26,6 +26,8 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
 from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import per_arm
+from coopmanip.diagrams.config.validation import EVERY_ARM
 from coopmanip.diagrams.controllers.base import Controller, RunHooks
 from coopmanip.diagrams.controllers.choi.config import ChoiConfig
 from coopmanip.diagrams.controllers.choi.report import choi_figure, choi_metrics
@@ -47,6 +49,14 @@ def choi_gains(scenario, layout=None):
         ScenarioError: naming the ``controller.choi`` field that does not fit.
     """
     c = scenario.controller.choi
+    if layout is not None and c.mode != "closed":
+        # The approach offsets, one per joint of the arm they move.
+        offsets = per_arm(c.schedule.approach_offset, scenario.arm_names())
+        for name, n in zip(layout.arm_names, layout.arm_sizes):
+            key = name if name in c.schedule.approach_offset else EVERY_ARM
+            if offsets[name] is not None and len(offsets[name]) != n:
+                raise ScenarioError(f"controller.choi.schedule.approach_offset.{key}", offsets[name].tolist(),
+                                    f"must have {n} entries (one per joint of {name})")
     try:
         gains = ChoiGains(arm_damping=tuple(c.arm_damping), arm_stiffness=tuple(c.arm_stiffness),
                           object_damping=tuple(c.object_damping), object_stiffness=tuple(c.object_stiffness),
