@@ -38,7 +38,6 @@ from coopmanip.diagrams.controllers.hold import static_wrench_distribution
 from coopmanip.diagrams.controllers.registry import register
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import simulate
-from coopmanip.diagrams.station.station import MakeArmPlant
 
 # The name the scenario selects the controller by, and its section's.
 NAME = "joint_pd"
@@ -118,7 +117,7 @@ class JointPD(Controller):
         added = {}
         for i, arm in enumerate(scenario.arms):
             controller = builder.AddNamedSystem(f"{arm.name}.controller", JointPDWithGravity(
-                plant=MakeArmPlant(arm), kinematics=model.arm_kinematics[arm.name],
+                plant=model.arm_kinds[arm.name].plant, kinematics=model.arm_kinematics[arm.name],
                 q0=model.initial_positions[arm.name], wrench_desired=F_d[i],
                 stiffness=gains.stiffness, damping=gains.damping))
             builder.Connect(station.GetOutputPort(f"{arm.name}.state_estimated"),

@@ -26,7 +26,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from coopmanip.diagrams.results.log_metrics import grasp_violation, per_cycle
 from coopmanip.diagrams.run.scenarios import load_scenario
-from coopmanip.diagrams.station.station import MakeStation, arm_regressor
+from coopmanip.diagrams.station.station import MakeStation
 from coopmanip.diagrams.station.viewer import StartMeshcat
 from coopmanip.systems.common.desired_trajectory import CircleReference, DesiredObjectTrajectory
 from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
@@ -75,7 +75,7 @@ def main():
     logs = {"object.state_estimated": LogVectorOutput(object_state, builder, h),
             "mass_estimate": LogVectorOutput(object_model.GetOutputPort("parameter_estimate"), builder, h)}
     for arm in scenario.arms:
-        regressor = arm_regressor(arm)  # Y_q of K 25, from the arm's own model
+        regressor = model.arm_kinds[arm.name].regressor  # Y_q of K 25, from the arm's own model
         controller = builder.AddNamedSystem(f"{arm.name}.controller", AdaptiveArmController(
             kinematics=model.arm_kinematics[arm.name], regressor=regressor, grasp_point=arm.grasp.position,
             gains=gains, period=h, initial_estimate=np.zeros(regressor.num_parameters)))

@@ -8,7 +8,7 @@ import pytest
 from pydrake.multibody.tree import MultibodyForces
 
 from coopmanip.diagrams.config.scenario import Scenario
-from coopmanip.diagrams.station.station import MakeArmPlant
+from coopmanip.diagrams.station.arms import MakeArmPlant
 from coopmanip.systems.arms.arm_regressor import ArmRegressor
 from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
 from coopmanip.systems.common.linear_algebra import MIN_RECIPROCAL_CONDITION, inverse_3x3
@@ -43,7 +43,7 @@ class Arm:
 
     def __init__(self, config):
         self.config = config
-        self.plant = MakeArmPlant(config)
+        self.plant = MakeArmPlant(config, PLANAR)
         instance = self.plant.GetModelInstanceByName(config.name)
         self.kinematics = PlanarArm(*link_lengths_from_plant(self.plant, instance))
         # The lead is moving construction to ArmRegressor.from_plant(plant).
@@ -52,7 +52,7 @@ class Arm:
         self.grasp = np.array(config.grasp.position)
         # The start of the paper's experiment: object at (0, 0.12), theta = 0.
         p = np.array([0.0, 0.12]) + self.grasp
-        self.q0 = self.kinematics.inverse_kinematics([p[0], p[1], config.grasp.angle], elbow=config.elbow)
+        self.q0 = self.kinematics.closed_form_inverse([p[0], p[1], config.grasp.angle], elbow=config.elbow)
 
 
 @pytest.fixture(scope="module")

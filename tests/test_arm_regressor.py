@@ -8,8 +8,9 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import MultibodyForces, SpatialInertia
 
 from coopmanip.diagrams.config.scenario import Scenario
-from coopmanip.diagrams.station.station import MakeArmPlant, arm_regressor
+from coopmanip.diagrams.station.arms import MakeArmPlant, arm_kind
 from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.systems.common.task_space import PLANAR
 
 NUM_STATES = 25
 TOLERANCE = {"rtol": 1e-9, "atol": 1e-9}
@@ -25,11 +26,11 @@ class Arm:
 
     def __init__(self, config):
         self.config = config
-        self.regressor = arm_regressor(config)
+        self.regressor = arm_kind(config, PLANAR).regressor
         self.sigma = self.regressor.true_parameters()
         # Built again, not taken from the regressor: the reference dynamics
         # are Drake's double-valued plant of the model file.
-        self.plant = MakeArmPlant(config)
+        self.plant = MakeArmPlant(config, PLANAR)
         self.context = self.plant.CreateDefaultContext()
         self.n = self.plant.num_velocities()
         instance = self.plant.GetModelInstanceByName(config.name)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from coopmanip.diagrams.config.scenario import Scenario
-from coopmanip.diagrams.station.station import MakeArmPlant
+from coopmanip.diagrams.station.arms import MakeArmPlant
 from coopmanip.systems.arms.arm_regressor import ArmRegressor
 from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
 from coopmanip.systems.common.grasp import distribute_wrench, rotate_planar
@@ -89,11 +89,11 @@ def test_inverse_3x3():
 @pytest.fixture(scope="module", params=[0, 1], ids=["arm_a", "arm_b"])
 def arm(request):
     config = Scenario().arms[request.param]
-    plant = MakeArmPlant(config)
+    plant = MakeArmPlant(config, PLANAR)
     kinematics = PlanarArm(*link_lengths_from_plant(plant, plant.GetModelInstanceByName(config.name)))
     regressor = ArmRegressor(plant)
     start = [config.grasp.position[0], 0.12, config.grasp.angle]  # the experiment's start pose
-    q0 = kinematics.inverse_kinematics(start, elbow=config.elbow)
+    q0 = kinematics.closed_form_inverse(start, elbow=config.elbow)
     return kinematics, regressor, q0
 
 

@@ -3,18 +3,19 @@
 import numpy as np
 
 from coopmanip.diagrams.config.scenario import Scenario
-from coopmanip.diagrams.station.station import MakeArmPlant, arm_regressor
+from coopmanip.diagrams.station.arms import MakeArmPlant, arm_kind
 from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.hold.controller import HoldController
 
 
 def test_contract_and_output():
     arm = Scenario().arms[0]
-    plant = MakeArmPlant(arm)
+    plant = MakeArmPlant(arm, PLANAR)
     kin = PlanarArm(*link_lengths_from_plant(plant, plant.GetModelInstanceByName(arm.name)))
     q0 = np.array([2.0, -1.7, -0.4])
     F_d = np.array([0.3, 0.25, 0.01])
-    controller = HoldController(regressor=arm_regressor(arm), kinematics=kin,
+    controller = HoldController(regressor=arm_kind(arm, PLANAR).regressor, kinematics=kin,
                                 wrench_desired=F_d, q0=q0,
                                 stiffness=5.0, damping=0.5)
     assert controller.GetInputPort("estimated_state").size() == 6

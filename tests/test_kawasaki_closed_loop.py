@@ -25,7 +25,7 @@ from coopmanip.diagrams.controllers.registry import controller_for, register
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
-from coopmanip.diagrams.station.station import MakeArmPlant, arm_regressor
+from coopmanip.diagrams.station.arms import MakeArmPlant, arm_kind
 from coopmanip.systems.common.object_model import STANDARD_GRAVITY
 from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.kawasaki.lyapunov import kawasaki_lyapunov, quadratic
@@ -51,10 +51,10 @@ def scenario_lyapunov(log, scenario, built):
     arms = []
     for arm in scenario.arms:
         q = log[f"{arm.name}.state_estimated"][:, :3]
-        sigma_i = arm_regressor(arm).true_parameters()
+        sigma_i = arm_kind(arm, PLANAR).regressor.true_parameters()
         arms.append({
             "s": log[f"{arm.name}.controller.residual"],
-            "M": task_space_inertia(MakeArmPlant(arm), built.model.arm_kinematics[arm.name], q),
+            "M": task_space_inertia(MakeArmPlant(arm, PLANAR), built.model.arm_kinematics[arm.name], q),
             "dsigma": log[f"{arm.name}.controller.parameter_estimate"] - sigma_i if variant.adapt_arms else None,
             "Gamma": k.arm_adaptation_gain,
             "eta": log[f"{arm.name}.controller.force_integral"] if variant.use_force else None,

@@ -23,10 +23,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from coopmanip.diagrams.run.scenarios import load_scenario
-from coopmanip.diagrams.station.station import MakeStation, arm_regressor
-from coopmanip.systems.arms import ur5_model
-from coopmanip.systems.arms.pinocchio_kinematics import PinocchioArmKinematics
-from coopmanip.systems.arms.pinocchio_regressor import PinocchioArmRegressor
+from coopmanip.diagrams.station.station import MakeStation
+from coopmanip.systems.arms.arm_kind import ArmKind
+from coopmanip.systems.arms.arm_model import ArmModel
 from coopmanip.systems.arms.planar_arm import PlanarArm
 from coopmanip.systems.common import rotations
 from coopmanip.systems.common.desired_trajectory import DesiredObjectTrajectory, SpatialCircleReference
@@ -267,7 +266,7 @@ def test_spatial_object_model_on_target_is_newton_euler():
 # box's -y face.
 X_WB_A = RigidTransform(RollPitchYaw(0, 0, math.pi / 2), [0, -0.55, 0])
 GRASP_A = np.array([0.0, -0.15, 0.0])
-# Elbow up (systems/arms/spatial_ik.py's guess): smallest singular value of J 0.22.
+# Elbow up (the spatial scenarios' ik_guess): smallest singular value of J 0.22.
 Q_ELBOW_UP = np.array([0.0, -1.0, 1.5, -0.5, math.pi / 2, 0.0])
 # Unlike the paper's round numbers, and Gamma large enough that one update
 # moves sigma^ visibly: a slip between two gains cannot hide.
@@ -278,11 +277,14 @@ SPATIAL_GAINS = AdaptiveArmGains(
 
 
 class UR5:
+    """Arm A's kind: its Pinocchio kinematics and regressor, its own-model plant."""
+
     def __init__(self):
-        text = ur5_model.ur5_urdf_text(visuals=False)
-        self.kinematics = PinocchioArmKinematics(text, X_WB=X_WB_A)
-        self.regressor = PinocchioArmRegressor(text, R_WB=X_WB_A.rotation().matrix())
-        self.plant = ur5_model.make_ur5_plant(X_WB=X_WB_A)
+        kind = ArmKind(ArmModel("package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf",
+                                tool_frame="tool0"),
+                       name="ur5", task_space=SPATIAL, base=[0.0, -0.55, 0.0, 0.0, 0.0, math.pi / 2])
+        assert kind.X_WB.IsNearlyEqualTo(X_WB_A, 1e-15)
+        self.kinematics, self.regressor, self.plant = kind.kinematics, kind.regressor, kind.plant
 
 
 @pytest.fixture(scope="module")
@@ -655,7 +657,7 @@ def spatial_loop(arm_gains, duration):
         connect(port, sinks[name].get_input_port())
 
     for arm in scenario.arms:
-        regressor = arm_regressor(arm)
+        regressor = model.arm_kinds[arm.name].regressor
         controller = builder.AddSystem(AdaptiveArmController(
             kinematics=model.arm_kinematics[arm.name], regressor=regressor, grasp_point=arm.grasp.position,
             gains=arm_gains, period=H, initial_estimate=regressor.true_parameters(), adapt=False,

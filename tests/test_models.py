@@ -12,6 +12,7 @@ from pydrake.systems.framework import DiagramBuilder
 from coopmanip.diagrams.config.scenario import Scenario
 from coopmanip.diagrams.station.station import MODELS_DIR, MakeArmPlant, make_parser
 from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.systems.common.task_space import PLANAR
 
 MODEL_FILES = sorted(p.relative_to(MODELS_DIR) for p in MODELS_DIR.rglob("*.sdf"))
 # docs/scenarios.md: the paper's link lengths (m).
@@ -37,7 +38,7 @@ def test_model_parses_and_steps(relative):
 
 @pytest.mark.parametrize("arm", Scenario().arms, ids=lambda a: a.name)
 def test_arm_model_numbers(arm):
-    plant = MakeArmPlant(arm)
+    plant = MakeArmPlant(arm, PLANAR)
     instance = plant.GetModelInstanceByName(arm.name)
     base, lengths = link_lengths_from_plant(plant, instance)
     np.testing.assert_allclose(lengths, PAPER_LENGTHS[arm.name], atol=1e-12)
@@ -54,7 +55,7 @@ def test_arm_model_numbers(arm):
 
 @pytest.mark.parametrize("arm", Scenario().arms, ids=lambda a: a.name)
 def test_closed_form_kinematics_match_drake(arm):
-    plant = MakeArmPlant(arm)
+    plant = MakeArmPlant(arm, PLANAR)
     instance = plant.GetModelInstanceByName(arm.name)
     kin = PlanarArm(*link_lengths_from_plant(plant, instance))
     frame = plant.GetFrameByName("wrist_sensor", instance)
@@ -90,7 +91,7 @@ def test_closed_form_kinematics_match_drake(arm):
 def test_inverse_kinematics_round_trip(elbow):
     kin = PlanarArm(base=(-0.12, 0.0), lengths=PAPER_LENGTHS["arm_a"])
     pose = np.array([-0.022, 0.12, 0.3])
-    q = kin.inverse_kinematics(pose, elbow=elbow)
+    q = kin.closed_form_inverse(pose, elbow=elbow)
     np.testing.assert_allclose(kin.forward(q), pose, atol=1e-12)
     elbow_z = kin.joint_positions(q)[1, 1]
     wrist = kin.joint_positions(q)[2]
@@ -105,6 +106,6 @@ def test_inverse_kinematics_refuses_unreachable_and_singular():
 
     kin = PlanarArm(base=(0.0, 0.0), lengths=(0.1, 0.1, 0.05))
     with pytest.raises(KinematicsError, match="out of reach"):
-        kin.inverse_kinematics([0.5, 0.0, 0.0])
+        kin.closed_form_inverse([0.5, 0.0, 0.0])
     with pytest.raises(KinematicsError, match="singularity"):
-        kin.inverse_kinematics([0.24999, 0.0, 0.0])
+        kin.closed_form_inverse([0.24999, 0.0, 0.0])

@@ -37,7 +37,7 @@ from coopmanip.diagrams.controllers.registry import (
 )
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import simulate
-from coopmanip.diagrams.station.station import MakeArmPlant, MakeStation
+from coopmanip.diagrams.station.station import MakeStation
 from coopmanip.systems.common.grasp import rotate_planar
 
 # The section's defaults, and what the run below sets instead.
@@ -80,7 +80,7 @@ class JointPD(Controller):
             n = len(q0)
             target = builder.AddNamedSystem(f"{name}.start", ConstantVectorSource(np.r_[q0, np.zeros(n)]))
             pd = builder.AddNamedSystem(f"{name}.pd", PidController(np.full(n, kp), np.zeros(n), np.full(n, kd)))
-            self._arm_plants.append(MakeArmPlant(arm))
+            self._arm_plants.append(model.arm_kinds[name].make_plant())
             gravity = builder.AddNamedSystem(
                 f"{name}.gravity", InverseDynamics(self._arm_plants[-1],
                                                    InverseDynamics.InverseDynamicsMode.kGravityCompensation))

@@ -16,14 +16,13 @@ from test_decentralization import OBJECT_STATE, foreign_reads, station_reads
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS
 from coopmanip.diagrams.controllers.kawasaki.report import (
-    arm_model_plant,
     task_space_inertia,
     true_object_parameters,
 )
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run, run_built
-from coopmanip.diagrams.station.station import arm_regressor
+from coopmanip.diagrams.station.arms import arm_kind
 from coopmanip.systems.common.rotations import rpy_matrix
 from coopmanip.systems.common.task_space import SPATIAL
 from coopmanip.systems.kawasaki.force_distributor import ObjectFrameDistribution
@@ -60,11 +59,11 @@ def scenario_lyapunov(log, scenario, built):
     sigma_o = true_object_parameters(scenario)
     arms = []
     for arm in scenario.arms:
-        regressor = arm_regressor(arm)
+        regressor = arm_kind(arm, SPATIAL).regressor
         q = log[f"{arm.name}.state_estimated"][:, :6]
         arms.append({
             "s": log[f"{arm.name}.controller.residual"],
-            "M": task_space_inertia(arm_model_plant(arm, regressor), built.model.arm_kinematics[arm.name], q),
+            "M": task_space_inertia(built.model.arm_kinds[arm.name].plant, built.model.arm_kinematics[arm.name], q),
             "dsigma": (log[f"{arm.name}.controller.parameter_estimate"] - regressor.true_parameters()
                        if variant.adapt_arms else None),
             "Gamma": k.arm_adaptation_gain,
@@ -119,7 +118,7 @@ def test_the_spatial_wiring_holds_the_scenarios_gains_and_the_paper_s_initial_es
         controller = built.controllers[f"{arm.name}.controller"]
         assert controller.task_space() is SPATIAL
         # The station's cached Pinocchio regressor of this UR5.
-        assert controller.regressor() is arm_regressor(arm)
+        assert controller.regressor() is arm_kind(arm, SPATIAL).regressor
         gains = controller.gains()
         for held, given in ((gains.K, k.arm_gain), (gains.Omega, k.force_gain), (gains.Psi, k.force_integral_gain)):
             np.testing.assert_array_equal(held, given)
@@ -142,7 +141,7 @@ def test_the_known_variant_starts_from_the_true_box():
     np.testing.assert_array_equal(
         built.controllers[f"{arm.name}.controller"].GetOutputPort("parameter_estimate").Eval(
             built.controllers[f"{arm.name}.controller"].CreateDefaultContext()),
-        arm_regressor(arm).true_parameters())
+        arm_kind(arm, SPATIAL).regressor.true_parameters())
 
 
 @pytest.mark.parametrize("text, field", [

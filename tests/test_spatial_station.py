@@ -17,14 +17,10 @@ from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.controllers.hold import static_wrench_distribution
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run, simulate
-from coopmanip.diagrams.station.spatial_scene import arm_urdf
-from coopmanip.diagrams.station.station import (
-    MakeArmPlant,
-    MakeStation,
-    arm_regressor,
-    grasp_errors,
-)
-from coopmanip.systems.arms.spatial_ik import UR5_ELBOW_UP_GUESS
+from coopmanip.diagrams.station.arms import MakeArmPlant
+from coopmanip.diagrams.station.station import MakeStation, grasp_errors
+from coopmanip.systems.arms.arm_kind import ArmKind
+from coopmanip.systems.arms.arm_model import ArmModel
 from coopmanip.systems.common.errors import KinematicsError
 from coopmanip.systems.common.rotations import rotation_vector, rpy_matrix
 from coopmanip.systems.common.task_space import SPATIAL
@@ -192,10 +188,11 @@ def test_hold_controller_in_3d_is_gravity_plus_the_wrench_share(station):
     plant of the same UR5 and J Drake's Jacobian of the sensor frame, linear first."""
     scenario, _, model = station
     arm = scenario.arms[0]
-    plant = MakeArmPlant(arm)
+    plant = MakeArmPlant(arm, SPATIAL)
     q0 = model.initial_positions[arm.name]
     F_d = np.array([0.5, -1.0, 9.81, 0.1, -0.2, 0.3])
-    controller = HoldController(regressor=arm_regressor(arm), kinematics=model.arm_kinematics[arm.name],
+    controller = HoldController(regressor=model.arm_kinds[arm.name].regressor,
+                                kinematics=model.arm_kinematics[arm.name],
                                 wrench_desired=F_d, q0=q0, stiffness=20.0, damping=2.0)
     assert controller.GetInputPort("estimated_state").size() == 12
     assert controller.GetOutputPort("actuation").size() == 6
@@ -231,19 +228,24 @@ def test_the_replay_holds_every_ur5_mesh_and_the_box(tmp_path):
 
 
 def test_spatial_arm_inverse_kinematics_refuses_limits_and_singularity(station):
+    """The arm kind's one checked IK (the start's and the path check's):
+    the solution, then refused for conditioning, for a joint limit (a model
+    whose limits are tighter) and out of reach."""
     scenario, _, model = station
-    kin = model.arm_kinematics["arm_a"]
-    target = kin.pose(model.initial_positions["arm_a"])
-    q = kin.inverse_kinematics(target, guess=UR5_ELBOW_UP_GUESS)
+    kind = model.arm_kinds["arm_a"]
+    target = kind.kinematics.pose(model.initial_positions["arm_a"])
+    guess = scenario.arms[0].ik_guess
+    q = kind.solve(target, guess=guess)
     np.testing.assert_allclose(q, model.initial_positions["arm_a"], atol=1e-12)
     with pytest.raises(KinematicsError, match="near-singular"):
-        kin.inverse_kinematics(target, guess=UR5_ELBOW_UP_GUESS, min_singular_value=0.5)
-    tight = type(kin)(arm_urdf(scenario.arms[0], visuals=False), X_WB=kin.X_WB, lower=-np.ones(6),
-                      upper=np.ones(6))
-    with pytest.raises(KinematicsError, match="joint 2 .* past its limits"):
-        tight.inverse_kinematics(target, guess=UR5_ELBOW_UP_GUESS)
+        kind.solve(target, guess=guess, min_singular_value=0.5)
+    tight_model = ArmModel(scenario.arms[0].model, tool_frame="tool0")
+    tight_model.pinocchio.lowerPositionLimit, tight_model.pinocchio.upperPositionLimit = -np.ones(6), np.ones(6)
+    tight = ArmKind(tight_model, name="tight", task_space=SPATIAL, base=scenario.arms[0].base, ik_guess=guess)
+    with pytest.raises(KinematicsError, match=r"joint 2 \(shoulder_lift_joint\) .* past its limits"):
+        tight.solve(target, guess=guess)
     with pytest.raises(KinematicsError, match="no solution"):
-        kin.inverse_kinematics(RigidTransform([0.0, -0.55, 1.5]), guess=UR5_ELBOW_UP_GUESS)
+        kind.solve(RigidTransform([0.0, -0.55, 1.5]), guess=guess)
 
 
 @pytest.mark.parametrize("text, field", [
@@ -275,7 +277,8 @@ def test_the_grasp_orientation_field_is_checked_for_each_task_space():
 def test_an_unreachable_start_or_a_planar_model_names_the_arm():
     with pytest.raises(ScenarioError, match=r"arms\[0\] \(arm_a\).*no solution"):
         MakeStation(spatial("{object: {initial_pose: [0, 0, 1.4, 0, 0, 0]}}"))
-    with pytest.raises(ScenarioError, match=r"arms\[0\]\.model.*UR5 only"):
+    # A 3-joint planar arm cannot hold a pose in 3-D.
+    with pytest.raises(ScenarioError, match=r"arms\[0\]\.model.*3 joints.*at least 6"):
         MakeStation(spatial("{arms: [{name: arm_a, model: 'package://coop/arms/arm_a.sdf', "
                             "base: [0, -0.55, 0, 0, 0, 1.57], grasp: {position: [0, -0.15, 0], "
                             "orientation: [1.57, 0, 3.14]}}, {name: arm_b, base: [0, 0.55, 0, 0, 0, -1.57], "

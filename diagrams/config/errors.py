@@ -11,13 +11,18 @@
   outcome.
 """
 
-from coopmanip.systems.common.errors import KinematicsError, ModelNotFoundError, RegressorDerivationError
+from coopmanip.systems.common.errors import (
+    ArmModelError,
+    KinematicsError,
+    ModelNotFoundError,
+    RegressorDerivationError,
+)
 
 # The numerical layer's errors, listed here too so that this module is the
 # project's one list of error types.
 __all__ = [
     "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_PROGRAMMING_ERROR", "EXIT_RUN_FAILED",
-    "DivergenceError", "KinematicsError", "ModelNotFoundError", "RegressorDerivationError",
+    "ArmModelError", "DivergenceError", "KinematicsError", "ModelNotFoundError", "RegressorDerivationError",
     "RunCrashed", "RunInterrupted", "RunStopped", "ScenarioError", "ScenarioTypeError", "StudyError",
 ]
 

@@ -74,27 +74,39 @@ class GraspConfig:
 class ArmConfig:
     # Name of the arm; prefixes every port of the arm ("{name}.actuation").
     name: str = "arm_a"
-    # The arm's model file, a package:// URL: planar, a file under models/
-    # (package://coop/...); spatial, the UR5 of the installed
-    # example-robot-data, package://example-robot-data/robots/ur_description/
-    # urdf/ur5_robot.urdf (UR5_MODEL_URL of systems/arms/spatial_ik.py;
-    # systems/arms/ur5_model.py makes it loadable: no collisions, a massless
-    # wrist sensor at tool0).
+    # The arm's model file (docs/adding_an_arm.md): a URDF or SDFormat file,
+    # as a package:// URL or a path. package://coop/... is a file under the
+    # project's models/ (the planar arms: package://coop/arms/arm_a.sdf);
+    # package://example-robot-data/... a robot of the installed
+    # example-robot-data, e.g. the UR3, UR5 and UR10 of
+    # package://example-robot-data/robots/ur_description/urdf/ (ur3_robot.urdf,
+    # ur5_robot.urdf, ur10_robot.urdf). The station reads it in memory
+    # (collisions dropped, joints off the chain to the tool frame welded,
+    # systems/arms/model_text.py) and welds a massless wrist sensor body at the
+    # grasp frame (systems/arms/arm_model.py).
     model: str = "package://coop/arms/arm_a.sdf"
-    # Pose of the arm's base in the world: planar (x, z) of joint 1 in
-    # metres; spatial (x, y, z, roll, pitch, yaw) of the base link, metres
-    # and radians (roll-pitch-yaw as in GraspConfig.orientation).
+    # Pose of the arm's base (the model's root link) in the world: planar
+    # (x, z) in metres; spatial (x, y, z, roll, pitch, yaw), metres and
+    # radians (roll-pitch-yaw as in GraspConfig.orientation).
     base: list[float] = dc.field(default_factory=lambda: [-0.12, 0.0])
+    # The frame of the model the grasp frame is fixed to (a link, or an
+    # SDFormat <frame>): the UR files' and the planar arms' "tool0".
+    tool_frame: str = "tool0"
+    # The grasp frame (the wrist sensor frame; in 3-D its z axis points into
+    # the object) in the tool frame: (x, y, z, roll, pitch, yaw), metres and
+    # radians; empty: the tool frame itself.
+    tool_offset: list[float] = dc.field(default_factory=list)
     # Where the arm holds the object.
     grasp: GraspConfig = dc.field(default_factory=GraspConfig)
-    # Elbow branch of the initial inverse kinematics: "up" puts the elbow
-    # above the base-to-wrist line, "down" below it. Spatial: "up" (the
-    # default guess below); another branch needs `ik_guess`.
+    # Elbow branch of the planar arms' closed-form inverse kinematics: "up"
+    # puts the elbow above the base-to-wrist line, "down" below it. Other
+    # arms take their branch from `ik_guess`.
     elbow: str = "up"
-    # Spatial: joint positions (rad) the inverse kinematics of the start
-    # starts from; empty: the elbow-up guess (0, -1, 1.5, -0.5, pi/2, 0),
-    # UR5_ELBOW_UP_GUESS of systems/arms/spatial_ik.py. Planar: empty
-    # (the planar arms have a closed form).
+    # Joint positions (rad) the start's inverse kinematics (damped least
+    # squares) starts from, which picks the branch; empty: the middle of the
+    # model's joint ranges (0 for an unlimited joint). The desired-path check
+    # follows the branch of the start. Planar arms with the closed form do
+    # not need one.
     ik_guess: list[float] = dc.field(default_factory=list)
 
 

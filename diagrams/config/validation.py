@@ -20,6 +20,8 @@ from coopmanip.diagrams.config.checks import finite_positive as _finite_positive
 from coopmanip.diagrams.config.checks import per_arm_map as _per_arm_map
 from coopmanip.diagrams.config.checks import require as _require
 from coopmanip.diagrams.config.checks import vector as _vector
+from coopmanip.systems.arms import model_files
+from coopmanip.systems.common.errors import ModelNotFoundError
 from coopmanip.systems.common.task_space import TASK_SPACES as TASK_SPACE_OBJECTS
 from coopmanip.systems.hardware.fault_handling import FALLBACKS
 from coopmanip.systems.hardware.sensor_monitor import CHECK_NAMES
@@ -42,10 +44,15 @@ def sizes(scenario):
 
 
 def _validate_arms(s):
+    """The ``arms`` entries: names, the model file found (its parse, its tool
+    frame and the IK seed's length are checked when the station reads it,
+    diagrams/station/arms.py), the lengths of the pose fields by the task
+    space."""
     _require(len(s.arms) >= 2, "arms", [a.name for a in s.arms], "cooperative manipulation needs k >= 2 arms")
     names = s.arm_names()
-    size = sizes(s)
-    spatial = s.task_space == "spatial"
+    space = TASK_SPACE_OBJECTS[s.task_space]
+    orientation_size = sizes(s)["orientation"]
+    what = f"in the {s.task_space} task space"
     for i, arm in enumerate(s.arms):
         prefix = f"arms[{i}]"
         _require(bool(arm.name) and arm.name.isidentifier(), f"{prefix}.name", arm.name,
@@ -53,24 +60,25 @@ def _validate_arms(s):
         _require(arm.name not in ("object", EVERY_ARM), f"{prefix}.name", arm.name,
                  "'object' and 'all' are reserved names")
         _require(arm.name not in names[:i], f"{prefix}.name", arm.name, "arm names must be unique")
-        _require(arm.model.startswith("package://"), f"{prefix}.model", arm.model,
-                 "must be a package:// URL")
-        what = f"in the {s.task_space} task space"
-        _vector(f"{prefix}.base", arm.base, size["base"], why=what)
-        _vector(f"{prefix}.grasp.position", arm.grasp.position, size["grasp"], why=what)
+        _require(isinstance(arm.model, str) and bool(arm.model), f"{prefix}.model", arm.model,
+                 "must name a model file (a package:// URL or a path)")
+        try:
+            model_files.resolve(arm.model)
+        except ModelNotFoundError as e:
+            raise ScenarioError(f"{prefix}.model", arm.model, str(e)) from None
+        _require(isinstance(arm.tool_frame, str) and bool(arm.tool_frame), f"{prefix}.tool_frame", arm.tool_frame,
+                 "must name a frame of the model")
+        if arm.tool_offset:
+            _vector(f"{prefix}.tool_offset", arm.tool_offset, 6, why="(x, y, z, roll, pitch, yaw) or none")
+        _vector(f"{prefix}.base", arm.base, space.base_size, why=what)
+        _vector(f"{prefix}.grasp.position", arm.grasp.position, space.grasp_point_size, why=what)
         _require(math.isfinite(arm.grasp.angle), f"{prefix}.grasp.angle", arm.grasp.angle, "must be finite")
-        _vector(f"{prefix}.grasp.orientation", arm.grasp.orientation, size["orientation"], why=what)
+        _vector(f"{prefix}.grasp.orientation", arm.grasp.orientation, orientation_size, why=what)
+        _require(orientation_size == 0 or arm.grasp.angle == 0, f"{prefix}.grasp.angle", arm.grasp.angle,
+                 f"must be 0 {what} (the grasp's orientation is grasp.orientation)")
         _require(arm.elbow in ("up", "down"), f"{prefix}.elbow", arm.elbow, "must be 'up' or 'down'")
-        if spatial:
-            _require(arm.grasp.angle == 0, f"{prefix}.grasp.angle", arm.grasp.angle,
-                     "must be 0 in the spatial task space (the grasp's orientation is grasp.orientation)")
-            if arm.ik_guess:
-                _vector(f"{prefix}.ik_guess", arm.ik_guess, size["n"], why="(one angle per joint)")
-            else:
-                _require(arm.elbow == "up", f"{prefix}.elbow", arm.elbow,
-                         "the spatial default guess is elbow up; give arms[i].ik_guess for another branch")
-        else:
-            _vector(f"{prefix}.ik_guess", arm.ik_guess, 0, why="in the planar task space (closed-form IK)")
+        _require(all(isinstance(v, (int, float)) and math.isfinite(v) for v in arm.ik_guess), f"{prefix}.ik_guess",
+                 arm.ik_guess, "entries must be finite numbers (one per joint of the model)")
 
 
 def _validate_object(o, task_space):

@@ -5,9 +5,8 @@ plus the internal force, F_i^d of K 17 with F_o^d = g_o at the start pose
 (``systems/hold/controller.py``), with a joint spring-damper about the start
 (``controller.hold``). One code path for both task spaces: the task space
 (systems/common/task_space.py, PLANAR or SPATIAL) gives the grasp vectors
-p_oci = R_o p_oci^O and g_o, the arm's regressor its gravity (planar
-ArmRegressor, UR5 PinocchioArmRegressor: ``station.arm_regressor``), its
-kinematics J (m x n).
+p_oci = R_o p_oci^O and g_o, the arm's regressor its gravity and its
+kinematics J (m x n), both from its arm kind (``model.arm_kinds``).
 """
 
 import dataclasses as dc
@@ -15,7 +14,6 @@ import dataclasses as dc
 from coopmanip.diagrams.config.checks import finite_nonnegative
 from coopmanip.diagrams.config.scenario import stacked_per_arm, task_space_of
 from coopmanip.diagrams.controllers.base import Controller
-from coopmanip.diagrams.station.station import arm_regressor
 from coopmanip.systems.common.grasp import distribute_wrench
 from coopmanip.systems.hold.controller import HoldController
 
@@ -57,7 +55,7 @@ class Hold(Controller):
             controller = builder.AddNamedSystem(
                 f"{arm.name}.controller",
                 HoldController(
-                    regressor=arm_regressor(arm),
+                    regressor=model.arm_kinds[arm.name].regressor,
                     kinematics=model.arm_kinematics[arm.name],
                     wrench_desired=F_d[i],
                     q0=model.initial_positions[arm.name],

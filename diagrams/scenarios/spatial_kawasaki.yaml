@@ -70,10 +70,14 @@ arms:
     model: package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf
     base: [0.0, -0.55, 0.0, 0.0, 0.0, 1.5707963267948966]
     grasp: {position: [0.0, -0.15, 0.0], orientation: [1.5707963267948966, 0.0, 3.141592653589793]}
+    # Elbow up: shoulder lift -1 rad raises the upper arm, elbow 1.5 rad bends the
+    # forearm down, wrist 1 -0.5 and wrist 2 pi/2 turn the tool z axis sideways.
+    ik_guess: [0.0, -1.0, 1.5, -0.5, 1.5707963267948966, 0.0]
   - name: arm_b
     model: package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf
     base: [0.0, 0.55, 0.0, 0.0, 0.0, -1.5707963267948966]
     grasp: {position: [0.0, 0.15, 0.0], orientation: [1.5707963267948966, 0.0, 0.0]}
+    ik_guess: [0.0, -1.0, 1.5, -0.5, 1.5707963267948966, 0.0]
 object:
   mass: 2.0
   size: [0.2, 0.3, 0.2]

@@ -13,23 +13,32 @@ from coopmanip.systems.common.desired_trajectory import CircleReference, Spatial
 SPATIAL_YAW_AMPLITUDE = 0.2
 
 
+def _planar_circle(scenario, radius, circle):
+    return CircleReference(start=tuple(scenario.object.initial_pose), radius=radius, period=scenario.trajectory.period,
+                           revolutions=scenario.trajectory.revolutions)
+
+
+def _spatial_circle(scenario, radius, circle):
+    t = scenario.trajectory
+    pose = np.asarray(scenario.object.initial_pose, dtype=float)
+    return SpatialCircleReference(start_position=tuple(pose[:3]), radius=radius, period=t.period,
+                                  revolutions=t.revolutions,
+                                  yaw_amplitude=SPATIAL_YAW_AMPLITUDE if circle else 0.0,
+                                  start_rpy=tuple(pose[3:6]))
+
+
+# The circle of each task space, by name.
+_CIRCLES = {"planar": _planar_circle, "spatial": _spatial_circle}
+
+
 def make_reference(scenario):
     """t -> (r^d, r'^d, r''^d) of ``scenario.trajectory``: planar
     ``CircleReference`` (r = (x, z, theta)); spatial
     ``SpatialCircleReference`` (r = (p, roll, pitch, yaw), twists (v, w)),
     the start pose ``object.initial_pose``. A hold is a circle of radius 0
     (and, spatially, no yaw)."""
-    t = scenario.trajectory
-    circle = t.type == "circle"
-    radius = t.radius if circle else 0.0
-    if scenario.task_space == "spatial":
-        pose = np.asarray(scenario.object.initial_pose, dtype=float)
-        return SpatialCircleReference(start_position=tuple(pose[:3]), radius=radius, period=t.period,
-                                      revolutions=t.revolutions,
-                                      yaw_amplitude=SPATIAL_YAW_AMPLITUDE if circle else 0.0,
-                                      start_rpy=tuple(pose[3:6]))
-    return CircleReference(start=tuple(scenario.object.initial_pose), radius=radius, period=t.period,
-                           revolutions=t.revolutions)
+    circle = scenario.trajectory.type == "circle"
+    return _CIRCLES[scenario.task_space](scenario, scenario.trajectory.radius if circle else 0.0, circle)
 
 
 def motion_end(scenario):

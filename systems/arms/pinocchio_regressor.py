@@ -31,16 +31,16 @@ checked exact to round-off). Then R π = R_B β with the base parameters
 columns (Y(q, v, v, a) = R(q, v, a), and Y is built from values of R), so
 Y π = Y_B β too.
 
-Optional reflected rotor inertias (``armature``) add one column diag(a_r)
-each before the reduction. Friction columns follow the base parameters, as in
+Reflected rotor inertias (the model's ``armature``, where Drake's actuators
+have them) add one column diag(a_r) each before the reduction. Friction columns follow the base parameters, as in
 arm_regressor.py: n viscous on v_r, then n Coulomb on sign(v). The true
 viscous coefficients are the URDF's joint damping (Drake's plant applies it
 as a force element, outside ``CalcInverseDynamics``), the true Coulomb ones
 zero (Drake does not model the URDF's ``friction``).
 
-The model must hold what the plant has at the arm: the wrist sensor body is
-in the URDF text of systems/arms/ur5_model.py, so the Pinocchio model read from
-that text includes it. The base may be rotated in the world (``R_WB``):
+The model must hold what the plant has at the arm: it is built from the
+arm's own Drake plant (systems/arms/pinocchio_model.py), wrist sensor body and
+welded parts included. The base may be rotated in the world (``R_WB``):
 gravity is then expressed in the base frame.
 
 Evaluation uses one Pinocchio ``Data`` workspace per regressor: not for
@@ -60,6 +60,9 @@ _SEED = 20240611
 # ones is dependent on them. The UR5's singular values below it are ~1e-15
 # and its smallest kept one 0.50 (measured: the next is 2e-15), a wide gap.
 _RANK_TOLERANCE = 1e-8
+# Residual sizes within this relative margin of the largest are a tie (the
+# same model read by two routes differs by 1e-16 in its numbers).
+_TIE = 1e-9
 # Regrouping coefficients (unit-norm scaling) below this are least-squares
 # round-off; zeroing them keeps the names readable.
 _REGROUPING_NOISE = 1e-10
@@ -78,25 +81,25 @@ class PinocchioArmRegressor:
     interface is that of arm_regressor.ArmRegressor.
 
     Args:
-        urdf_text: the arm's URDF (e.g. ur5_model.ur5_urdf_text()), base fixed,
-            revolute joints only.
-        armature: None, or the reflected rotor inertia of each joint (n):
-            rotor columns diag(a_r) join the regressor, with these true values.
+        model: the arm's Pinocchio model, rooted at its base frame
+            (systems/arms/pinocchio_model.py, from the arm's Drake plant);
+            copied, not modified. Where it has reflected rotor inertias
+            (``armature``, from Drake's actuators), rotor columns diag(a_r)
+            join the regressor, with these true values; its ``damping`` is
+            the true viscous friction.
         R_WB: rotation of the arm's base in the world (3 × 3); gravity is
             −g e_z in the world.
     """
 
-    def __init__(self, urdf_text, *, armature=None, R_WB=None, gravity=STANDARD_GRAVITY):
-        model = pinocchio.buildModelFromXML(urdf_text)
+    def __init__(self, model, *, R_WB=None, gravity=STANDARD_GRAVITY):
+        model = pinocchio.Model(model)
         n = model.nv
         if model.nq != n:
             raise RegressorDerivationError(
                 f"the regressor needs q' = v; the model has {model.nq} positions and {n} velocities")
         R_WB = np.eye(3) if R_WB is None else np.asarray(R_WB, dtype=float)
         model.gravity.linear = R_WB.T @ np.array([0.0, 0.0, -float(gravity)])
-        self._with_rotors = armature is not None
-        if self._with_rotors:
-            model.armature = np.asarray(armature, dtype=float).reshape(n)
+        self._with_rotors = bool(np.any(np.asarray(model.armature) != 0.0))
         self._model = model
         self._data = model.createData()
         self._n = n
@@ -256,7 +259,9 @@ def _base_columns(stacked):
     for _ in range(unit.shape[1]):
         sizes = np.linalg.norm(residual, axis=0)
         sizes[order] = -1.0
-        j = int(np.argmax(sizes))
+        # Of columns left equally large (symmetric links tie exactly), the
+        # first: a choice that rounding in the model's numbers cannot flip.
+        j = int(np.flatnonzero(sizes >= sizes.max() * (1.0 - _TIE))[0])
         if sizes[j] <= _RANK_TOLERANCE:
             break
         r = residual[:, j] - Q @ (Q.T @ residual[:, j])

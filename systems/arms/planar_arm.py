@@ -3,9 +3,15 @@
 The task pose of an arm is r = (x, z, phi) of its wrist sensor frame, phi the
 sum of the joint angles (joints turn about -y, counter-clockwise in the x-z
 view). These closed forms are what the controllers evaluate at 2 kHz; tests
-check them against Drake's own kinematics of the model file
-(``link_lengths_from_plant`` reads the lengths from the plant, so the model
-file stays the one source of the numbers).
+check them against Drake's own kinematics of the model file and against the
+arm's Pinocchio kinematics (``link_lengths_from_plant`` reads the lengths
+from the plant, so the model file stays the one source of the numbers).
+
+``PlanarArm`` has the interface of every arm's kinematics
+(systems/arms/pinocchio_kinematics.py): the arm kind (systems/arms/arm_kind.py)
+injects it in place of the Pinocchio implementation for a planar arm whose
+joints all turn about -y with the links along x. Its inverse kinematics is
+the closed form on the arm's elbow branch (``elbow``), so it takes no guess.
 """
 
 import dataclasses as dc
@@ -16,6 +22,7 @@ import numpy as np
 
 from coopmanip.systems.common.errors import KinematicsError
 from coopmanip.systems.common.linear_algebra import inverse_3x3
+from coopmanip.systems.common.task_space import PLANAR
 
 
 @dc.dataclass(frozen=True)
@@ -26,14 +33,35 @@ class PlanarArm:
         base: (x, z) of joint 1 in the world.
         lengths: distances from joint j to joint j+1; the last one ends at the
             wrist sensor frame (the grasp point).
+        elbow: the branch of ``inverse_kinematics`` (3 joints): "up" puts the
+            elbow above the base-to-wrist line, "down" below it.
+        lower, upper: joint limits (rad; None: none).
     """
 
     base: tuple
     lengths: tuple
+    elbow: str = "up"
+    lower: tuple = None
+    upper: tuple = None
 
     @property
     def num_joints(self):
         return len(self.lengths)
+
+    @property
+    def task_space(self):
+        return PLANAR
+
+    @property
+    def position_limits(self):
+        """(lower, upper) joint limits (±inf where none), copies."""
+        n = self.num_joints
+        return (np.full(n, -np.inf) if self.lower is None else np.array(self.lower, dtype=float),
+                np.full(n, np.inf) if self.upper is None else np.array(self.upper, dtype=float))
+
+    def pose(self, q):
+        """X_WG, the wrist sensor frame in the world (a RigidTransform)."""
+        return PLANAR.to_drake_pose(self.forward(np.asarray(q, dtype=float)))
 
     def _angles(self, q):
         return np.cumsum(q, axis=-1)
@@ -112,7 +140,14 @@ class PlanarArm:
         J_dot = np.array([[-d for d in dz_dot], dx_dot, [0.0] * n])
         return J, J_dot
 
-    def inverse_kinematics(self, pose, *, elbow="up", min_sin_elbow=0.05):
+    def inverse_kinematics(self, X_WG, *, guess=None):
+        """Joint angles placing the wrist sensor frame at X_WG (a RigidTransform
+        in the x-z plane), on the arm's elbow branch: the closed form of
+        ``closed_form_inverse``; ``guess`` is not needed (the interface of
+        every arm's kinematics takes it)."""
+        return self.closed_form_inverse(PLANAR.from_drake_pose(X_WG), elbow=self.elbow)
+
+    def closed_form_inverse(self, pose, *, elbow="up", min_sin_elbow=0.05):
         """Joint angles placing the wrist sensor frame at ``pose`` (3 joints).
 
         Args:

@@ -12,3 +12,8 @@ class RegressorDerivationError(RuntimeError):
 
 class ModelNotFoundError(FileNotFoundError):
     """A model file that is not where its package should have put it."""
+
+
+class ArmModelError(ValueError):
+    """An arm's model file that does not parse, or lacks what an arm needs
+    (the named grasp frame, a chain of joints from its base to that frame)."""

@@ -1,8 +1,8 @@
 """Wrist force/torque sensor: the wrench an arm applies to the object (docs/conventions.md, §6).
 
-A massless sensor body sits on a ``WeldJoint`` at the tip of the last link (the
-planar arms' model files; the UR5's ``wrist_ft`` at ``tool0``,
-systems/arms/ur5_model.py, built with ``sensor_mass=0`` by the station). The
+A massless sensor body sits on a ``WeldJoint`` (``wrist_ft``) at the arm's
+grasp frame, welded there by the station for every arm
+(systems/arms/arm_model.py). The
 joint's reaction force on that body is what the arm transmits through the
 sensor, and, the body being massless, exactly what the sensor applies to the
 object through the grasp, at rest or accelerating: F_i of K §2.1, at the

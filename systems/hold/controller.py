@@ -4,10 +4,11 @@ tau = -tau_g(q) + J^T F_i^d + K_p (q_0 - q) - K_d q'
 
 in either task space (m = 3 planar, m = 6 spatial; n joints): -tau_g =
 Y_q(q, 0, 0, 0) sigma from the arm's own regressor and true parameters
-(systems/arms/arm_regressor.py for the planar arms, the same model the Kawasaki
-"known" variant uses; systems/arms/pinocchio_regressor.py for the UR5), J the
+(its arm kind's: systems/arms/arm_regressor.py for the planar arms, the same
+model the Kawasaki "known" variant uses; systems/arms/pinocchio_regressor.py for
+the others), J the
 m x n Jacobian of the grasp frame (twist linear first, world frame) from the
-arm's kinematics (planar_arm.PlanarArm, spatial_ik.SpatialArm), F_i^d the
+arm's kinematics (its arm kind's, systems/arms/arm_kind.py), F_i^d the
 arm's share of the object weight plus the internal force (K 17) computed once
 from the start pose, an m-vector (f, n) in the world. No adaptation; the
 joint-space spring-damper about the start only removes the neutral drift of

@@ -43,7 +43,7 @@ Y_i = J⁻ᵀ Y_q(q, q̇, q̇_r, q̈_r), s_i = J q̇ − ṙ_ir, u_i = Y_i σ̂ 
 Object state layouts (the ``object.estimated_state`` and ``desired_state`` ports):
 planar (x, z, θ, ẋ, ż, θ̇), 6 numbers; spatial (p (3), roll, pitch, yaw of
 R_WO (3), v (3), ω (3)), 12 numbers: the pose vector of the spatial station
-(systems/arms/spatial_ik.py: R = R_z(yaw) R_y(pitch) R_x(roll), Drake's
+(systems/common/rotations.py: R = R_z(yaw) R_y(pitch) R_x(roll), Drake's
 RollPitchYaw) followed by the twist (v, ω) of the object frame in the world,
 linear first (docs/conventions.md), not the angles' rates. The angles only
 carry R; every error is taken on rotation matrices (the angles' singularity

@@ -16,7 +16,7 @@ from coopmanip.diagrams.config.scenario import ArmConfig, GraspConfig
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram, logging_period, station_signals
 from coopmanip.diagrams.run.scenarios import load_scenario, validate
 from coopmanip.diagrams.run.simulate import make_simulator as make_run_simulator
-from coopmanip.diagrams.station.station import MakeArmPlant, MakeStation
+from coopmanip.diagrams.station.station import MakeStation
 
 BENCH_SCENARIO = "kawasaki_experiment"
 # Arms added for the scaling table: arm C holds the block's top face from
@@ -74,7 +74,7 @@ def build_bare_plant(scenario):
 def build_inverse_dynamics_reference(scenario, *, kp=100.0, kd=20.0):
     """The station held at its start pose by Drake's C++
     ``InverseDynamicsController``, one per arm on the arm's own model
-    (``MakeArmPlant``), logged like every run (station outputs and actuation
+    (its arm kind's ``make_plant``), logged like every run (station outputs and actuation
     at the control period). Not a cooperative controller: the reference of
     what compiled control code costs on this plant."""
 
@@ -83,7 +83,7 @@ def build_inverse_dynamics_reference(scenario, *, kp=100.0, kd=20.0):
     station = builder.AddNamedSystem("station", station_diagram)
     period = logging_period(scenario)
     for arm in scenario.arms:
-        arm_plant = MakeArmPlant(arm)
+        arm_plant = model.arm_kinds[arm.name].make_plant()
         n = arm_plant.num_positions()
         controller = builder.AddNamedSystem(
             f"{arm.name}.controller",

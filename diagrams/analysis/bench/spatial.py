@@ -14,7 +14,7 @@ import numpy as np
 from coopmanip.diagrams.analysis.bench.cases import Case, build_cooperative, build_inverse_dynamics_reference
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import simulate
-from coopmanip.diagrams.station.station import arm_regressor
+from coopmanip.diagrams.station.arms import arms_of
 
 KAWASAKI_SCENARIO = "spatial_kawasaki"
 CHOI_SCENARIO = "spatial_choi_closed"
@@ -48,7 +48,7 @@ def regressor_cost(scenario, *, calls=2000, seed=0):
     for arm in scenario.arms:
         if arm.model in out:
             continue
-        regressor = arm_regressor(arm)
+        regressor = arms_of(scenario)[arm.name].regressor
         n = regressor.num_velocities
         states = [rng.normal(size=(4, n)) for _ in range(calls)]
         best = np.inf

@@ -2,10 +2,10 @@
 
 - ``choi_configuration``: x = (q_1, q_2, x_0) with alpha(x) = 0 (C 4) for an
   object pose (planar (x, z, theta), spatial (x, y, z, roll, pitch, yaw)),
-  the arms by the station's inverse kinematics (planar closed form on the
-  scenario's elbow branch; spatial damped least squares from the start
-  configuration, so that the whole path stays on the start's branch)
-  (``choi_configurations`` for many poses at once).
+  the arms by their arm kinds' inverse kinematics, with the start's checks
+  (the planar closed form on the scenario's elbow branch; otherwise damped
+  least squares from the start configuration, so that the whole path stays
+  on the start's branch) (``choi_configurations`` for many poses at once).
 - ``ChoiSchedule``: per ``controller.choi.mode``: "closed" follows the
   scenario's trajectory (hold, the circle, spatially the spatial reference scenario's circle in
   x-z with the yaw 0.2 sin(phi)) on the manifold, x_d' = N r_d'; "open"
@@ -19,7 +19,6 @@
 """
 
 import dataclasses as dc
-import math
 
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
@@ -28,10 +27,9 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.config.scenario import per_arm
-from coopmanip.diagrams.station import spatial_scene as spatial_station
+from coopmanip.diagrams.station.arms import arms_of
 from coopmanip.diagrams.station.desired_motion import make_reference
-from coopmanip.diagrams.station.station import MIN_JACOBIAN_SINGULAR_VALUE
-from coopmanip.systems.arms.spatial_ik import UR5_ELBOW_UP_GUESS
+from coopmanip.diagrams.station.station import SCENES
 from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc
 from coopmanip.systems.common.desired_trajectory import CircleReference, minimum_jerk
@@ -44,45 +42,33 @@ REFERENCE_NAME = "choi.reference"
 _CIRCLE_CHECKS = 25
 
 
-def _grasp_poses(scenario, r_o):
-    """Per arm, the wrist pose (x, z, phi) on its grasp point with the object at r_o."""
-    c, s = math.cos(r_o[2]), math.sin(r_o[2])
-    out = []
-    for arm in scenario.arms:
-        px, pz = arm.grasp.position
-        out.append(np.array([r_o[0] + c * px - s * pz, r_o[1] + s * px + c * pz, r_o[2] + arm.grasp.angle]))
-    return out
-
-
-def _unconditioned(scenario, layout, r_o, sigma):
-    """ScenarioError of the first arm whose Jacobian's least singular value
-    (``sigma``, per arm) is below the station's bound, or None."""
-    for i, arm in enumerate(scenario.arms):
-        if sigma[i] < MIN_JACOBIAN_SINGULAR_VALUE:
-            return ScenarioError(f"arms[{i}] ({arm.name})", np.asarray(r_o).round(4).tolist(),
-                                 f"near-singular (smallest singular value {sigma[i]:.4f})")
-    return None
-
-
-def _spatial_arm_configurations(scenario, layout, r_o, guess):
-    """Per arm, q placing its grasp frame on the object at pose r_o (6),
-    by damped least squares from ``guess`` (per arm); or the ScenarioError."""
-    X_WO = X_from_vector(r_o)
+def _arm_configurations(scenario, layout, r_o, guesses, *, check):
+    """Per arm, q placing its grasp frame X_WO X_OC on the object at pose r_o,
+    by its arm kind from ``guesses`` (per arm; the planar closed form needs
+    none): with ``check``, ``ArmKind.solve`` (the joint limits and the
+    station's conditioning bound, as at the start), else its inverse
+    kinematics alone; or the ScenarioError naming the arm."""
+    kinds = arms_of(scenario)
+    scene = SCENES[layout.task_space.name]
+    X_WO = layout.task_space.world_pose(r_o)
     q = []
-    for i, (arm, kin) in enumerate(zip(scenario.arms, layout.kinematics)):
+    for i, arm in enumerate(scenario.arms):
+        kind, X_WG = kinds[arm.name], X_WO @ scene.grasp_frame(arm)
         try:
-            q.append(kin.inverse_kinematics(X_WO @ spatial_station.grasp_frame(arm), guess=guess[i]))
+            q.append(kind.solve(X_WG, guess=guesses[i]) if check
+                     else kind.kinematics.inverse_kinematics(X_WG, guess=guesses[i]))
         except KinematicsError as e:
             return ScenarioError(f"arms[{i}] ({arm.name})", np.asarray(r_o).round(4).tolist(), str(e))
     return q
 
 
 def start_guess(scenario, layout):
-    """Spatial: per arm, the joint positions of the start pose (from the
-    scenario's ``ik_guess`` or the elbow-up guess, as the station solves
-    it): the guess every other pose is solved from."""
-    guesses = [arm.ik_guess or UR5_ELBOW_UP_GUESS for arm in scenario.arms]
-    q = _spatial_arm_configurations(scenario, layout, scenario.object.initial_pose, guesses)
+    """Per arm, the joint positions of the start pose (each arm kind's start,
+    from its seed, as the station solves it): the guess every other pose is
+    solved from."""
+    kinds = arms_of(scenario)
+    q = _arm_configurations(scenario, layout, scenario.object.initial_pose,
+                            [kinds[arm.name].seed for arm in scenario.arms], check=True)
     if isinstance(q, ScenarioError):
         raise q
     return q
@@ -92,8 +78,9 @@ def choi_configurations(scenario, layout, poses, *, check=True, guess=None):
     """x with alpha(x) = 0 for every object pose in ``poses`` (B x m).
 
     Args:
-        check: also refuse near-singular poses (as the station does).
-        guess: spatial: a configuration x whose arm joints start the inverse
+        check: also refuse poses past a joint limit or near-singular (as the
+            station does).
+        guess: a configuration x whose arm joints start the inverse
             kinematics (default: the start pose's, ``start_guess``).
 
     Returns:
@@ -103,39 +90,16 @@ def choi_configurations(scenario, layout, poses, *, check=True, guess=None):
     """
     m = layout.m
     poses = np.asarray(poses, dtype=float).reshape(-1, m)
-    kinematics = dict(zip(layout.arm_names, layout.kinematics))
     X = np.full((len(poses), layout.size()), np.nan)
     errors = [None] * len(poses)
-    if layout.task_space is not PLANAR:
-        guesses = (start_guess(scenario, layout) if guess is None
-                   else ck.split_arms(layout, np.asarray(guess, dtype=float)))
+    guesses = (start_guess(scenario, layout) if guess is None
+               else ck.split_arms(layout, np.asarray(guess, dtype=float)))
     for k, r_o in enumerate(poses):
-        if layout.task_space is not PLANAR:
-            q = _spatial_arm_configurations(scenario, layout, r_o, guesses)
-            if isinstance(q, ScenarioError):
-                errors[k] = q
-            else:
-                X[k] = np.concatenate(q + [r_o])
-            continue
-        q = []
-        for i, (arm, pose) in enumerate(zip(scenario.arms, _grasp_poses(scenario, r_o))):
-            try:
-                q.append(kinematics[arm.name].inverse_kinematics(pose, elbow=arm.elbow))
-            except KinematicsError as e:
-                errors[k] = ScenarioError(f"arms[{i}] ({arm.name})", r_o.round(4).tolist(), str(e))
-                break
+        q = _arm_configurations(scenario, layout, r_o, guesses, check=check)
+        if isinstance(q, ScenarioError):
+            errors[k] = q
         else:
             X[k] = np.concatenate(q + [r_o])
-    if check:
-        ok = np.array([e is None for e in errors])
-        if ok.any():
-            # The conditioning of every arm at every pose, in one pass.
-            sigma = np.stack([np.linalg.svd(J, compute_uv=False)[..., -1]
-                              for J in ck.arm_jacobians(layout, X[ok])], axis=-1)
-            for k, s in zip(np.flatnonzero(ok), sigma):
-                errors[k] = _unconditioned(scenario, layout, poses[k], s)
-                if errors[k] is not None:
-                    X[k] = np.nan
     return X, errors
 
 

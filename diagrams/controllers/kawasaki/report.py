@@ -10,7 +10,7 @@ over the 3k or 6k entries (newtons and newton-metres together).
 The Theorem 1 monitor V of K 35 (K 39, K 41) takes the true object inertia
 M_o (planar diag(m, m, I), spatial blockdiag(m I, R I_b R^T) at every sample)
 and each arm's task-space inertia M_i = J^-T H J^-1 from the arm's own model
-plant (``arm_model_plant``).
+plant (its arm kind's ``plant``).
 """
 
 import numpy as np
@@ -19,12 +19,7 @@ from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS
 from coopmanip.diagrams.results.log_metrics import external_and_internal_forces, per_cycle, rms
 from coopmanip.diagrams.station.desired_motion import make_reference
-from coopmanip.diagrams.station.station import MakeArmPlant
 from coopmanip.systems.kawasaki.lyapunov import kawasaki_lyapunov
-
-# The spatial arms' model plants (``MakeArmPlant``), per model file and base
-# pose: built once per process, as the regressors are (station.arm_regressor).
-_ARM_PLANTS = {}
 
 
 def true_object_parameters(scenario):
@@ -47,19 +42,6 @@ def tracking_errors(log, scenario, r_d):
     ``pose_errors``: the distance of the centres, the rotation angle)."""
     task_space = task_space_of(scenario)
     return task_space.pose_errors(task_space.poses(r_d), task_space.poses(log["object.state_estimated"]))
-
-
-def arm_model_plant(arm, regressor):
-    """The continuous plant of the arm's own model: the one its regressor
-    was derived from (planar ArmRegressor), else ``MakeArmPlant`` (the UR5,
-    whose Pinocchio regressor reads the same URDF text), built once."""
-    plant = getattr(regressor, "plant", None)
-    if plant is not None:
-        return plant
-    key = (arm.model, tuple(float(v) for v in arm.base))
-    if key not in _ARM_PLANTS:
-        _ARM_PLANTS[key] = MakeArmPlant(arm)
-    return _ARM_PLANTS[key]
 
 
 def task_space_inertia(plant, kinematics, q):
@@ -92,8 +74,7 @@ def lyapunov_from_log(log, scenario, built):
         sigma_i = controller.regressor().true_parameters()
         arms.append({
             "s": log[f"{arm.name}.controller.residual"],
-            "M": task_space_inertia(arm_model_plant(arm, controller.regressor()),
-                                    built.model.arm_kinematics[arm.name], q),
+            "M": task_space_inertia(built.model.arm_kinds[arm.name].plant, built.model.arm_kinematics[arm.name], q),
             "dsigma": log[f"{arm.name}.controller.parameter_estimate"] - sigma_i if variant.adapt_arms else None,
             "Gamma": controller.gains().Gamma,
             "eta": log[f"{arm.name}.controller.force_integral"] if variant.use_force else None,

@@ -11,8 +11,8 @@ anti-windup rule of systems/kawasaki/arm_controller.py.
 One wiring for both task spaces (``scenario.task_space``, the station's
 ``model.task_space``): planar (m = 3, sigma_o = (m, I), the 3-link arms'
 ArmRegressor) or spatial (m = 6, sigma_o = (m, Ixx, Iyy, Izz, Ixy, Ixz, Iyz),
-SPEC §7.2's circle with a yaw, each UR5 with its own Pinocchio kinematics
-and regressor from the station, ``station.arm_regressor``). Every gain
+SPEC §7.2's circle with a yaw), each arm with the kinematics and regressor
+of its own arm kind (``model.arm_kinds``: any arm model, Pinocchio's). Every gain
 diagonal of ``controller.kawasaki`` then has m entries and Gamma_o one per
 entry of sigma_o (the entry's validation,
 diagrams/controllers/kawasaki/validation.py).
@@ -35,15 +35,9 @@ from coopmanip.diagrams.controllers.kawasaki.report import (
 )
 from coopmanip.diagrams.controllers.kawasaki.validation import validate_kawasaki
 from coopmanip.diagrams.station.desired_motion import make_reference, sample_times
-from coopmanip.diagrams.station.station import (
-    MIN_JACOBIAN_SINGULAR_VALUE,
-    OBJECT_NAME,
-    arm_regressor,
-)
+from coopmanip.diagrams.station.station import MIN_JACOBIAN_SINGULAR_VALUE, OBJECT_NAME
 from coopmanip.systems.common.desired_trajectory import DesiredObjectTrajectory
 from coopmanip.systems.common.errors import KinematicsError
-from coopmanip.systems.common.grasp import rotate_planar
-from coopmanip.systems.common.rotations import X_from_vector
 from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.hardware.sensor_monitor import WristSensorMonitor
 from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
@@ -86,56 +80,29 @@ def arm_gains(scenario):
 def check_desired_path(scenario, model, *, step=PATH_CHECK_STEP_S):
     """Refuses a desired object path an arm cannot follow.
 
-    At every ``step`` of the desired motion over the run, each arm's wrist
-    pose follows from the object pose and the grasp; its inverse kinematics
-    (planar: on the arm's elbow branch; spatial: from the previous sample's
-    solution, so the branch of the start is followed) must exist, within the
-    joint limits, and its Jacobian's smallest singular value must stay above
-    ``MIN_JACOBIAN_SINGULAR_VALUE``, as at the start pose.
+    At every ``step`` of the desired motion over the run, each arm's grasp
+    frame follows from the object pose and the grasp, X_WO X_OC; its arm
+    kind's ``solve`` (the start's checks: the inverse kinematics from the
+    previous sample's solution, so the branch of the start is followed, or
+    the planar closed form on the arm's elbow branch; the joint limits;
+    σ_min(J) ≥ ``MIN_JACOBIAN_SINGULAR_VALUE``) must succeed.
 
     Raises:
-        ScenarioError: naming the arm, the time and the pose.
+        ScenarioError: naming the arm, the time and the object pose.
     """
-    if model.task_space is not PLANAR:
-        _check_spatial_path(scenario, model, step)
-        return
     reference = make_reference(scenario)
-    for t in sample_times(scenario, step):
-        r_d = reference(float(t))[0]
-        for i, arm in enumerate(scenario.arms):
-            kin = model.arm_kinematics[arm.name]
-            p = r_d[:2] + rotate_planar(r_d[2], arm.grasp.position)
-            pose = np.array([p[0], p[1], r_d[2] + arm.grasp.angle])
-            field = f"arms[{i}] ({arm.name})"
-            where = f"the desired path at t = {t:.3f} s (object at {np.round(r_d, 4).tolist()})"
-            try:
-                q = kin.inverse_kinematics(pose, elbow=arm.elbow)
-            except KinematicsError as e:
-                raise ScenarioError(field, pose.round(4).tolist(), f"cannot follow {where}: {e}") from None
-            sigma_min = np.linalg.svd(kin.jacobian(q), compute_uv=False)[-1]
-            if sigma_min < MIN_JACOBIAN_SINGULAR_VALUE:
-                raise ScenarioError(
-                    field, pose.round(4).tolist(),
-                    f"comes too close to a singular configuration on {where}: smallest singular value "
-                    f"of the Jacobian {sigma_min:.4f} < {MIN_JACOBIAN_SINGULAR_VALUE}",
-                )
-
-
-def _check_spatial_path(scenario, model, step):
-    """``check_desired_path`` for 6-DOF arms (SpatialArm.inverse_kinematics
-    checks the limits and the conditioning itself)."""
-    reference = make_reference(scenario)
+    task_space = model.task_space
     q = dict(model.initial_positions)
     for t in sample_times(scenario, step):
         r_d = reference(float(t))[0]
-        X_WO = X_from_vector(r_d)
+        X_WO = task_space.world_pose(r_d)
         for i, arm in enumerate(scenario.arms):
             X_WC = X_WO @ model.grasp_frames[arm.name]
             try:
-                q[arm.name] = model.arm_kinematics[arm.name].inverse_kinematics(
-                    X_WC, guess=q[arm.name], min_singular_value=MIN_JACOBIAN_SINGULAR_VALUE)
+                q[arm.name] = model.arm_kinds[arm.name].solve(X_WC, guess=q[arm.name],
+                                                              min_singular_value=MIN_JACOBIAN_SINGULAR_VALUE)
             except KinematicsError as e:
-                raise ScenarioError(f"arms[{i}] ({arm.name})", X_WC.translation().round(4).tolist(),
+                raise ScenarioError(f"arms[{i}] ({arm.name})", np.round(X_WC.translation(), 4).tolist(),
                                     f"cannot follow the desired path at t = {t:.3f} s (object at "
                                     f"{np.round(r_d, 4).tolist()}): {e}") from None
 
@@ -209,7 +176,7 @@ def AddKawasakiControllers(builder, scenario, station, model, *, object_gains, a
     }
     limits = per_arm(scenario.actuators.torque_limit, names)
     for arm in scenario.arms:
-        regressor = arm_regressor(arm)
+        regressor = model.arm_kinds[arm.name].regressor
         sigma_i = regressor.true_parameters()
         sigma_i_0 = np.zeros_like(sigma_i) if variant.adapt_arms else sigma_i
         controller = builder.AddNamedSystem(

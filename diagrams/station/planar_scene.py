@@ -1,0 +1,44 @@
+"""The planar station's scene: the block on a planar joint in the x–z plane, held at its grasp frames.
+
+diagrams/station/station.py's ``MakeStation`` (the one entry) adds the arms
+(their arm kinds) and calls this when ``scenario.task_space`` is "planar"
+(docs/conventions.md, planar case):
+
+- the block is one body on a ``PlanarJoint`` whose frames are turned +90°
+  about x, so that its coordinates are (x, z, θ) with θ about −y: the
+  object's pose vector itself (``POSE_ORDER``), and its state the
+  ``object.state_estimated`` layout with no reordering;
+- the grasp frame X_OC of each arm (station.py welds its wrist sensor body there),
+  ``arms[i].grasp``: the position (x, z) and the angle
+  of the wrist sensor frame relative to the object frame (about −y).
+"""
+
+import math
+
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.tree import FixedOffsetFrame, PlanarJoint
+
+OBJECT_JOINT = "object_planar"
+# The object's pose vector (x, z, θ) is the joint's coordinates as they are.
+POSE_ORDER = np.arange(3)
+# ... and its state ``object.state_estimated``: no reordering.
+OBJECT_STATE_PERMUTATION = None
+
+
+def X_planar(x, z, theta):
+    """The RigidTransform of a planar pose (x, z, theta), theta about -y."""
+    return RigidTransform(RotationMatrix.MakeYRotation(-theta), [x, 0.0, z])
+
+
+def grasp_frame(arm):
+    """X_OC: the grasp frame in the object frame."""
+    return X_planar(arm.grasp.position[0], arm.grasp.position[1], arm.grasp.angle)
+
+
+def add_object_joint(plant, body):
+    """The block's planar joint (module docstring)."""
+    X_turn = RigidTransform(RollPitchYaw(math.pi / 2, 0, 0), [0, 0, 0])
+    F = plant.AddFrame(FixedOffsetFrame("object_planar_F", plant.world_frame(), X_turn))
+    M = plant.AddFrame(FixedOffsetFrame("object_planar_M", body.body_frame(), X_turn))
+    return plant.AddJoint(PlanarJoint(OBJECT_JOINT, F, M))
