@@ -156,3 +156,32 @@ def test_tutorial_runs_and_agrees_with_the_scripts(notebook, kawasaki_output, ch
     figures = sum("image/png" in o.get("data", {}) for c in nb.cells for o in c.get("outputs", []))
     assert figures == 2
     assert "meshcat" in (tmp / "out" / "kawasaki_replay.html").read_text().lower()
+
+
+def test_check_arms_on_the_worked_example_of_adding_an_arm():
+    """docs/adding_an_arm.md's worked example: the user's own arm
+    (examples/my_arm.urdf, given by a path relative to the repository, where
+    the page says to run it) checked beside a UR5. The numbers the page shows:
+    its 13.1 kg, Pinocchio and the regressor against Drake to round-off, the
+    start's conditioning and margin (0.1728, 10.9, 0.546 rad)."""
+    root = EXAMPLES.parent
+    done = subprocess.run([sys.executable, str(EXAMPLES / "check_arms.py"), "--scenario-file",
+                           "examples/my_arms_hold.yaml"], cwd=root, capture_output=True, text=True,
+                          timeout=TIMEOUT_S, check=False)
+    assert done.returncode == 0, done.stderr
+    text = done.stdout
+    mine = text[text.index("mine: examples/my_arm.urdf"):text.index("ur5: package://")]
+    assert "mass 13.1 kg" in mine and "joints      6" in mine
+    for what in ("mass matrix", "gravity", "regressor"):
+        assert number(what, mine) < 1e-12
+    assert number("smallest singular value of J", mine) == pytest.approx(0.1728, abs=1e-4)
+    assert number("condition number", mine) == pytest.approx(10.9, abs=0.05)
+    assert number("least joint margin", mine) == pytest.approx(0.546, abs=1e-3)
+    assert "desired path: every arm follows it" in text
+    # Bad input: one line naming the field, exit 2.
+    bad = subprocess.run([sys.executable, str(EXAMPLES / "check_arms.py"), "--scenario-file",
+                          "examples/my_arms_hold.yaml", "--scenario-text",
+                          "{arms: [{name: mine, model: examples/no_arm.urdf}, {name: b, base: [0, 0.5, 0, 0, 0, 0]}]}"],
+                         cwd=root, capture_output=True, text=True, timeout=TIMEOUT_S, check=False)
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines()[-1].startswith("check_arms: error: scenario field 'arms[0].model'")
