@@ -260,11 +260,13 @@ def test_registry_object(scenario):
     assert CHOI.label(scenario) == "choi/closed/arm_arm"
     switch = load_scenario(name="choi_mode_switch")
     assert CHOI.label(switch) == "choi/switch/arm_arm"
-    # A goal out of reach is refused before anything runs.
+    # A goal out of reach is refused before anything runs: the carry towards
+    # it is checked every 10 ms, and arm A stretches past the conditioning
+    # bound on the way (at 2.41 s), before the goal is out of its reach.
     far = load_scenario(name="choi_mode_switch", text="{controller: {choi: {schedule: {goal_pose: [0.5, 0.5, 0]}}}}")
-    with pytest.raises(ScenarioError) as info:
+    with pytest.raises(ScenarioError, match=r"arms\[0\] \(arm_a\).*cannot follow the desired path at t = 2\.410 s"
+                       r".*near-singular"):
         CHOI.check_path(far, MakeChainModel(switch).model)
-    assert "out of reach" in str(info.value)
 
 
 def test_named_choi_scenarios_load():

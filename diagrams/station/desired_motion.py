@@ -49,7 +49,11 @@ def motion_end(scenario):
     return scenario.duration
 
 
+def times_between(start, end, step):
+    """Times every ``step`` from ``start`` to ``end``, both included."""
+    return np.append(np.arange(start, end, step), end)
+
+
 def sample_times(scenario, step):
     """Times every ``step`` over the desired motion, its end included."""
-    end = motion_end(scenario)
-    return np.append(np.arange(0.0, end, step), end)
+    return times_between(0.0, motion_end(scenario), step)

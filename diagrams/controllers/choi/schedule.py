@@ -28,18 +28,18 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.config.scenario import per_arm
 from coopmanip.diagrams.station.arms import arms_of
-from coopmanip.diagrams.station.desired_motion import make_reference
+from coopmanip.diagrams.station.desired_motion import make_reference, sample_times, times_between
+from coopmanip.diagrams.station.path_check import STEP_S as PATH_STEP_S
+from coopmanip.diagrams.station.path_check import check_path
 from coopmanip.diagrams.station.station import SCENES
 from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc
-from coopmanip.systems.common.desired_trajectory import CircleReference, minimum_jerk
+from coopmanip.systems.common.desired_trajectory import minimum_jerk
 from coopmanip.systems.common.errors import KinematicsError
 from coopmanip.systems.common.rotations import X_from_vector, pose_vector, rotation_log
 from coopmanip.systems.common.task_space import PLANAR
 
 REFERENCE_NAME = "choi.reference"
-# Poses checked along the circle before a run (one every 15 degrees).
-_CIRCLE_CHECKS = 25
 
 
 def _arm_configurations(scenario, layout, r_o, guesses, *, check):
@@ -190,22 +190,14 @@ class ChoiSchedule:
         return x, np.concatenate(qd + [rd])
 
 
-def _spatial_path(scenario):
-    """(reference, poses to check) of a spatial closed chain: the spatial reference scenario's
-    circle with the yaw (diagrams/station/desired_motion.py), or the hold."""
-    t = scenario.trajectory
-    reference = make_reference(scenario)
-    circle = t.type == "circle"
-    check = [reference(t.period * k / (_CIRCLE_CHECKS - 1))[0] for k in range(_CIRCLE_CHECKS)] if circle else []
-    return reference, check
-
-
 def make_schedule(scenario, layout):
-    """The ChoiSchedule of ``scenario``, its whole path checked for reach.
+    """The ChoiSchedule of ``scenario``, its whole path checked: the
+    trajectory, or the carry of "switch", every 10 ms
+    (diagrams/station/path_check.py, the Kawasaki check's).
 
     Raises:
-        ScenarioError: the start, the goal or a point of the circle is out of
-            an arm's reach or near-singular.
+        ScenarioError: a point of the path is out of an arm's reach, past a
+            joint limit or near-singular.
     """
     r0 = np.asarray(scenario.object.initial_pose, dtype=float)
     c = scenario.controller.choi
@@ -221,22 +213,12 @@ def make_schedule(scenario, layout):
             r, rd = _min_jerk_segment(t, w.carry_start, w.carry_time, r0, w.goal_pose)
             return r, rd, np.zeros(3)
 
-        check = [w.goal_pose]
-    elif spatial:
-        reference, check = _spatial_path(scenario)
-    elif scenario.trajectory.type == "circle":
-        t = scenario.trajectory
-        reference = CircleReference(start=tuple(r0), radius=t.radius, period=t.period,
-                                    revolutions=t.revolutions)
-        check = [r0 + t.radius * np.array([np.cos(phi) - 1, np.sin(phi), 0])
-                 for phi in np.linspace(0.0, 2 * np.pi, _CIRCLE_CHECKS)]
+        times = times_between(w.carry_start, w.carry_start + w.carry_time, PATH_STEP_S)
     else:
-        def reference(t):
-            return r0, np.zeros(3), np.zeros(3)
-
-        check = []
-    for pose in check:
-        choi_configuration(scenario, layout, pose, guess=x_grasp)
+        # The scenario's trajectory (a hold: the circle of radius 0).
+        reference = make_reference(scenario)
+        times = sample_times(scenario, PATH_STEP_S)
+    check_path(scenario, reference, times)
     # A closed chain starts on its grasp: the offsets (validated for the
     # other modes only) are not read.
     offsets = per_arm(c.schedule.approach_offset if c.mode != "closed" else {}, layout.arm_names)

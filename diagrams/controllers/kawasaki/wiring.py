@@ -35,9 +35,9 @@ from coopmanip.diagrams.controllers.kawasaki.report import (
 )
 from coopmanip.diagrams.controllers.kawasaki.validation import validate_kawasaki
 from coopmanip.diagrams.station.desired_motion import make_reference, sample_times
-from coopmanip.diagrams.station.station import MIN_JACOBIAN_SINGULAR_VALUE, OBJECT_NAME
+from coopmanip.diagrams.station.path_check import STEP_S, check_path
+from coopmanip.diagrams.station.station import OBJECT_NAME
 from coopmanip.systems.common.desired_trajectory import DesiredObjectTrajectory
-from coopmanip.systems.common.errors import KinematicsError
 from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.hardware.sensor_monitor import WristSensorMonitor
 from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
@@ -46,7 +46,7 @@ from coopmanip.systems.kawasaki.object_reference_model import ObjectGains, Objec
 from coopmanip.systems.kawasaki.robust_adaptation import from_config as robust_from_config
 
 # Spacing (s) of the samples of the desired path checked before a run.
-PATH_CHECK_STEP_S = 0.01
+PATH_CHECK_STEP_S = STEP_S
 
 
 def object_initial_estimate(scenario):
@@ -78,33 +78,14 @@ def arm_gains(scenario):
 
 
 def check_desired_path(scenario, model, *, step=PATH_CHECK_STEP_S):
-    """Refuses a desired object path an arm cannot follow.
-
-    At every ``step`` of the desired motion over the run, each arm's grasp
-    frame follows from the object pose and the grasp, X_WO X_OC; its arm
-    kind's ``solve`` (the start's checks: the inverse kinematics from the
-    previous sample's solution, so the branch of the start is followed, or
-    the planar closed form on the arm's elbow branch; the joint limits;
-    σ_min(J) ≥ ``MIN_JACOBIAN_SINGULAR_VALUE``) must succeed.
+    """Refuses a desired object path an arm cannot follow: every ``step`` of
+    the desired motion over the run, each arm's grasp frame must pass its
+    arm kind's ``solve`` (the start's checks; diagrams/station/path_check.py).
 
     Raises:
         ScenarioError: naming the arm, the time and the object pose.
     """
-    reference = make_reference(scenario)
-    task_space = model.task_space
-    q = dict(model.initial_positions)
-    for t in sample_times(scenario, step):
-        r_d = reference(float(t))[0]
-        X_WO = task_space.world_pose(r_d)
-        for i, arm in enumerate(scenario.arms):
-            X_WC = X_WO @ model.grasp_frames[arm.name]
-            try:
-                q[arm.name] = model.arm_kinds[arm.name].solve(X_WC, guess=q[arm.name],
-                                                              min_singular_value=MIN_JACOBIAN_SINGULAR_VALUE)
-            except KinematicsError as e:
-                raise ScenarioError(f"arms[{i}] ({arm.name})", np.round(X_WC.translation(), 4).tolist(),
-                                    f"cannot follow the desired path at t = {t:.3f} s (object at "
-                                    f"{np.round(r_d, 4).tolist()}): {e}") from None
+    check_path(scenario, make_reference(scenario), sample_times(scenario, step), model)
 
 
 def wrist_monitor(scenario, size):
