@@ -3,18 +3,17 @@
 controller and analysis as the square arms (systems/choi/): the manifold basis of dimension
 6 + Σ(n_i − 6), P and R, the self-motion gains, ``coop stability``'s labelled modes (marginal with
 zero self-motion gains, stable with positive ones) and Drake's ``Linearize`` of the simulated
-diagram against them. The plants come from tests/panda_chain_scene.py (the station's scene for the
-Panda until the arm kind builds it) and the numbers from the pending scenarios
-diagrams/scenarios/pending/panda_choi_{closed,open}.yaml."""
+diagram against them. The Pandas are the station's, from their model file through their arm kind
+(base welded, one actuator per joint, the fingers welded), and the numbers those of the shipped
+scenarios panda_choi_closed and panda_choi_open."""
 
 import copy
 
 import numpy as np
 import pytest
-from panda_chain_scene import AddPandaPlantWithArmsAndObject, pending_scenario
 from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
 from pydrake.math import RollPitchYaw
-from redundant_arm_models import mass_matrix, panda_urdf_text, pinocchio_model
+from redundant_arm_models import mass_matrix, pinocchio_model
 from test_spatial_choi import turned
 
 from coopmanip.diagrams.analysis.stability import Analyzer
@@ -32,7 +31,6 @@ from coopmanip.systems.choi.redundant_chain import arm_gain, labelled_modes
 from coopmanip.systems.choi.stability import reduced_closed_loop, verdict_of
 from coopmanip.systems.common.rotations import rpy_matrix
 
-ADD_PLANT = {"add_plant": AddPandaPlantWithArmsAndObject}
 
 
 def without_self_motion_gains(scenario):
@@ -44,8 +42,8 @@ def without_self_motion_gains(scenario):
 @pytest.fixture(scope="module")
 def pandas():
     """(scenario, chain, x): two Pandas holding the box at its start, x by the schedule's inverse kinematics."""
-    scenario = pending_scenario("panda_choi_closed")
-    chain = MakeChainModel(scenario, **ADD_PLANT)
+    scenario = load_scenario(name="panda_choi_closed")
+    chain = MakeChainModel(scenario)
     return scenario, chain, choi_configuration(scenario, chain.layout, np.asarray(scenario.object.initial_pose))
 
 
@@ -54,7 +52,7 @@ def ur5_and_panda(pandas):
     """Arm A the UR5 of spatial_choi_closed, arm B the Panda of the pair."""
     scenario = copy.deepcopy(pandas[0])
     scenario.arms[0] = load_scenario(name="spatial_choi_closed").arms[0]
-    chain = MakeChainModel(scenario, **ADD_PLANT)
+    chain = MakeChainModel(scenario)
     return scenario, chain, choi_configuration(scenario, chain.layout, np.asarray(scenario.object.initial_pose))
 
 
@@ -64,10 +62,10 @@ def analyses(pandas):
     and the open chain (``coop stability``'s Analyzer, Drake's Linearize included)."""
     scenario = pandas[0]
     pose = np.asarray(scenario.object.initial_pose)
-    with_gains = Analyzer(scenario, **ADD_PLANT)
-    zero = Analyzer(without_self_motion_gains(scenario), **ADD_PLANT)
+    with_gains = Analyzer(scenario)
+    zero = Analyzer(without_self_motion_gains(scenario))
     return {"gains": with_gains.analyze_pose(pose, True), "zero": zero.analyze_pose(pose, True),
-            "open": Analyzer(pending_scenario("panda_choi_open"), **ADD_PLANT).analyze_pose(pose, False)}
+            "open": Analyzer(load_scenario(name="panda_choi_open")).analyze_pose(pose, False)}
 
 
 def moved(layout, x, dx, eps):
@@ -87,8 +85,7 @@ def terms_at(chain, x, xdot):
 
 def test_layout_and_mass_matrix(pandas, ur5_and_panda):
     """The layout holds arms of any size: 7 + 7 + 6 and 6 + 7 + 6 velocity coordinates; the
-    Pandas' blocks of M are Pinocchio's CRBA of the same URDF (an independent model: the scene
-    builder welded the base and added nothing else), to rounding."""
+    Pandas' blocks of the chain's M are Pinocchio's CRBA of the arm's own model, to rounding."""
     _, chain, x = pandas
     layout = chain.layout
     assert layout.arm_sizes == (7, 7) and layout.size() == 20 and layout.size(False) == 14
@@ -96,7 +93,7 @@ def test_layout_and_mass_matrix(pandas, ur5_and_panda):
     with pytest.raises(ValueError, match="6 and 7 joints"):
         ur5_and_panda[1].layout.n  # noqa: B018 - the property raises
     T = terms_at(chain, x, np.zeros(20))
-    model = pinocchio_model(panda_urdf_text())
+    model = pinocchio_model()
     data = model.createData()
     for q, o in zip(ck.split_arms(layout, x), ((0, 7), (7, 14))):
         H = mass_matrix(model, data, q)

@@ -11,15 +11,14 @@ from pydrake.math import RigidTransform, RotationMatrix
 from redundant_arm_models import (
     LOWER,
     UPPER,
+    UR5,
+    arm_kind,
     mass_matrix,
-    panda_urdf_text,
     pinocchio_model,
     random_configurations,
 )
 
 from coopmanip.systems.arms import null_space as ns
-from coopmanip.systems.arms import ur5_model
-from coopmanip.systems.arms.pinocchio_kinematics import PinocchioArmKinematics
 from coopmanip.systems.arms.pinocchio_regressor import PinocchioArmRegressor
 from coopmanip.systems.common.rotations import left_jacobian_inverse
 from coopmanip.systems.common.task_space import SPATIAL
@@ -32,10 +31,8 @@ X_WB = RigidTransform(RotationMatrix.MakeZRotation(np.pi / 2), [0.1, -0.7, 0.05]
 
 @pytest.fixture(scope="module")
 def panda():
-    text = panda_urdf_text()
-    model = pinocchio_model(text)
-    return {"text": text, "model": model, "data": model.createData(),
-            "kinematics": PinocchioArmKinematics(text, X_WB=X_WB)}
+    model = pinocchio_model()
+    return {"model": model, "data": model.createData(), "kinematics": arm_kind(X_WB).kinematics}
 
 
 def posture(gain=2.0):
@@ -153,10 +150,9 @@ def test_reference_acceleration_is_the_rate_of_the_reference_velocity(panda):
 
 @pytest.fixture(scope="module")
 def ur5():
-    text = ur5_model.ur5_urdf_text(visuals=False)
-    X = RigidTransform(RotationMatrix.MakeZRotation(np.pi / 2), [0, -0.55, 0])
-    regressor = PinocchioArmRegressor(text, R_WB=X.rotation().matrix())
-    return {"kinematics": PinocchioArmKinematics(text, X_WB=X), "regressor": regressor,
+    kind = arm_kind(RigidTransform(RotationMatrix.MakeZRotation(np.pi / 2), [0, -0.55, 0]), UR5)
+    regressor = kind.regressor
+    return {"kinematics": kind.kinematics, "regressor": regressor,
             "model": regressor.model, "data": regressor.model.createData()}
 
 
@@ -255,7 +251,7 @@ def free_panda_run(panda, *, K_null, mutant=None, Gamma=0.5, duration=0.3, h=5e-
          "tracking": ½ s_qᵀ H s_q, "s_null": |s_n|} at every step.
     """
     model, data = panda["model"], panda["data"]
-    regressor = InertialOnly(PinocchioArmRegressor(panda["text"], R_WB=X_WB.rotation().matrix()))
+    regressor = InertialOnly(PinocchioArmRegressor(model, R_WB=X_WB.rotation().matrix()))
     kin = panda["kinematics"]
     sigma_true = regressor.true_parameters()
     damping = np.asarray(model.damping)

@@ -1,12 +1,3 @@
-# NOT YET SHIPPED (diagrams/scenarios/pending/): it loads once the arm kind
-# (systems/arms/, "arms as data") gives the station a Panda from its model
-# file (base welded, one actuator per joint, the fingers welded, a wrist
-# sensor at panda_hand_tcp: docs/redundant_arms.md, "The Panda") and the
-# validation sizes the arm gains by the model's joints (7) instead of the
-# task space's 6. Until then tests/panda_chain_scene.py builds this chain for
-# the tests (tests/test_redundant_choi.py) from these numbers; then this file
-# moves up to diagrams/scenarios/.
-#
 # Choi's decoupling (C 8-12) with redundant arms (issue 18, docs/redundant_arms.md):
 # two Franka Panda arms (7 joints, n > m = 6) hold the 2 kg box of
 # spatial_choi_closed at rest, the arm-arm decoupling of C 10-11 written for
@@ -49,11 +40,13 @@ controller:
 arms:
   - name: arm_a
     model: package://example-robot-data/robots/panda_description/urdf/panda.urdf
+    tool_frame: panda_hand_tcp
     base: [0.0, -0.6, 0.4, 0.0, 0.0, 1.5707963267948966]
     grasp: {position: [0.0, -0.15, 0.0], orientation: [-0.7853981633974483, -1.5707963267948966, -0.7853981633974483]}
     ik_guess: [1.1354, 1.1763, -0.5622, -2.5636, -2.3928, 1.5837, -1.6315]
   - name: arm_b
     model: package://example-robot-data/robots/panda_description/urdf/panda.urdf
+    tool_frame: panda_hand_tcp
     base: [0.0, 0.6, 0.4, 0.0, 0.0, -1.5707963267948966]
     grasp: {position: [0.0, 0.15, 0.0], orientation: [0.7853981633974483, 1.5707963267948966, -0.7853981633974483]}
     ik_guess: [-0.9448, 1.0713, 0.4817, -2.5833, 2.5087, 1.4649, 0.1812]
