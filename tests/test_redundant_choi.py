@@ -32,7 +32,6 @@ from coopmanip.systems.choi.stability import reduced_closed_loop, verdict_of
 from coopmanip.systems.common.rotations import rpy_matrix
 
 
-
 def without_self_motion_gains(scenario):
     s = copy.deepcopy(scenario)
     s.controller.choi.self_motion_damping, s.controller.choi.self_motion_stiffness = [], []
@@ -193,7 +192,7 @@ def test_zero_self_motion_gains_leave_the_self_motion_marginal(analyses):
     assert np.abs(r["D_r"][:, S]).max() < 1e-12 * np.abs(r["D_r"]).max()
     labels, eig = np.array(r["mode_labels"]), np.asarray(r["eigenvalues_analytic"])
     assert (labels == "self_motion").sum() == 4 and np.abs(eig[labels == "self_motion"]).max() < 1e-5
-    assert eig[labels == "object"].real.max() == pytest.approx(-1.988, abs=1e-3)
+    assert eig[labels == "object"].real.max() == pytest.approx(-1.989, abs=1e-3)  # measured -1.9892
     assert r["verdict"] == "marginally_stable" and r["verdict_drake"] == "marginally_stable"
     drake_slow = np.asarray(r["eigenvalues_drake"]["slow"])
     assert np.abs(drake_slow[labels == "self_motion"]).max() < 1e-3
@@ -238,13 +237,13 @@ def test_self_motion_stiffness_alone_is_undamped(pandas):
 
 
 def test_the_open_chain_of_free_pandas(analyses):
-    """panda_choi_open: the free arms' joint-space gains act whole (28 modes, -0.66 +- 2.73j to
+    """panda_choi_open: the free arms' joint-space gains act whole (28 modes, -0.675 +- 2.7j to
     -7.7 +- 5.7j 1/s, measured), asymptotically stable, Drake within 0.5 % (0.32 % measured at
     h = 0.5 ms)."""
     r = analyses["open"]
     eig = np.asarray(r["eigenvalues_analytic"])
     assert len(eig) == 28 and set(r["mode_labels"]) == {"arm"}
-    assert eig.real.max() == pytest.approx(-0.659, abs=1e-3) and eig.real.min() > -8.0
+    assert eig.real.max() == pytest.approx(-0.675, abs=1e-3) and eig.real.min() > -8.0  # measured -0.6748
     assert r["verdict"] == r["verdict_drake"] == "asymptotically_stable"
     assert r["eigenvalues_drake"]["max_relative_error"] < 0.005
 
@@ -319,6 +318,6 @@ def test_coop_stability_table_labels_the_self_motion(analyses, pandas):
     report = {"at": "pose", "pose_names": ["x", "y", "z", "roll", "pitch", "yaw"], "elapsed_s": 0.0,
               "results": [analyses["gains"]]}
     text = table(report)
-    assert "self_motion modes (4): max Re -5.2" in text and "object modes (12): max Re -1.9877" in text
+    assert "self_motion modes (4): max Re -5.2" in text and "object modes (12): max Re -1.9892" in text
     square = Analyzer(load_scenario(name="spatial_choi_closed")).analytic(pandas[0].object.initial_pose, True)
     assert "self_motion modes" not in table({**report, "results": [square]})

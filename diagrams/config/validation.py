@@ -20,6 +20,7 @@ from coopmanip.diagrams.config.checks import finite_positive as _finite_positive
 from coopmanip.diagrams.config.checks import per_arm_map as _per_arm_map
 from coopmanip.diagrams.config.checks import require as _require
 from coopmanip.diagrams.config.checks import vector as _vector
+from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.systems.arms import model_files
 from coopmanip.systems.common.errors import ModelNotFoundError
 from coopmanip.systems.common.task_space import TASK_SPACES as TASK_SPACE_OBJECTS

@@ -7,7 +7,7 @@
 # no self-motion gains). Arm gains from each joint's effective inertia at the
 # grasp configuration (1 / (H^-1)_jj: 0.47, 0.75, 0.40, 0.51, 0.033, 0.030,
 # 0.0066 kg m^2): stiffness about 36 of it (6 rad/s), damping about 6 of it;
-# the 28 modes run from -0.66 +- 2.73j to -7.7 +- 5.7j 1/s (coop stability),
+# the 28 modes run from -0.675 +- 2.7j to -7.7 +- 5.7j 1/s (coop stability),
 # Drake's sampled loop within 0.32 % at h = 0.5 ms.
 name: panda_choi_open
 task_space: spatial

@@ -52,6 +52,7 @@ import math
 
 import numpy as np
 
+from coopmanip.systems.arms import null_space as ns
 from coopmanip.systems.arms.arm_model import SENSOR_BODY
 from coopmanip.systems.arms.arm_regressor import ArmRegressor
 from coopmanip.systems.arms.pinocchio_kinematics import PinocchioArmKinematics
@@ -59,7 +60,14 @@ from coopmanip.systems.arms.pinocchio_regressor import PinocchioArmRegressor
 from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
 from coopmanip.systems.common.errors import ArmModelError, KinematicsError
 from coopmanip.systems.common.rotations import pose_vector
-from coopmanip.systems.common.task_space import PLANAR
+from coopmanip.systems.common.task_space import PLANAR, SPATIAL
+
+# The start posture of a redundant arm (``ArmKind.nominal_posture``): where
+# the joint-limit barrier starts inside each limit (rad), its weight (1/rad²),
+# and the largest step (rad) of the posture-resolved inverse kinematics.
+POSTURE_MARGIN = 0.3
+POSTURE_BARRIER = 5.0
+MAX_POSTURE_STEP = 0.3
 
 # Smallest singular value of an arm's task Jacobian accepted at the start and
 # along a desired path (units of J: m and 1; the UR5's at the spatial
@@ -206,8 +214,48 @@ class ArmKind:
         return q
 
     def start(self, X_WG):
-        """``solve`` from the seed: the start configuration."""
-        return self.solve(X_WG)
+        """The start configuration: ``solve`` from the seed; for a redundant
+        arm (more joints than the task space's m) the self-motion then moves
+        to the posture that is best for the nominal-posture objective
+        (``nominal_posture``: the middle of the joint ranges, a barrier near
+        the limits) with the grasp frame held (``resolve_redundancy``)."""
+        q = self.solve(X_WG)
+        if self.num_joints > self.task_space.m:
+            q = resolve_redundancy(self.kinematics, X_WG, q, self.nominal_posture())
+            q = self.solve(X_WG, guess=q)
+        return q
+
+    def nominal_posture(self):
+        """The self-motion's objective Φ of a redundant arm (systems/arms/
+        null_space.py): the middle of the joint ranges, weighted by their
+        width, with a barrier from 0.3 rad inside each limit."""
+        lower, upper = self.position_limits
+        return ns.PostureObjective.mid_range(lower, upper, gain=1.0, margin=POSTURE_MARGIN,
+                                             barrier_weight=POSTURE_BARRIER)
+
+
+def resolve_redundancy(kinematics, X_WG, guess, objective, *, iterations=200):
+    """q with the grasp frame at X_WG and the posture objective stationary
+    along null(J): at each step a Gauss-Newton step on the pose error plus a
+    Newton step of Φ within the null space,
+    Δq = J⁺ e − Z (Zᵀ ∇²Φ Z)⁻¹ Zᵀ ∇Φ, Z an orthonormal basis of null(J)
+    (steps of at most 0.3 rad, so a far guess walks).
+
+    Raises:
+        KinematicsError: no convergence in ``iterations`` steps.
+    """
+    q = np.array(guess, dtype=float)
+    for _ in range(iterations):
+        e = SPATIAL.pose_error(X_WG, kinematics.pose(q))
+        J = kinematics.jacobian(q)
+        Z = ns.null_space_basis(J)
+        g, h = objective.gradient(q), objective.hessian_diagonal(q)
+        if np.linalg.norm(e) < 1e-12 and np.linalg.norm(Z.T @ g) < 1e-10:
+            return q
+        step = ns.pseudo_inverse(J) @ e - Z @ np.linalg.solve(Z.T @ (h[:, None] * Z), Z.T @ g)
+        q = q + step * min(1.0, MAX_POSTURE_STEP / np.linalg.norm(step))
+    raise KinematicsError(f"the posture-resolved inverse kinematics did not converge in {iterations} steps "
+                          f"(the grasp frame {np.linalg.norm(e):.2e} from the target)")
 
 
 def symbolic_basis(symbolic, pinocchio_regressor, *, samples=40, seed=1):

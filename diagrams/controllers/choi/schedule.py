@@ -63,14 +63,20 @@ def _arm_configurations(scenario, layout, r_o, guesses, *, check):
 
 
 def start_guess(scenario, layout):
-    """Per arm, the joint positions of the start pose (each arm kind's start,
-    from its seed, as the station solves it): the guess every other pose is
-    solved from."""
+    """Per arm, the joint positions of the start pose: each arm kind's start
+    (from its seed, the redundancy of an arm with more joints than the task
+    space resolved toward its nominal posture), as the station solves it: the
+    guess every other pose is solved from."""
     kinds = arms_of(scenario)
-    q = _arm_configurations(scenario, layout, scenario.object.initial_pose,
-                            [kinds[arm.name].seed for arm in scenario.arms], check=True)
-    if isinstance(q, ScenarioError):
-        raise q
+    scene = SCENES[layout.task_space.name]
+    X_WO = layout.task_space.world_pose(scenario.object.initial_pose)
+    q = []
+    for i, arm in enumerate(scenario.arms):
+        try:
+            q.append(kinds[arm.name].start(X_WO @ scene.grasp_frame(arm)))
+        except KinematicsError as e:
+            raise ScenarioError(f"arms[{i}] ({arm.name})", np.asarray(scenario.object.initial_pose).round(4).tolist(),
+                                str(e)) from None
     return q
 
 
@@ -171,12 +177,12 @@ class ChoiSchedule:
         """x of the arms at t = 0 (with the object's initial pose)."""
         x = self.x_grasp.copy()
         if self.mode != "closed":
-            x[: 2 * self.layout.n] += self.approach_offset
+            x[: self.layout.num_arm_joints] += self.approach_offset
         return x
 
     def __call__(self, t):
         """(x_d, x_d'), 2n + m entries each, at time t."""
-        arms, m = 2 * self.layout.n, self.layout.m
+        arms, m = self.layout.num_arm_joints, self.layout.m
         if not self.closed_at(t):
             start = self.arm_start()
             q, qd = _min_jerk_segment(t, 0.0, self.schedule.approach_time, start[:arms], self.x_grasp[:arms])
@@ -186,8 +192,15 @@ class ChoiSchedule:
         x = choi_configuration(self.scenario, self.layout, r, check=False, guess=self.x_grasp)
         p = ck.grasp_vectors(self.layout, x)
         J = ck.arm_jacobians(self.layout, x)
-        qd = [np.linalg.solve(ck.constraint_block(self.layout, J[i], p[i]), rd) for i in range(2)]
+        # q_i' = A_i^+ r': the object's desired twist through each arm, with
+        # no self-motion (A_i^+ = A_i^-1 for a square arm).
+        qd = [_joint_rate(ck.constraint_block(self.layout, J[i], p[i]), rd) for i in range(2)]
         return x, np.concatenate(qd + [rd])
+
+
+def _joint_rate(A, rd):
+    """A^+ rd: the least-norm joint rate giving the twist rd (A^-1 rd if A is square)."""
+    return np.linalg.solve(A, rd) if A.shape[0] == A.shape[1] else np.linalg.pinv(A) @ rd
 
 
 def make_schedule(scenario, layout):
@@ -222,8 +235,8 @@ def make_schedule(scenario, layout):
     # A closed chain starts on its grasp: the offsets (validated for the
     # other modes only) are not read.
     offsets = per_arm(c.schedule.approach_offset if c.mode != "closed" else {}, layout.arm_names)
-    n = layout.n
-    offset = np.concatenate([np.zeros(n) if offsets[a] is None else offsets[a] for a in layout.arm_names])
+    offset = np.concatenate([np.zeros(n) if offsets[a] is None else offsets[a]
+                             for a, n in zip(layout.arm_names, layout.arm_sizes)])
     return ChoiSchedule(mode=c.mode, schedule=c.schedule, scenario=scenario, layout=layout,
                         x_grasp=choi_configuration(scenario, layout, r0) if x_grasp is None else x_grasp,
                         approach_offset=offset, object_reference=reference)
