@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from test_decentralization import OBJECT_STATE, foreign_reads, station_reads
 
-from coopmanip.diagrams.config.scenario import load_scenario
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.controllers.kawasaki.wiring import check_desired_path
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.simulate import run
