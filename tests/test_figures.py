@@ -1,15 +1,19 @@
-"""The figures explain themselves: ``kawasaki.png`` (written by ``coop
-simulate``) and ``compare.png`` show the quantities the README's tables
-report, on axes that show them, with legends off the curves.
+"""The figures show the case they ran: ``kawasaki.png`` (written by ``coop
+simulate``) and ``compare.png``, planar and spatial, show the quantities the
+README reports on axes named by the task space and say why curves differ
+where they do by design.
 
-One revolution (3 s) and a little is enough: it has the first-revolution
-numbers of the tables, the start-up internal-force spike and the sag in z
-while the mass estimate catches up. Two such runs (adaptive through the
-command line, sensorless through ``run``) take about 26 s of CPU, a minute
-of wall time on a loaded machine: the module is marked slow.
+Planar: one revolution (3 s) and a little through the command line has the
+first-revolution numbers of the tables, the start-up internal-force spike
+and the sag in z while the mass estimate catches up; a sensorless run
+through ``run`` for the comparison. Spatial: spatial_kawasaki with the
+circle shrunk to 20 mm and turned in 1 s, so that 1.1 s hold a complete
+revolution. About 45 s of CPU together (measured by process time), most of
+it the two recordings: the module is marked slow.
 """
 
 import json
+import re
 import struct
 import subprocess
 import sys
@@ -19,13 +23,16 @@ import numpy as np
 import pytest
 
 from coopmanip.diagrams.analysis.compare import comparison_figure, write_comparison_figure
-from coopmanip.diagrams.controllers.kawasaki.report import kawasaki_figure
+from coopmanip.diagrams.config.scenario import task_space_of
+from coopmanip.diagrams.controllers.kawasaki.figure import arm_gains, kawasaki_figure
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.scenarios import load_scenario
-from coopmanip.diagrams.run.simulate import run
+from coopmanip.diagrams.run.simulate import run, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = 3.1
-NO_REPLAY = "{visualization: {record: false}}"
+SPATIAL_TEXT = "{trajectory: {radius: 0.02, period: 1.0}}"
+SPATIAL_DURATION = 1.1
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 pytestmark = pytest.mark.slow
@@ -44,15 +51,29 @@ def scenario(variant="adaptive"):
     return s
 
 
+def spatial_scenario():
+    s = load_scenario(name="spatial_kawasaki", text=SPATIAL_TEXT)
+    s.duration = SPATIAL_DURATION
+    return s
+
+
 @pytest.fixture(scope="module")
 def adaptive_run(tmp_path_factory):
-    """(out folder, log, summary) of ``coop simulate --duration 3.1``."""
+    """(out folder, log, summary) of ``coop simulate --duration 3.1`` (replay recorded)."""
     out = tmp_path_factory.mktemp("figures") / "adaptive"
     result = subprocess.run(
-        [sys.executable, "-m", "coopmanip.diagrams.cli.main", "simulate", "--scenario-text", NO_REPLAY,
-         "--duration", str(DURATION), "--out", str(out)],
+        [sys.executable, "-m", "coopmanip.diagrams.cli.main", "simulate", "--duration", str(DURATION),
+         "--out", str(out)],
         check=False, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
+    return out, dict(np.load(out / "log.npz")), json.loads((out / "summary.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def spatial_run(tmp_path_factory):
+    """(out folder, log, summary) of the spatial run (replay recorded)."""
+    out = tmp_path_factory.mktemp("figures") / "spatial"
+    simulate(spatial_scenario(), out_dir=out, progress=None)
     return out, dict(np.load(out / "log.npz")), json.loads((out / "summary.json").read_text())
 
 
@@ -60,6 +81,18 @@ def adaptive_run(tmp_path_factory):
 def sensorless_log():
     log, summary, _ = run(scenario("sensorless"))
     return log, summary
+
+
+CASES = {"planar": ("adaptive_run", scenario), "spatial": ("spatial_run", spatial_scenario)}
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def case(request):
+    """(scenario, out folder, log, summary, gains the built controllers hold) of each task space."""
+    fixture, make = CASES[request.param]
+    out, log, summary = request.getfixturevalue(fixture)
+    s = make()
+    return s, out, log, summary, arm_gains(MakeCooperativeDiagram(s), s)
 
 
 def panel(fig, letter):
@@ -81,6 +114,10 @@ def bands(ax, colour=None):
     return [float(ln.get_ydata()[0]) for ln in found]
 
 
+def captions(ax):
+    return " ".join(text.get_text() for text in ax.texts)
+
+
 def overlap(a, b):
     """Area (pixels^2) shared by two display-space bounding boxes."""
     w = min(a.x1, b.x1) - max(a.x0, b.x0)
@@ -100,40 +137,143 @@ def assert_legends_cover_no_plot(fig):
                 f"the legend {[t.get_text() for t in legend.get_texts()]} covers {ax.get_title()!r}")
 
 
-def test_kawasaki_png_is_written_at_a_readable_size(adaptive_run):
-    out, _, _ = adaptive_run
-    # 12 x 11 inches at 110 dpi: six panels, each about 600 x 330 pixels.
-    assert png_size(out / "kawasaki.png") == (1320, 1210)
+def rms(x):
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+# --- kawasaki.png ---------------------------------------------------------------
+
+
+def test_kawasaki_png_is_written_at_a_readable_size(case):
+    s, out, _, _, _ = case
+    # 12 inches wide at 110 dpi; rows of 3.4 (path), 1.6 per position entry,
+    # 2 x 2.9 and 1.2 inches of titles: planar 13.6 in, spatial 15.2 in.
+    height = 3.4 + 1.6 * task_space_of(s).position_size + 2 * 2.9 + 1.2
+    assert png_size(out / "kawasaki.png") == (1320, round(110 * height))
     assert (out / "kawasaki.png").stat().st_size > 50_000
 
 
-def test_kawasaki_figure_shows_the_z_error_the_first_revolution_is_made_of(adaptive_run):
-    _, log, summary = adaptive_run
-    fig = kawasaki_figure(log, scenario())
-    assert len(fig.axes) == 6
-    for ax in fig.axes:
-        assert "[" in ax.get_title(), f"no unit in {ax.get_title()!r}"
+def test_one_position_error_axis_per_entry_named_by_the_task_space(case):
+    s, _, log, summary, gains = case
+    task_space = task_space_of(s)
+    fig = kawasaki_figure(log, s, gains)
+    P = task_space.position_size
+    e = 1e3 * (log["object.position_desired"][:, :P] - log["object.state_estimated"][:, :P])
+    labelled = [[ln.get_label() for ln in ax.get_lines()] for ax in fig.axes]
+    element_bands = []
+    for k, name in enumerate(task_space.position_names):
+        (ax,) = [ax for ax, labels in zip(fig.axes, labelled) if f"$|e_{name}|$" in labels]
+        assert ax.get_yscale() == "log" and f"e_{name}" in ax.get_ylabel()
+        np.testing.assert_allclose(line(ax, f"$|e_{name}|$").get_ydata(), np.abs(e[:, k]), rtol=1e-12)
+        (band,) = bands(ax)
+        element_bands.append(band)
+    # The stack is panel (c), one axis per entry: planar x, z; spatial x, y, z.
+    assert len(element_bands) == task_space.position_size == {"planar": 2, "spatial": 3}[task_space.name]
+    # The elements' bands compose to the summary's per-revolution RMS of |e|.
+    assert np.sqrt(np.sum(np.square(element_bands))) == pytest.approx(
+        1e3 * summary["object_position_error_rms_per_cycle_m"][0], rel=1e-9)
+
+
+def test_the_orientation_error_panel_shows_the_angle_and_its_rms(case):
+    s, _, log, summary, gains = case
+    task_space = task_space_of(s)
+    fig = kawasaki_figure(log, s, gains)
     ax = panel(fig, "b")
-    assert ax.get_yscale() == "log"
-    assert "e_z" in ax.get_ylabel() and "e_x" in ax.get_ylabel()
+    assert ax.get_yscale() == "log" and "[mrad]" in ax.get_title()
+    _, angle = task_space.pose_errors(log["object.position_desired"], task_space.poses(log["object.state_estimated"]))
+    np.testing.assert_allclose(line(ax, "angle").get_ydata(), 1e3 * angle, rtol=1e-12)
+    assert bands(ax) == pytest.approx([1e3 * v for v in summary["object_orientation_error_rms_per_cycle_rad"]],
+                                      rel=1e-12)
+    low, high = ax.get_ylim()
+    assert low < np.median(1e3 * angle) < high
+
+
+def feedback_by_hand(log, s, gains):
+    """−Σ W_i K_i s_i with W_i built at every sample from the grasp vector
+    (not the figure's batched distributor)."""
+    task_space = task_space_of(s)
+    state = log["object.state_estimated"]
+    total = np.zeros((len(state), task_space.m))
+    for arm in s.arms:
+        s_i = log[f"{arm.name}.controller.residual"]
+        for j, x in enumerate(state):
+            R = task_space.orientation(x[:task_space.pose_size])
+            W = task_space.grasp_block(task_space.grasp_vector(R, np.asarray(arm.grasp.position, dtype=float)))
+            total[j] -= W @ (gains[arm.name] * s_i[j])
+    return total
+
+
+def test_the_force_panel_reconciles_measured_desired_and_feedback(case):
+    s, _, log, _, gains = case
+    fig = kawasaki_figure(log, s, gains)
+    ax = panel(fig, "g")
+    measured = line(ax, "measured $(W F)_{x}$").get_ydata()
+    desired = line(ax, "desired $F^d_{o,x}$").get_ydata()
+    with_feedback = line(ax, r"desired + arms' feedback $-\sum W_i K_i s_i$").get_ydata()
+    rest = line(ax, "rest = measured − desired − feedback").get_ydata()
+    np.testing.assert_array_equal(measured, log["object.wrench_external"][:, 0])
+    np.testing.assert_array_equal(desired, log["object.reference_model.wrench_desired"][:, 0])
+    feedback = feedback_by_hand(log, s, gains)[:, 0]
+    # The batched W (rotations of the object-frame W) against W_i per
+    # sample: equal to rounding (forces up to ~20 N).
+    np.testing.assert_allclose(with_feedback, desired + feedback, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rest, measured - desired - feedback, rtol=0, atol=1e-12)
+    gap = rms(measured - desired)
+    if task_space_of(s).name == "spatial":
+        # adaptive_object knows the arms' parameters: the feedback is most of
+        # the gap (measured 1.96 N RMS; rest 0.79 N, the arms' inertia).
+        assert rms(rest) < 0.5 * gap
+    else:
+        # adaptive estimates the arms' parameters: the force loop makes
+        # their error up through K_i s_i, so the feedback (about 1 N) and the
+        # rest cancel and the measured force follows the desired one.
+        assert gap < 0.02 * rms(feedback)
+    assert "differ" in captions(ax) and "K_i s_i" in captions(ax)
+
+
+def test_panels_whose_curves_differ_by_design_say_why(case):
+    s, _, log, _, gains = case
+    fig = kawasaki_figure(log, s, gains)
+    assert "differ by design" in captions(panel(fig, "f"))
+    assert f"{1e3 * log['object.reference_model.parameter_estimate'][0, 0]:.4g} g" in captions(panel(fig, "f"))
+    # The path's deviation is magnified (the factor in the legend and the
+    # caption), so that the desired path is not hidden under the actual one.
+    ax = panel(fig, "a")
+    (label,) = [ln.get_label() for ln in ax.get_lines() if ln.get_label().startswith("object $r_o$")]
+    factor = int(re.search(r"×(\d+)", label).group(1))
+    assert factor > 1 and f"drawn ×{factor}" in captions(ax)
+    desired = line(ax, "desired $r^d$")
+    actual = line(ax, label)
+    d = np.column_stack([desired.get_xdata(), desired.get_ydata()])
+    a = np.column_stack([actual.get_xdata(), actual.get_ydata()])
+    extent = np.ptp(d, axis=0).max()
+    # Apart by at least 3 % of the path's size somewhere (without the
+    # magnification: 1 to 4 %, under a line's width at this scale).
+    assert np.linalg.norm(a - d, axis=1).max() > 0.03 * extent
+
+
+def test_kawasaki_figure_shows_the_z_error_the_first_revolution_is_made_of(adaptive_run):
+    _, log, _ = adaptive_run
+    s = scenario()
+    fig = kawasaki_figure(log, s, arm_gains(MakeCooperativeDiagram(s), s))
     e = 1e3 * (log["object.position_desired"][:, :2] - log["object.state_estimated"][:, :2])
-    e_x, e_z = line(ax, "$|e_x|$").get_ydata(), line(ax, "$|e_z|$").get_ydata()
+    e_x = next(ln for ax in fig.axes for ln in ax.get_lines() if ln.get_label() == "$|e_x|$").get_ydata()
+    e_z_axis = next(ax for ax in fig.axes if "$|e_z|$" in [ln.get_label() for ln in ax.get_lines()])
+    e_z = line(e_z_axis, "$|e_z|$").get_ydata()
     np.testing.assert_allclose(e_z, np.abs(e[:, 1]), rtol=1e-12)
-    np.testing.assert_allclose(e_x, np.abs(e[:, 0]), rtol=1e-12)
     # The block sags while the mass estimate catches up: 1.2 mm in z
     # against 0.012 mm in x in the first revolution (measured), so a panel
     # of x alone showed almost none of the 1.03 mm RMS.
     assert e_z.max() > 50 * e_x.max()
-    low, high = ax.get_ylim()
-    assert low < np.median(e_x) and high > e_z.max(), "both elements must be in view"
-    # The band is the summary's first-revolution RMS (the README table).
-    assert bands(ax) == pytest.approx([1e3 * summary["object_position_error_rms_per_cycle_m"][0]], rel=1e-12)
+    low, high = e_z_axis.get_ylim()
+    assert low < np.median(e_z) and high > e_z.max(), "the z error must be in view"
 
 
 def test_kawasaki_figure_shows_the_steady_internal_force_beside_the_spike(adaptive_run):
     _, log, summary = adaptive_run
-    fig = kawasaki_figure(log, scenario())
-    ax = panel(fig, "d")
+    s = scenario()
+    fig = kawasaki_figure(log, s, arm_gains(MakeCooperativeDiagram(s), s))
+    ax = panel(fig, "e")
     assert ax.get_yscale() == "log"
     F_int = np.linalg.norm(log["object.wrench_internal"], axis=1)
     t = log["time"]
@@ -144,27 +284,22 @@ def test_kawasaki_figure_shows_the_steady_internal_force_beside_the_spike(adapti
     low, high = ax.get_ylim()
     assert low < np.percentile(steady, 10) and high > F_int.max()
     assert bands(ax) == pytest.approx(summary["internal_force_rms_per_cycle_N"][:1], rel=1e-12)
-    ax = panel(fig, "c")
-    assert ax.get_yscale() == "log" and "f_z" in ax.get_ylabel()
+    ax = panel(fig, "d")
+    assert ax.get_yscale() == "log" and [ln.get_label() for ln in ax.get_lines()][:2] == [
+        r"$|\Delta f_x|$", r"$|\Delta f_z|$"]
     assert bands(ax) == pytest.approx(summary["external_force_error_rms_per_cycle_N"][:1], rel=1e-12)
 
 
-def test_kawasaki_figure_mass_path_and_legends(adaptive_run):
-    _, log, summary = adaptive_run
-    s = scenario()
-    fig = kawasaki_figure(log, s)
-    ax = panel(fig, "e")
+def test_kawasaki_figure_mass_and_legends(case):
+    s, _, log, summary, gains = case
+    fig = kawasaki_figure(log, s, gains)
+    ax = panel(fig, "f")
     assert line(ax, "true m").get_ydata()[0] == pytest.approx(1e3 * s.object.mass)
     assert line(ax, r"estimate $\hat m$").get_ydata()[-1] == pytest.approx(
         1e3 * summary["object_mass_estimate_kg"], rel=1e-12)
     assert f"{1e3 * summary['object_mass_estimate_kg']:.2f}" in ax.get_title()
-    # The desired path is drawn on top of the actual one, and thinner, so
-    # that it shows where the two coincide.
-    ax = panel(fig, "a")
-    lines = ax.get_lines()
-    actual, desired = line(ax, "object $r_o$"), line(ax, "desired $r^d$")
-    assert lines.index(desired) > lines.index(actual) and desired.get_zorder() >= actual.get_zorder()
-    assert desired.get_linewidth() < actual.get_linewidth()
+    for ax in fig.axes:
+        assert "[" in ax.get_title() or not ax.get_title(), f"no unit in {ax.get_title()!r}"
     assert_legends_cover_no_plot(fig)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS
-from coopmanip.diagrams.controllers.kawasaki.report import (
+from coopmanip.diagrams.controllers.kawasaki.figure import (
     FIGURE_DPI,
     draw_revolution_rms,
     log_limits,

@@ -28,11 +28,8 @@ from coopmanip.diagrams.config.scenario import per_arm, stacked_per_arm, task_sp
 from coopmanip.diagrams.controllers.base import Controller
 from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS, KawasakiConfig
 from coopmanip.diagrams.controllers.kawasaki.fault_report import fault_report
-from coopmanip.diagrams.controllers.kawasaki.report import (
-    kawasaki_metrics,
-    true_object_parameters,
-    write_kawasaki_figure,
-)
+from coopmanip.diagrams.controllers.kawasaki.figure import write_kawasaki_figure
+from coopmanip.diagrams.controllers.kawasaki.report import kawasaki_metrics, true_object_parameters
 from coopmanip.diagrams.controllers.kawasaki.validation import validate_kawasaki
 from coopmanip.diagrams.station.desired_motion import make_reference, sample_times
 from coopmanip.diagrams.station.path_check import STEP_S, check_path
@@ -220,7 +217,7 @@ class Kawasaki(Controller):
         return metrics
 
     def figures(self, scenario, built, log):
-        return {"kawasaki.png": lambda path: write_kawasaki_figure(path, log, scenario)}
+        return {"kawasaki.png": lambda path: write_kawasaki_figure(path, log, scenario, built)}
 
 
 KAWASAKI = Kawasaki()
