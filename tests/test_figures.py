@@ -147,8 +147,9 @@ def rms(x):
 def test_kawasaki_png_is_written_at_a_readable_size(case):
     s, out, _, _, _ = case
     # 12 inches wide at 110 dpi; rows of 3.4 (path), 1.6 per position entry,
-    # 2 x 2.9 and 1.2 inches of titles: planar 13.6 in, spatial 15.2 in.
-    height = 3.4 + 1.6 * task_space_of(s).position_size + 2 * 2.9 + 1.2
+    # 2.9, 5.2 (the force and its parts) and 1.2 inches of titles: planar
+    # 15.9 in, spatial 17.5 in.
+    height = 3.4 + 1.6 * task_space_of(s).position_size + 2.9 + 5.2 + 1.2
     assert png_size(out / "kawasaki.png") == (1320, round(110 * height))
     assert (out / "kawasaki.png").stat().st_size > 50_000
 
@@ -209,26 +210,28 @@ def test_the_force_panel_reconciles_measured_desired_and_feedback(case):
     ax = panel(fig, "g")
     measured = line(ax, "measured $(W F)_{x}$").get_ydata()
     desired = line(ax, "desired $F^d_{o,x}$").get_ydata()
-    with_feedback = line(ax, r"desired + arms' feedback $-\sum W_i K_i s_i$").get_ydata()
-    rest = line(ax, "rest = measured − desired − feedback").get_ydata()
     np.testing.assert_array_equal(measured, log["object.wrench_external"][:, 0])
     np.testing.assert_array_equal(desired, log["object.reference_model.wrench_desired"][:, 0])
+    parts = panel(fig, "g'")
+    gap = line(parts, "measured − desired").get_ydata()
+    shown_feedback = line(parts, r"arms' feedback $-\sum W_i K_i s_i$").get_ydata()
+    rest = line(parts, "rest = measured − desired − feedback").get_ydata()
     feedback = feedback_by_hand(log, s, gains)[:, 0]
     # The batched W (rotations of the object-frame W) against W_i per
     # sample: equal to rounding (forces up to ~20 N).
-    np.testing.assert_allclose(with_feedback, desired + feedback, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(gap, measured - desired)
+    np.testing.assert_allclose(shown_feedback, feedback, rtol=0, atol=1e-12)
     np.testing.assert_allclose(rest, measured - desired - feedback, rtol=0, atol=1e-12)
-    gap = rms(measured - desired)
     if task_space_of(s).name == "spatial":
         # adaptive_object knows the arms' parameters: the feedback is most of
         # the gap (measured 1.96 N RMS; rest 0.79 N, the arms' inertia).
-        assert rms(rest) < 0.5 * gap
+        assert rms(rest) < 0.5 * rms(gap)
     else:
         # adaptive estimates the arms' parameters: the force loop makes
         # their error up through K_i s_i, so the feedback (about 1 N) and the
         # rest cancel and the measured force follows the desired one.
-        assert gap < 0.02 * rms(feedback)
-    assert "differ" in captions(ax) and "K_i s_i" in captions(ax)
+        assert rms(gap) < 0.02 * rms(feedback)
+    assert "differ" in captions(parts) and "K_i s_i" in captions(parts)
 
 
 def test_panels_whose_curves_differ_by_design_say_why(case):

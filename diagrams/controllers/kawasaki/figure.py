@@ -37,8 +37,9 @@ FIGURE_DPI = 110
 # names (the first letter after "f_" for forces).
 AXIS_COLOURS = {"x": "tab:blue", "y": "tab:green", "z": "tab:orange"}
 # Heights (inches) of the figure's rows: the path and orientation row, one
-# row per position entry, the internal force and mass row, the force row.
-_PATH_ROW_IN, _AXIS_ROW_IN, _ROW_IN = 3.4, 1.6, 2.9
+# row per position entry, the internal force and mass row, the force rows
+# (the force and its reconciliation, one above the other).
+_PATH_ROW_IN, _AXIS_ROW_IN, _ROW_IN, _FORCE_ROWS_IN = 3.4, 1.6, 2.9, 5.2
 # The path panel magnifies the deviation from r^d until its largest value
 # is about this fraction of the path's extent (from this list of factors).
 _DEVIATION_FRACTION = 0.1
@@ -155,9 +156,9 @@ def kawasaki_figure(log, scenario, gains):
     (e) internal force ||(I − W⁺W) F|| (K 18) [N], log;
     (f) object mass estimate of K 15 against the true mass [g];
     (g) the first force entry of the external force (the paper's Fig. 4/5
-        (c)): measured W F, desired F_o^d, desired plus the arms' feedback
-        −Σ W_i K_i s_i (``gains`` = {arm: K_i}), and the rest (module
-        docstring).
+        (c)), measured W F and desired F_o^d; beneath it (g') their
+        difference, the arms' feedback −Σ W_i K_i s_i (``gains`` = {arm:
+        K_i}) and the rest (module docstring).
 
     Bands beneath the curves are RMS values over each complete revolution:
     in (b), (d), (e) the summary's ``*_rms_per_cycle`` entries (the README's
@@ -185,14 +186,16 @@ def kawasaki_figure(log, scenario, gains):
     sigma_o = log["object.reference_model.parameter_estimate"]
     period, count = revolutions(scenario, t)
 
-    heights = [_PATH_ROW_IN] + [_AXIS_ROW_IN] * P + [_ROW_IN, _ROW_IN]
+    heights = [_PATH_ROW_IN] + [_AXIS_ROW_IN] * P + [_ROW_IN, _FORCE_ROWS_IN]
     fig = Figure(figsize=(12, sum(heights) + 1.2), layout="constrained")
     grid = fig.add_gridspec(len(heights), 2, height_ratios=heights)
     ax_path, ax_angle = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1])
     position_axes = [fig.add_subplot(grid[1 + k, 0]) for k in range(P)]
     ax_force_error = fig.add_subplot(grid[1:1 + P, 1])
     ax_internal, ax_mass = fig.add_subplot(grid[1 + P, 0]), fig.add_subplot(grid[1 + P, 1])
-    ax_force = fig.add_subplot(grid[2 + P, :])
+    force_grid = grid[2 + P, :].subgridspec(2, 1)
+    ax_force = fig.add_subplot(force_grid[0])
+    ax_parts = fig.add_subplot(force_grid[1], sharex=ax_force)
 
     _draw_path(ax_path, task_space, r_o[:, :P] * 1e3, r_d[:, :P] * 1e3)
 
@@ -255,12 +258,12 @@ def kawasaki_figure(log, scenario, gains):
     caption(ax, f"They differ by design: the estimate starts at {sigma_o[0, 0] * 1e3:.4g} g (the scenario's "
                 "initial estimate)\nand adapts by K 15 only as the motion excites it.")
 
-    _draw_force_reconciliation(ax_force, t, F_o, F_o_desired, arm_feedback_wrench(log, scenario, gains),
+    _draw_force_reconciliation(ax_force, ax_parts, t, F_o, F_o_desired, arm_feedback_wrench(log, scenario, gains),
                                force_names[0])
 
     margin = 0.01 * (t[-1] - t[0])
-    for ax in [ax_angle, *position_axes, ax_force_error, ax_internal, ax_mass, ax_force]:
-        if ax not in position_axes[:-1]:
+    for ax in [ax_angle, *position_axes, ax_force_error, ax_internal, ax_mass, ax_force, ax_parts]:
+        if ax not in position_axes[:-1] and ax is not ax_force:
             ax.set_xlabel("t [s]")
         # A margin keeps the start-up transient off the left spine.
         ax.set_xlim(t[0] - margin, t[-1] + margin)
@@ -294,26 +297,33 @@ def _draw_path(ax, task_space, r_o, r_d):
                     f"is drawn ×{k},\nso that the two paths part where they differ.")
 
 
-def _draw_force_reconciliation(ax, t, F_o, F_o_desired, feedback, name):
-    """(g): measured, desired, desired + feedback and the rest, of the
-    first force entry (``name``)."""
+def _draw_force_reconciliation(ax, ax_parts, t, F_o, F_o_desired, feedback, name):
+    """(g): the first force entry (``name``), measured and desired, in
+    ``ax``; their difference, the arms' feedback and the rest in
+    ``ax_parts`` (module docstring)."""
     measured, desired, fb = F_o[:, 0], F_o_desired[:, 0], feedback[:, 0]
-    rest = measured - desired - fb
+    gap = measured - desired
+    rest = gap - fb
     colour = _axis_colour(name)
     ax.plot(t, measured, color=colour, lw=2.0, alpha=0.5, label=f"measured $(W F)_{{{name[2:]}}}$")
     ax.plot(t, desired, color="k", ls="--", lw=0.9, label=f"desired $F^d_{{o,{name[2:]}}}$")
-    ax.plot(t, desired + fb, color="tab:red", ls="-.", lw=0.9,
-            label=r"desired + arms' feedback $-\sum W_i K_i s_i$")
-    ax.plot(t, rest, color="0.45", lw=0.8, label="rest = measured − desired − feedback")
-    ax.axhline(0.0, color="0.8", lw=0.6, zorder=0)
     ax.set_ylabel(f"${name}$ [N]")
+    ax.tick_params(labelbottom=False)
     title_and_legend(ax, f"(g) {name} element of the external force (the paper's Fig. 4/5 c) [N]")
-    caption(ax, "Why measured and desired differ: each arm adds its velocity feedback $-K_i s_i$ (K 26) "
-                "to its share $F_i^d$, so $W F = F_o^d - \\sum W_i K_i s_i$ + rest. The rest is what the arms' own "
-                "dynamics leave,\n$\\sum W_i\\,[Y_i(\\hat\\sigma_i - \\sigma_i) + M_i(\\ddot r_{ir} - \\ddot r_i) "
-                "- C_i s_i]$: the error of their parameter estimates, where they adapt them, and their inertia times "
-                "the reference acceleration\nthey do not follow. Here, RMS over the run: measured − desired "
-                f"{_rms(measured - desired):.3g} N, feedback {_rms(fb):.3g} N, rest {_rms(rest):.3g} N.")
+
+    ax_parts.plot(t, gap, color=colour, lw=2.0, alpha=0.5, label="measured − desired")
+    ax_parts.plot(t, fb, color="tab:red", ls="-.", lw=0.9, label=r"arms' feedback $-\sum W_i K_i s_i$")
+    ax_parts.plot(t, rest, color="0.45", lw=0.8, label="rest = measured − desired − feedback")
+    for a in (ax, ax_parts):
+        a.axhline(0.0, color="0.8", lw=0.6, zorder=0)
+    ax_parts.set_ylabel("[N]")
+    title_and_legend(ax_parts, f"(g') where measured and desired {name} part: feedback + rest [N]")
+    caption(ax_parts, "Why measured and desired differ: each arm adds its velocity feedback $-K_i s_i$ (K 26) "
+                      "to its share $F_i^d$, so $W F = F_o^d - \\sum W_i K_i s_i$ + rest. The rest is what the arms' "
+                      "own dynamics leave,\n$\\sum W_i\\,[Y_i(\\hat\\sigma_i - \\sigma_i) + M_i(\\ddot r_{ir} "
+                      "- \\ddot r_i) - C_i s_i]$: the error of their parameter estimates, where they adapt them, and "
+                      "their inertia times the reference acceleration\nthey do not follow. Here, RMS over the run: "
+                      f"measured − desired {_rms(gap):.3g} N, feedback {_rms(fb):.3g} N, rest {_rms(rest):.3g} N.")
 
 
 def _rms(x):
