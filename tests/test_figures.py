@@ -1,7 +1,7 @@
-"""The figures show the case they ran: ``kawasaki.png`` (written by ``coop
-simulate``) and ``compare.png``, planar and spatial, show the quantities the
-README reports on axes named by the task space and say why curves differ
-where they do by design.
+"""The figures and replays show the case they ran: ``kawasaki.png`` (written
+by ``coop simulate``), ``compare.png`` and ``recording.html``, planar and
+spatial, show the quantities the README reports on axes named by the task
+space, say why curves differ where they do by design, and frame the cell.
 
 Planar: one revolution (3 s) and a little through the command line has the
 first-revolution numbers of the tables, the start-up internal-force spike
@@ -12,6 +12,7 @@ revolution. About 45 s of CPU together (measured by process time), most of
 it the two recordings: the module is marked slow.
 """
 
+import base64
 import json
 import re
 import struct
@@ -19,21 +20,28 @@ import subprocess
 import sys
 from pathlib import Path
 
+import msgpack
 import numpy as np
 import pytest
 
 from coopmanip.diagrams.analysis.compare import comparison_figure, write_comparison_figure
 from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.controllers.kawasaki.figure import arm_gains, kawasaki_figure
+from coopmanip.diagrams.results.replay import FLOOR_THICKNESS_M
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run, simulate
+from coopmanip.diagrams.station.station import MakeStation
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = 3.1
 SPATIAL_TEXT = "{trajectory: {radius: 0.02, period: 1.0}}"
 SPATIAL_DURATION = 1.1
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+# The screenshots' window (docs/figures/README.md) and meshcat's vertical
+# field of view.
+WINDOW_ASPECT = 1280 / 800
+FOV_RAD = np.radians(75.0)
 
 pytestmark = pytest.mark.slow
 
@@ -343,3 +351,158 @@ def test_compare_figure_without_the_scenario_has_no_bands(adaptive_run, sensorle
     assert [t.get_text() for t in fig.legends[0].get_texts()] == ["sensorless", "adaptive"]
     assert all(bands(ax) == [] for ax in fig.axes)
     assert_legends_cover_no_plot(fig)
+
+
+# --- recording.html -------------------------------------------------------------
+
+
+def meshcat_commands(html):
+    """The meshcat commands a recording replays, in order (msgpack blobs in
+    base64 ``fetch`` calls; typed arrays, ext type 23, as float32)."""
+    def typed(code, data):
+        return np.frombuffer(data, dtype=np.float32) if code == 23 else data
+
+    blobs = re.findall(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)', html)
+    return [msgpack.unpackb(base64.b64decode(b), raw=False, ext_hook=typed, strict_map_key=False) for b in blobs]
+
+
+def from_three(v):
+    """A Drake world point from meshcat's three.js frame (y up: x, z, −y)."""
+    return np.array([v[0], -v[2], v[1]])
+
+
+@pytest.fixture(scope="module")
+def replay(case):
+    """(scenario, log, commands of recording.html, StationModel) of each task space."""
+    s, out, log, _, _ = case
+    _, model = MakeStation(s)
+    return s, log, meshcat_commands((out / "recording.html").read_text()), model
+
+
+def object_line(commands, path):
+    (found,) = [c for c in commands if c["type"] == "set_object" and c["path"] == path]
+    position = found["object"]["geometries"][0]["data"]["attributes"]["position"]["array"]
+    return position.reshape(-1, 3).astype(float), found["object"]["materials"][0]["color"]
+
+
+def body_origins(model, log, j):
+    """World origins of every arm body at log sample ``j``."""
+    plant = model.plant
+    context = plant.CreateDefaultContext()
+    for arm, instance in model.arm_instances.items():
+        plant.SetPositions(context, instance, log[f"{arm}.state_estimated"][j, :plant.num_positions(instance)])
+    return np.array([plant.EvalBodyPoseInWorld(context, plant.get_body(index)).translation()
+                     for instance in model.arm_instances.values() for index in plant.GetBodyIndices(instance)])
+
+
+def base_positions(model):
+    """World origin of each arm's base body (its first), at the default context."""
+    plant = model.plant
+    context = plant.CreateDefaultContext()
+    return np.array([plant.EvalBodyPoseInWorld(context, plant.get_body(plant.GetBodyIndices(instance)[0]))
+                     .translation() for instance in model.arm_instances.values()])
+
+
+def object_corners(s, log):
+    """(N, 8, 3) corners of the object's box at every sample."""
+    task_space = task_space_of(s)
+    half = np.asarray(s.object.size) / 2
+    signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+    poses = task_space.poses(log["object.state_estimated"])
+    R = task_space.world_rotations(poses)
+    p = task_space.world_positions(poses)
+    return p[:, None, :] + np.einsum("nij,kj->nki", R, signs * half)
+
+
+def test_replay_paths_are_drawn_above_the_object(replay):
+    s, log, commands, _ = replay
+    task_space = task_space_of(s)
+    desired, _ = object_line(commands, "/drake/overlay/desired_path")
+    actual, _ = object_line(commands, "/drake/overlay/object_path")
+    expected_desired = task_space.world_positions(log["object.position_desired"])
+    expected_actual = task_space.world_positions(task_space.poses(log["object.state_estimated"]))
+    # Both the centre's paths, raised by one height (float32 in the file).
+    lift = desired[:, 2] - expected_desired[:, 2]
+    np.testing.assert_allclose(desired[:, :2], expected_desired[:, :2], atol=1e-6)
+    np.testing.assert_allclose(lift, lift[0], atol=1e-6)
+    np.testing.assert_allclose(actual - expected_actual, np.tile([0, 0, lift[0]], (len(actual), 1)), atol=1e-6)
+    # Above the object's top at every sample: never inside or behind it.
+    top = object_corners(s, log)[:, :, 2].max()
+    assert min(desired[:, 2].min(), actual[:, 2].min()) > top
+
+
+def final_colours(commands, prefix):
+    """{geometry path: (r, g, b) in 0-255} of the visualizer's objects under
+    ``prefix``: a ``color`` property if set, else the material's."""
+    colours = {}
+    for c in commands:
+        if c["type"] == "set_object" and c["path"].startswith(prefix) and "materials" in c["object"]:
+            value = c["object"]["materials"][0].get("color")
+            if value is not None:
+                colours[c["path"]] = ((value >> 16) & 255, (value >> 8) & 255, value & 255)
+    for c in commands:
+        if c["type"] == "set_property" and c["property"] == "color" and c["path"] in colours:
+            colours[c["path"]] = tuple(round(255 * v) for v in c["value"][:3])
+    return colours
+
+
+def dominant(colours):
+    values = list(colours.values())
+    return max(set(values), key=values.count)
+
+
+def test_replay_colours_the_arms_the_object_and_the_paths_apart(replay):
+    s, _, commands, _ = replay
+    arms = [dominant(final_colours(commands, f"/drake/visualizer/{arm}/")) for arm in s.arm_names()]
+    (box,) = set(final_colours(commands, "/drake/visualizer/object/").values())
+    _, desired = object_line(commands, "/drake/overlay/desired_path")
+    _, actual = object_line(commands, "/drake/overlay/object_path")
+    paths = [((v >> 16) & 255, (v >> 8) & 255, v & 255) for v in (desired, actual)]
+    # Without the replay's colours the UR5 meshes of both arms and the box
+    # were one grey (229, 229, 229) and (191, 191, 198).
+    everything = arms + [box] + paths
+    assert len(set(everything)) == len(everything), everything
+
+
+def test_replay_floor_is_under_every_robot_base(replay):
+    _, _, commands, model = replay
+    (hidden,) = [c for c in commands if c["type"] == "set_property" and c["path"] == "/Grid"]
+    assert hidden["property"] == "visible" and hidden["value"] is False
+    (slab,) = [c for c in commands if c["type"] == "set_transform" and c["path"] == "/drake/overlay/floor/slab"]
+    top = slab["matrix"][14] + FLOOR_THICKNESS_M / 2
+    bases = base_positions(model)
+    # Under every base, and close under it: the planar bases' boxes reach
+    # 10 mm below their joints, the UR5 mounting faces are at their origins.
+    assert np.all(top < bases[:, 2]) and np.all(top > bases[:, 2] - 0.02)
+    # The slab spans the bases.
+    centre = np.array(slab["matrix"][12:14])
+    assert np.all(np.abs(bases[:, :2] - centre) < np.ptp(bases[:, :2], axis=0).max())
+
+
+def test_replay_opens_framed_on_the_cell(replay):
+    s, log, commands, model = replay
+    (target,) = [from_three(c["value"]) for c in commands if c["type"] == "set_target"]
+    (camera,) = [from_three(c["value"]) for c in commands
+                 if c["type"] == "set_property" and c["path"] == "/Cameras/default/rotated/<object>"
+                 and c["property"] == "position"]
+    cell = np.vstack([body_origins(model, log, 0), body_origins(model, log, -1),
+                      object_corners(s, log).reshape(-1, 3)])
+    lo, hi = cell.min(axis=0), cell.max(axis=0)
+    assert np.all(target >= lo - 1e-9) and np.all(target <= hi + 1e-9), (target, lo, hi)
+    # Every arm body and every corner of the box over the run is in view of
+    # a 1280 x 800 window, and they span much of its width or height:
+    # measured 0.64 planar, 0.46 spatial here (0.49 over 4 s); the bodies'
+    # origins, the links' volume (a tenth of the reach framed around each
+    # UR5 mesh) and the raised paths take the rest. With the cameras of
+    # before: 0.32 and 0.33.
+    view = (target - camera) / np.linalg.norm(target - camera)
+    right = np.cross(view, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, view)
+    r = cell - camera
+    depth = r @ view
+    assert np.all(depth > 0)
+    x = (r @ right) / depth / (WINDOW_ASPECT * np.tan(FOV_RAD / 2))
+    y = (r @ up) / depth / np.tan(FOV_RAD / 2)
+    assert np.all(np.abs(x) < 1) and np.all(np.abs(y) < 1)
+    assert max(np.ptp(x), np.ptp(y)) / 2 > 0.42, (np.ptp(x), np.ptp(y))

@@ -34,10 +34,9 @@ from coopmanip.diagrams.config.errors import (
     RunStopped,
     ScenarioError,
 )
-from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.results.log_metrics import run_summary
 from coopmanip.diagrams.results.log_store import LogSpool
-from coopmanip.diagrams.results.replay import animate_wrench_arrows, draw_paths
+from coopmanip.diagrams.results.replay import decorate_replay, frame_start
 from coopmanip.diagrams.results.writer import (
     collect_log,
     finite_or_null,
@@ -152,11 +151,8 @@ def _run(scenario, built, simulator, guard, spool, *, meshcat, record, progress,
     summary.update(built.controller.metrics(scenario, built, log))
     if record and built.visualizer is not None:
         built.visualizer.StopRecording()
-        desired = log.get("object.position_desired")
-        positions = task_space_of(scenario).position_size
-        draw_paths(meshcat, log, None if desired is None else desired[:, :positions])
-        animate_wrench_arrows(meshcat, built.visualizer.get_mutable_recording(), log, scenario,
-                              scenario.visualization.publish_period)
+        decorate_replay(meshcat, built.visualizer.get_mutable_recording(), log, scenario, built.model,
+                        frame_period=scenario.visualization.publish_period)
         built.visualizer.PublishRecording()
     return log, summary, built
 
@@ -262,6 +258,9 @@ def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr, on_bu
     if record and meshcat is None:
         meshcat = StartMeshcat()
     built = MakeCooperativeDiagram(scenario, meshcat=meshcat)
+    if meshcat is not None:
+        # A live view opens on the cell; the replay is framed again at the end.
+        frame_start(meshcat, scenario, built.model)
     if on_built is not None:
         on_built(built)
     # The log streams beside the results (the folder write_results renames
