@@ -238,8 +238,8 @@ def kawasaki_figure(log, scenario, gains):
     ax.set_ylabel("[N] (log)")
     title_and_legend(ax, r"(d) external force error $\Delta F = W F - F_o^d$, forces [N]")
     caption(ax, "Band: the RMS per revolution of the whole wrench error's norm (moments included,\n"
-                "N and N m together): the summary's external_force_error_rms_per_cycle_N. Panel (g) shows\n"
-                "where the error comes from.")
+                "N and N m together): the summary's external_force_error_rms_per_cycle_N. Panel (g')\n"
+                "shows what its x element is made of.")
 
     ax = ax_internal
     ax.plot(t, F_int, color="tab:purple", lw=0.7, label=r"$\|(I - W^+W) F\|$")
