@@ -8,8 +8,8 @@ first-revolution numbers of the tables, the start-up internal-force spike
 and the sag in z while the mass estimate catches up; a sensorless run
 through ``run`` for the comparison. Spatial: spatial_kawasaki with the
 circle shrunk to 20 mm and turned in 1 s, so that 1.1 s hold a complete
-revolution. About 45 s of CPU together (measured by process time), most of
-it the two recordings: the module is marked slow.
+revolution. About 50 s of CPU together (the module's user time), most of it
+the runs and their recordings: the module is marked slow.
 """
 
 import base64

@@ -212,6 +212,9 @@ def colour_scene(meshcat, scenario, model):
             props = inspector.GetIllustrationProperties(geometry)
             if only_uncoloured and props is not None and props.HasProperty("phong", "diffuse"):
                 continue
+            # On the geometry's own path: recording.html sets a node's
+            # properties before it creates its children's objects, so a
+            # colour set on an arm's root would reach none of its meshes.
             path = geometry_path(inspector, geometry)
             if meshcat.HasPath(path):
                 rgba = [colour.r(), colour.g(), colour.b(), colour.a()]
