@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from test_decentralization import OBJECT_STATE, foreign_reads, station_reads
 
-from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.controllers.kawasaki.wiring import check_desired_path
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.desired_motion import make_reference, sample_times
 from coopmanip.systems.arms.pinocchio_regressor import PinocchioArmRegressor
