@@ -13,6 +13,7 @@ from coopmanip.systems.arms.arm_regressor import ArmRegressor
 from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
 from coopmanip.systems.common.linear_algebra import MIN_RECIPROCAL_CONDITION, inverse_3x3
 from coopmanip.systems.common.task_space import PLANAR
+from coopmanip.systems.hardware.sensor_monitor import WristSensorMonitor
 from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
 from coopmanip.systems.kawasaki.terms import ArmReference, adaptive_law_terms, arm_reference_terms
 
@@ -322,6 +323,41 @@ def test_adaptive_law_feedback_and_adaptation_terms(arm):
     Y_i_d = (free.tau - adaptive_law(arm.kinematics, arm.regressor, q, v, ref, np.zeros(3), sigma - d,
                                      K=np.zeros(3), Gamma=1.0).tau)
     np.testing.assert_allclose(free.adaptation_rate @ d, -np.linalg.solve(J.T, Y_i_d) @ law.s, rtol=1e-9)
+
+
+@pytest.mark.parametrize("fallback, monitored", [("hold_integral", True), ("sensorless", True), ("none", True),
+                                                  ("hold_integral", False)])
+def test_a_reading_that_is_not_a_number_enters_no_state(arm, fallback, monitored):
+    """One tick with a NaN wrench entry, then numbers again: every state group
+    stays finite (the filter z of dF' and eta_i hold their values, sigma_i^
+    pauses), and the torque is a number on every tick, before and after the
+    monitor's release."""
+    monitor = WristSensorMonitor.from_times(size=3, max_wrench=[20.0, 20.0, 2.0], max_jump=[1.0, 1.0, 1.0],
+                                            frozen_time=0.01, frozen_tolerance=1e-9, hold_off=2 * H, period=H)
+    controller = AdaptiveArmController(
+        kinematics=arm.kinematics, regressor=arm.regressor, grasp_point=arm.grasp, gains=GAINS, period=H,
+        initial_estimate=np.zeros(arm.regressor.num_parameters), monitor=monitor if monitored else None,
+        fallback=fallback)
+    context = controller.CreateDefaultContext()
+    inputs = random_inputs(arm, np.random.default_rng(4))
+    fix(controller, context, inputs)
+    F = inputs["F"]
+    readings = [F, F + 0.01, np.array([np.nan, F[1], F[2]])] + [F + 0.01 * j for j in range(2, 8)]
+    groups = (0, 1, 2)  # sigma_i^, eta_i, z
+    for k, reading in enumerate(readings):
+        controller.GetInputPort("wrench_measured").FixValue(context, reading)
+        tau = controller.GetOutputPort("actuation").Eval(context)
+        assert np.all(np.isfinite(tau)), (k, tau)
+        before = [context.get_discrete_state(g).CopyToVector() for g in groups]
+        context.SetDiscreteState(controller.EvalUniquePeriodicDiscreteUpdate(context))
+        after = [context.get_discrete_state(g).CopyToVector() for g in groups]
+        for g in range(context.num_discrete_state_groups()):
+            assert np.all(np.isfinite(context.get_discrete_state(g).CopyToVector())), (k, g)
+        if k == 2:
+            for g in groups:
+                np.testing.assert_array_equal(after[g], before[g])
+    if monitored:
+        assert controller.GetOutputPort("sensor_healthy").Eval(context)[0] == 1.0
 
 
 # --- inverse_3x3 -----------------------------------------------------------------

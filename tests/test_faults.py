@@ -195,6 +195,40 @@ def test_the_monitor_flags_each_check_at_once_and_releases_after_its_hold_off():
     np.testing.assert_array_equal(make_monitor().counts(state), [0, 2, 0])
 
 
+def test_a_reading_that_is_not_a_number_never_enters_the_state_and_the_tick_after_is_judged_afresh():
+    """A bridge reads NaN on one entry for 0.1 s, and comes back 3 N (three
+    jump limits) from where it left: the force moved meanwhile. The NaN
+    ticks fail the range check and keep the state finite; the first number
+    after the gap is judged as a first reading (no jump against the value
+    from before it), the one after that against it."""
+    monitor = make_monitor()
+    before, gap = 50, 200
+    readings = [live(k) for k in range(before)]
+    readings += [[np.nan, live(k)[1], 0.0] for k in range(before, before + gap)]
+    back = [[live(k)[0] + 3.0, live(k)[1], 0.0] for k in range(before + gap, before + gap + 300)]
+    readings += back
+    state = monitor.initial_state()
+    out, states = [], []
+    for F in readings:
+        result = monitor.evaluate(state, np.asarray(F, dtype=float))
+        state = result.next_state
+        out.append((result.healthy, result.failed))
+        states.append(state)
+    assert np.all(np.isfinite(states))
+    # The flagged ticks: the gap, with its first also a jump (NaN against a number).
+    assert [k for k, (_, failed) in enumerate(out) if failed] == list(range(before, before + gap))
+    assert out[before] == (False, RANGE | JUMP)
+    assert {out[k] for k in range(before + 1, before + gap)} == {(False, RANGE)}
+    # The reading after the gap is taken in as the new previous reading.
+    np.testing.assert_array_equal(states[before + gap][:3], back[0])
+    # Healthy again after the hold-off (0.1 s, 200 ticks) counted from the gap's end.
+    first_healthy = next(k for k in range(before + gap, len(out)) if out[k][0])
+    assert first_healthy == before + gap + 200 - 1
+    # A jump right after the gap is still seen (judged against the first number).
+    spiked = readings[: before + gap + 1] + [[back[1][0] + 1.5, back[1][1], 0.0]] + readings[before + gap + 2:]
+    assert feed(monitor, spiked)[before + gap + 1] == (False, JUMP)
+
+
 def test_a_frozen_reading_is_flagged_after_frozen_time():
     monitor = make_monitor()
     readings = [live(k) for k in range(30)] + [live(29)] * 40

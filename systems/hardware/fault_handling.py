@@ -23,6 +23,15 @@ there when the sensor is back. sigma_i^ is paused because the fallback's s_i
 is a different error (it carries the internal force the force loop
 removed), which K 28 would learn as a parameter error.
 
+A reading that is not a number (a broken bridge, a dropped packet decoded
+as NaN) is no reading: on its tick the arm takes the hold_integral terms
+("sensorless" keeps its own), and none of its states takes it in: the
+filter of dF_i' and eta_i hold their values and sigma_i^ pauses, with or
+without a monitor. Kept in the filter, one NaN sample stayed there for good
+and came back as a NaN torque the tick the monitor released the sensor.
+The monitor itself judges the tick after it afresh
+(systems/hardware/sensor_monitor.py).
+
 Saturation without windup (back-calculation of the adaptation). With the
 arm's own actuator limits, when tau_i is clipped the arm receives
 u_a = u_i - w_i, w_i = J^-T (tau_i - sat(tau_i)) the task-space wrench not

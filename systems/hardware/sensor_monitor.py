@@ -153,8 +153,13 @@ class WristSensorMonitor:
         passed = 0.0 if unhealthy else min(passed + 1.0, float(self.hold_off_ticks))
         healthy = not unhealthy and passed >= self.hold_off_ticks
         counts = [state[n + 5 + i] + (1.0 if failed & bit else 0.0) for i, bit in enumerate(CHECK_NAMES)]
-        # A reading that is not a number is kept out of the state (the
-        # divergence guard stops a run on a NaN state).
-        kept = [F[j] if math.isfinite(F[j]) else previous[j] for j in range(n)]
-        next_state = np.array([*kept, frozen, passed, 1.0, float(healthy), float(failed), *counts])
+        # A reading that is not a number never enters the state (the
+        # divergence guard stops a run on a NaN state), and the tick after
+        # it is judged afresh, as the first reading is: its jump is not
+        # measured against a value from before the gap (a bridge that reads
+        # NaN for 0.3 s comes back wherever the force has gone meanwhile).
+        finite = all(math.isfinite(value) for value in F)
+        kept = F if finite else previous
+        next_state = np.array([*kept, frozen, passed, 1.0 if finite else 0.0, float(healthy), float(failed),
+                               *counts])
         return MonitorResult(healthy=healthy, failed=failed, next_state=next_state)

@@ -67,6 +67,7 @@ class ArmControlTerms(NamedTuple):
     monitor: object = None  # systems.sensor_monitor.MonitorResult
     force_terms: bool = True  # Omega dF + Psi eta in K 23 this tick
     saturated: bool = False  # a joint of tau beyond its limit
+    reading_finite: bool = True  # every entry of F_i a number (else no state takes it)
 
 
 @dc.dataclass(frozen=True)
@@ -319,6 +320,7 @@ class AdaptiveArmController(LeafSystem):
         q, v, jacobians = self._kinematics.Eval(context)
         F_d = self._wrench_desired.Eval(context)
         F = self._wrench.Eval(context)
+        reading_finite = bool(np.all(np.isfinite(F)))
         dF = F_d - F
         state = context.get_discrete_state()
         z = state.get_value(self._filter)
@@ -329,11 +331,18 @@ class AdaptiveArmController(LeafSystem):
         if self._monitor is not None:
             monitor = self._monitor.evaluate(state.get_value(self._monitor_state), F)
             force_terms = force_terms and (monitor.healthy or self._fallback == NO_FALLBACK)
+        # A reading that is not a number is no reading: its tick takes the
+        # hold_integral terms (unless the fallback is "sensorless"), and the
+        # update keeps it out of the filter, eta_i and sigma_i^
+        # (systems/hardware/fault_handling.py).
+        force_terms = force_terms and reading_finite
+        hold = self._fallback == HOLD_INTEGRAL or (
+            not reading_finite and (self._monitor is None or self._fallback == NO_FALLBACK))
         if force_terms:
             eta = state.get_value(self._eta)
             force_term = g.Omega * dF + g.Psi * eta
             force_term_rate = g.Omega * dF_rate + g.Psi * dF
-        elif self._use_force and self._fallback == HOLD_INTEGRAL:
+        elif self._use_force and hold:
             # The force correction held at its value (eta_i paused), with
             # no term of the faulty reading: no step in r'_ir at the switch.
             force_term = g.Psi * state.get_value(self._eta)
@@ -352,7 +361,8 @@ class AdaptiveArmController(LeafSystem):
         # counted the clip twice).
         value.set_value(ArmControlTerms(s=law.s, dF=dF, dF_rate=dF_rate, tau=law.tau,
                                         adaptation_rate=law.adaptation_rate, monitor=monitor,
-                                        force_terms=force_terms, saturated=saturated))
+                                        force_terms=force_terms, saturated=saturated,
+                                        reading_finite=reading_finite))
 
     def _output(self, field):
         def calc(context, output):
@@ -367,7 +377,8 @@ class AdaptiveArmController(LeafSystem):
         state = context.get_discrete_state()
         # A faulty sensor (with the fallback) pauses K 28 and K 24
         # (systems/hardware/fault_handling.py says why).
-        paused = terms.monitor is not None and self._fallback != NO_FALLBACK and not terms.monitor.healthy
+        paused = ((terms.monitor is not None and self._fallback != NO_FALLBACK and not terms.monitor.healthy)
+                  or not terms.reading_finite)
         if terms.monitor is not None:
             discrete_state.set_value(self._monitor_state, terms.monitor.next_state)
         if self._adapt and not paused:
@@ -379,4 +390,5 @@ class AdaptiveArmController(LeafSystem):
             discrete_state.set_value(self._sigma, sigma_next)
         if self._use_force and not paused:
             discrete_state.set_value(self._eta, state.get_value(self._eta) + h * terms.dF)
-        discrete_state.set_value(self._filter, state.get_value(self._filter) + h * terms.dF_rate)
+        if terms.reading_finite:
+            discrete_state.set_value(self._filter, state.get_value(self._filter) + h * terms.dF_rate)
