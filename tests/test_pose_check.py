@@ -98,8 +98,8 @@ def test_the_cross_check_passes_an_agreeing_measurement_and_replaces_a_faulty_on
     system = PoseCrossCheck(task_space=ts, grasp_pose=grasp_pose, jacobian=jacobian, X_OC=X_OC,
                             grasp_point=p_object, check=check, num_joints=n, period=H)
     assert [system.get_input_port(i).get_name() for i in range(2)] == ["object_state", "estimated_state"]
-    assert [system.get_output_port(i).get_name() for i in range(3)] == ["object_state", "pose_healthy",
-                                                                        "pose_disagreement"]
+    assert [system.get_output_port(i).get_name() for i in range(4)] == ["object_state", "pose_healthy",
+                                                                        "pose_disagreement", "pose_failed_ticks"]
     context = system.CreateDefaultContext()
     v = np.random.default_rng(1).normal(0.0, 0.3, n)
     kinematic = kinematic_object_state(ts, grasp_pose(q), jacobian(q) @ v, X_OC, p_object)
@@ -114,6 +114,7 @@ def test_the_cross_check_passes_an_agreeing_measurement_and_replaces_a_faulty_on
     context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
     assert system.GetOutputPort("pose_healthy").Eval(context)[0] == 0.0
     np.testing.assert_allclose(system.GetOutputPort("pose_disagreement").Eval(context)[0], 1e-3, rtol=1e-6)
+    assert system.GetOutputPort("pose_failed_ticks").Eval(context)[0] == 1.0
     # Agreeing again, 10 um off (within the threshold): the kinematic state
     # until the third agreeing tick, then the measurement.
     close = kinematic.copy()

@@ -118,13 +118,16 @@ class PoseCrossCheck(LeafSystem):
         - object_state
         - pose_healthy
         - pose_disagreement
+        - pose_failed_ticks
 
     ``object_state`` in: the measured object state (the task space's layout);
     ``estimated_state``: this arm's (q, q̇). ``object_state`` out: the
     measurement while it agrees with the arm's kinematics, else the
     kinematic object state (module docstring): what this arm's controller
     reads. ``pose_healthy`` (1 or 0) and ``pose_disagreement`` (distance,
-    angle) are those of the last tick (from the state: what a log shows).
+    angle) are those of the last tick (from the state: what a log shows);
+    ``pose_failed_ticks`` counts the ticks that disagreed so far (a log
+    sampled slower than the ticks misses none).
 
     Args:
         task_space: PLANAR or SPATIAL.
@@ -166,6 +169,8 @@ class PoseCrossCheck(LeafSystem):
 
         self.DeclareVectorOutputPort("pose_healthy", BasicVector(1), last(0), prerequisites_of_calc={self.xd_ticket()})
         self.DeclareVectorOutputPort("pose_disagreement", BasicVector(2), last(slice(2, 4)),
+                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("pose_failed_ticks", BasicVector(1), last(1),
                                      prerequisites_of_calc={self.xd_ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
