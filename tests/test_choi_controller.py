@@ -264,8 +264,8 @@ def test_registry_object(scenario):
     # it is checked every 10 ms, and arm A stretches past the conditioning
     # bound on the way (at 2.41 s), before the goal is out of its reach.
     far = load_scenario(name="choi_mode_switch", text="{controller: {choi: {schedule: {goal_pose: [0.5, 0.5, 0]}}}}")
-    with pytest.raises(ScenarioError, match=r"arms\[0\] \(arm_a\).*cannot follow the desired path at t = 2\.410 s"
-                       r".*near-singular"):
+    with pytest.raises(ScenarioError, match=r"'controller.choi.schedule' = \{'goal_pose': \[0.5, 0.5, 0.0\].*"
+                       r"arms\[0\] \(arm_a\) cannot follow this path at t = 2\.410 s.*near-singular"):
         CHOI.check_path(far, MakeChainModel(switch).model)
 
 

@@ -109,6 +109,25 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, ar
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("scenario, t, arm", [
+    ("kawasaki_experiment", "0.520", "arms[0] (arm_a)"),
+    ("spatial_choi_closed", "1.370", "arms[1] (arm_b)"),
+])
+def test_an_unreachable_path_names_its_fields_and_where_it_fails(tmp_path, capsys, scenario, t, arm):
+    # A 0.3 m circle leaves both cells' reach part-way round: the error names
+    # the trajectory's fields first, then the time, the object pose and the
+    # arm, and nothing is written.
+    out = tmp_path / "run"
+    code, _, stderr = coop_simulate(capsys, "--scenario", scenario, "--scenario-text", "{trajectory: {radius: 0.3}}",
+                                    "--out", str(out))
+    assert code == 2, stderr
+    (line,) = stderr.strip().splitlines()
+    assert line.startswith("coop: error: scenario field 'trajectory' = {'type': 'circle', 'radius': 0.3, "), line
+    assert "'object.initial_pose': [" in line, line
+    assert f"{arm} cannot follow this path at t = {t} s, where the object is at [" in line, line
+    assert not out.exists()
+
+
 @pytest.mark.parametrize("text, where", [
     ("name: broken\nobject:\n  mass: [0.1\n", "line 4"),
     ("name: broken\nobject: {mass: 0.1\n", "line 3"),

@@ -8,6 +8,7 @@ of the whole 12 s scenario are marked slow and shared (``spatial_runs``).
 """
 
 import itertools
+import re
 
 import numpy as np
 import pytest
@@ -159,7 +160,10 @@ def test_a_desired_path_out_of_the_arms_reach_is_refused_before_the_run():
     # A 0.5 m circle takes the box 1 m from its start: past the UR5's reach.
     with pytest.raises(ScenarioError) as e:
         MakeCooperativeDiagram(load(text="{trajectory: {radius: 0.5}}"))
-    assert e.value.field.startswith("arms[") and "cannot follow the desired path" in str(e.value)
+    # The error names the fields that set the path, then where along it.
+    assert e.value.field == "trajectory" and e.value.value["radius"] == 0.5
+    assert re.search(r"arms\[\d\] \(arm_[ab]\) cannot follow this path at t = \d+\.\d{3} s, where the object is at",
+                     str(e.value))
 
 
 # --- short runs ---------------------------------------------------------------------

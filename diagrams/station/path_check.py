@@ -23,7 +23,7 @@ from coopmanip.systems.common.errors import KinematicsError
 STEP_S = 0.01
 
 
-def check_path(scenario, reference, times, model=None):
+def check_path(scenario, reference, times, model=None, path=None):
     """Raises ScenarioError unless every arm can follow the object poses
     ``reference(t)[0]`` at ``times`` (module docstring); returns {arm: q} at
     the last time.
@@ -31,9 +31,13 @@ def check_path(scenario, reference, times, model=None):
     Args:
         model: the StationModel whose arm kinds and grasp frames to use
             (None: the scenario's, which are the same objects).
+        path: (field, value), the scenario fields that set ``reference``
+            for the error (None: ``trajectory_fields``).
 
     Raises:
-        ScenarioError: naming the arm, the time and the object pose.
+        ScenarioError: naming the fields that set the path (``path``), the
+            time along it, the object pose
+            there and the arm that cannot follow.
     """
     space = task_space_of(scenario)
     if model is None:
@@ -51,7 +55,16 @@ def check_path(scenario, reference, times, model=None):
                 q[arm.name] = kinds[arm.name].solve(X_WC, guess=q[arm.name],
                                                     min_singular_value=MIN_JACOBIAN_SINGULAR_VALUE)
             except KinematicsError as e:
-                raise ScenarioError(f"arms[{i}] ({arm.name})", np.round(X_WC.translation(), 4).tolist(),
-                                    f"cannot follow the desired path at t = {t:.3f} s (object at "
-                                    f"{np.round(r, 4).tolist()}): {e}") from None
+                raise ScenarioError(*(path or trajectory_fields(scenario)),
+                                    f"arms[{i}] ({arm.name}) cannot follow this path at t = {t:.3f} s, "
+                                    f"where the object is at {np.round(r, 4).tolist()} and the arm's "
+                                    f"grasp frame at {np.round(X_WC.translation(), 4).tolist()}: {e}") from None
     return q
+
+
+def trajectory_fields(scenario):
+    """("trajectory", its values and the start pose): the fields that set the
+    desired path of ``make_reference``."""
+    t = scenario.trajectory
+    return "trajectory", {"type": t.type, "radius": t.radius, "period": t.period, "revolutions": t.revolutions,
+                          "object.initial_pose": [float(v) for v in scenario.object.initial_pose]}

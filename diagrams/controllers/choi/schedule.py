@@ -227,11 +227,15 @@ def make_schedule(scenario, layout):
             return r, rd, np.zeros(3)
 
         times = times_between(w.carry_start, w.carry_start + w.carry_time, PATH_STEP_S)
+        path = ("controller.choi.schedule", {"goal_pose": [float(v) for v in w.goal_pose],
+                                             "carry_start": w.carry_start, "carry_time": w.carry_time,
+                                             "object.initial_pose": r0.tolist()})
     else:
         # The scenario's trajectory (a hold: the circle of radius 0).
         reference = make_reference(scenario)
         times = sample_times(scenario, PATH_STEP_S)
-    check_path(scenario, reference, times)
+        path = None
+    check_path(scenario, reference, times, path=path)
     # A closed chain starts on its grasp: the offsets (validated for the
     # other modes only) are not read.
     offsets = per_arm(c.schedule.approach_offset if c.mode != "closed" else {}, layout.arm_names)
