@@ -119,11 +119,6 @@ def arm_jacobians_and_dots(layout, x, xdot):
     return [f[2] for f in frames], [f[3] for f in frames]
 
 
-def arm_jacobian_dots(layout, x, xdot):
-    """J_i' (m x n_i) of every arm."""
-    return arm_jacobians_and_dots(layout, x, xdot)[1]
-
-
 def constraint_block(layout, J, p):
     """A_i = W_i^{-T} J_i (C 4): the object twist seen through arm i is A_i q_i'."""
     return layout.task_space.constraint_block(J, p)

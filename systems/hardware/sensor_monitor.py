@@ -40,11 +40,6 @@ RANGE, JUMP, FROZEN = 1, 2, 4
 CHECK_NAMES = {RANGE: "range", JUMP: "jump", FROZEN: "frozen"}
 
 
-def check_names(bits):
-    """The names of the checks set in ``bits``."""
-    return [name for bit, name in CHECK_NAMES.items() if int(bits) & bit]
-
-
 class MonitorResult(NamedTuple):
     healthy: bool
     failed: int  # bits of the checks that failed at this tick
