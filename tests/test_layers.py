@@ -18,6 +18,7 @@ import does not make an upward dependency acceptable.
 """
 
 import ast
+import importlib.util
 from pathlib import Path
 
 import pytest
@@ -146,3 +147,27 @@ def test_only_the_cli_parses_arguments():
                and any(name == "argparse" for node in ast.walk(ast.parse(path.read_text()))
                        if isinstance(node, ast.Import) for name in (a.name for a in node.names))]
     assert not parsers, f"library modules that import argparse: {parsers}"
+
+
+def _branch_counter():
+    spec = importlib.util.spec_from_file_location("branch_sites", ROOT / "benchmarks" / "branch_sites.py")
+    counter = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(counter)
+    return counter
+
+
+def test_only_the_owners_branch_on_the_task_space():
+    """Issue 17: outside the task spaces, the scene builders and the arm kinds
+    no code tells the plane from 3-D (or one arm model from another)."""
+    elsewhere = [f"{m}:{line} {idiom}" for m, line, idiom, owned in _branch_counter().branch_sites(ROOT) if not owned]
+    assert not elsewhere, "\n".join(elsewhere)
+
+
+@pytest.mark.parametrize("branch", ["if task_space is PLANAR:\n    pass\n", "x = 1 if s.task_space == 'spatial' else 2\n",
+                                    "if layout.m == 6:\n    pass\n", "k = {'planar': 1, 'spatial': 2}\n",
+                                    "if 'ur5' in url:\n    pass\n"])
+def test_a_planted_branch_is_counted(tmp_path, branch):
+    """The counter is not vacuous: each idiom the project has used is found."""
+    (tmp_path / "diagrams").mkdir()
+    (tmp_path / "diagrams" / "planted.py").write_text(branch)
+    assert [f[:2] for f in _branch_counter().branch_sites(tmp_path)] == [("diagrams/planted.py", 1)]

@@ -373,6 +373,24 @@ def test_the_sensor_layer_corrupts_what_the_controllers_read(short_noisy_run):
     assert summary["max_grasp_violation_m"] < 5e-6
 
 
+def test_the_spatial_object_pose_sensor_is_noisy_on_the_pose_and_late_by_its_delay():
+    # The same layer in 3-D, sized by the task space: noise on the six pose
+    # entries (position and roll-pitch-yaw), none on the twist, two periods late.
+    std = [1e-4, 2e-4, 3e-4, 1e-3, 2e-3, 3e-3]
+    scenario = load_scenario(name="spatial_kawasaki", text=[
+        "{duration: 0.3, log_period: 0, visualization: {record: false}}",
+        f"{{sensors: {{object_pose_noise_std: {std}, object_pose_delay: 0.002}}}}"])
+    log, _, _ = run(scenario)
+    x, x_m = log["object.state_estimated"], log["measured.object.state_estimated"]
+    assert x.shape[1] == 12
+    lag = 2
+    np.testing.assert_allclose(x_m[lag:, 6:], x[:-lag, 6:], rtol=0, atol=1e-12)
+    noise = x_m[lag:, :6] - x[:-lag, :6]
+    # 298 samples: a sample std spreads by 1/sqrt(2 N) = 4 %; 15 % is 3.6 of that.
+    assert noise.std(axis=0) == pytest.approx(std, rel=0.15)
+    np.testing.assert_array_equal(x_m[:lag, :6], np.tile(scenario.object.initial_pose, (lag, 1)))
+
+
 def test_a_default_scenario_adds_no_sensor_system():
     from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 

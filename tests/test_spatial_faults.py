@@ -8,7 +8,6 @@ a healthy run of the same 2 s.
 import numpy as np
 import pytest
 
-from coopmanip.diagrams.config.faults import PLANAR_FULL_SCALE, SPATIAL_FULL_SCALE, SPATIAL_MAX_JUMP
 from coopmanip.diagrams.controllers.kawasaki.report import tracking_errors
 from coopmanip.diagrams.controllers.kawasaki.wiring import wrist_monitor
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
@@ -62,11 +61,11 @@ def test_the_spatial_monitor_has_the_six_axis_sensor_s_limits_and_the_planar_one
     for arm in scenario.arm_names():
         assert built.controllers[f"{arm}.controller"].GetInputPort("wrench_measured").size() == 6
     monitor = wrist_monitor(scenario, 6)
-    assert monitor.max_wrench == SPATIAL_FULL_SCALE == (200.0,) * 3 + (20.0,) * 3
-    assert monitor.max_jump == SPATIAL_MAX_JUMP
+    assert monitor.max_wrench == (200.0,) * 3 + (20.0,) * 3
+    assert monitor.max_jump == (20.0,) * 3 + (2.0,) * 3
     assert monitor.frozen_ticks == 10  # frozen_time 0.01 s at 1 ms
     planar = wrist_monitor(load_scenario(), 3)
-    assert planar.max_wrench == PLANAR_FULL_SCALE == (20.0, 20.0, 2.0)
+    assert planar.max_wrench == (20.0, 20.0, 2.0)
     assert planar.max_jump == (1.0, 1.0, 1.0)
 
 
@@ -77,7 +76,7 @@ def test_a_healthy_spatial_run_raises_no_alarm_and_stays_in_range(healthy):
     # The weight share (about 10 N, 10.5 N measured) is a twentieth of the
     # range, and no check ever failed.
     for arm in ("arm_a", "arm_b"):
-        assert np.abs(log[f"{arm}.wrench_measured"]).max() < 0.1 * SPATIAL_FULL_SCALE[0]
+        assert np.abs(log[f"{arm}.wrench_measured"]).max() < 0.1 * 200.0  # a tenth of the sensor's range
         np.testing.assert_array_equal(log[f"{arm}.controller.sensor_check_counts"][-1], 0.0)
         assert np.all(log[f"{arm}.controller.sensor_healthy"][:, 0] == 1.0)
 

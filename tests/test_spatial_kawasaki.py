@@ -36,7 +36,7 @@ GRASP_LIMIT_M = 0.5e-3
 # of K 23 kick the first periods (docs/kawasaki.md, Theorem 1); V is judged
 # from here on.
 AFTER_STARTUP_S = 0.05
-# V falls without a rise until 6.2 s (measured); from here on it sits near
+# V falls without a rise until 6.14 s (measured); from here on it sits near
 # the floor and swings with the circle at first order, by up to 12 times
 # the sampling bound: no higher than this fraction of V(0) (measured 0.43 %).
 FLOOR_S = 6.0

@@ -257,7 +257,7 @@ def test_spatial_arm_inverse_kinematics_refuses_limits_and_singularity(station):
     ("{controller: {type: kawasaki}}", r"controller\.kawasaki\.arm_gain.*must have 6 entries"),
     ("{controller: {internal_force: {all: [1, 0, 0]}}}", r"controller\.internal_force\.all.*6 entries"),
     ("{actuators: {torque_limit: {all: [1, 1, 1]}}}", r"actuators\.torque_limit\.all.*6 entries"),
-    ("{sensors: {object_pose_delay: 0.002}}", r"sensors\.object_pose_delay"),
+    ("{sensors: {object_pose_noise_std: [1e-5, 1e-5, 1e-4]}}", r"sensors\.object_pose_noise_std.*6 entries"),
 ])
 def test_spatial_field_lengths_are_checked_by_name(text, field):
     with pytest.raises(ScenarioError, match=field):

@@ -19,22 +19,6 @@ FAULT_KINDS = {
 }
 
 
-# The wrist sensor's full scale and largest sample-to-sample change per task
-# space (faults.detection). Planar: (force, force, moment). Spatial, (f, n): a
-# UR5-class 6-axis F/T sensor (ATI Mini45 class: 290 N, 10 N m), 200 N x 3
-# and 20 N m x 3. Each UR5 of spatial_kawasaki carries half the 2 kg box,
-# about 10 N; the largest readings of a healthy 2 s run are 10.5 N and
-# 0.62 N m, of a weak shoulder motor (50 %) 11.8 N and 0.85 N m: far inside
-# the range, which a saturated bridge still leaves. The spatial rate limit,
-# 20 N and 2 N m per sample, is above the real steps of a stiff weld: the
-# grasp's first load (7.8 N in the first period), a shoulder losing half its
-# torque (11.3 N, 1.07 N m in one 1 ms period, on both arms); a healthy
-# run's largest after the first load is 0.003 N. A dropout's step (10 N) is
-# then seen by the frozen check, frozen_time later.
-PLANAR_FULL_SCALE = (20.0, 20.0, 2.0)
-PLANAR_MAX_JUMP = (1.0, 1.0, 1.0)
-SPATIAL_FULL_SCALE = (200.0, 200.0, 200.0, 20.0, 20.0, 20.0)
-SPATIAL_MAX_JUMP = (20.0, 20.0, 20.0, 2.0, 2.0, 2.0)
 
 
 @dc.dataclass
@@ -74,22 +58,21 @@ class FaultDetectionConfig:
     # keep Psi eta at its paused value), "sensorless" (drop Omega dF + Psi
     # eta: K 23 force-sensorless), "none" (detect and report only).
     fallback: str = "hold_integral"
-    # Range, planar: |F_k| above this (force, force, moment: N, N, N m), the
-    # sensor's full scale, is a fault (a saturated or broken bridge); one
-    # number per wrench entry or one for all. The reference runs stay below
+    # Range: |F_k| above this (N for the force entries, N m for the moments),
+    # the sensor's full scale, is a fault (a saturated or broken bridge); one
+    # number per wrench entry of the task space, one for all, or empty: the
+    # scene's wrist sensor's (diagrams/station/*_scene.py WRIST_FULL_SCALE:
+    # planar (20, 20, 2), spatial 200 N x 3, 20 N m x 3). The reference runs stay below
     # 0.5 N; a real overload (a motor failing, 20 N) is no sensor fault, and
     # a range at a few newtons would lock the arm in its fallback, which
     # cannot bring the force down without the sensor.
-    max_wrench: list[float] = dc.field(default_factory=lambda: list(PLANAR_FULL_SCALE))
-    # Rate, planar: a change between two samples above this (N, N, N m) is
-    # a fault (the reference run's largest is 0.24 N, at the grasp's first
-    # load; reliability_noise's 0.42 N and 0.34 N m, real: its tracker's
-    # pose noise through K_i rho W^T e_o).
-    max_jump: list[float] = dc.field(default_factory=lambda: list(PLANAR_MAX_JUMP))
-    # Range and rate, spatial ((f, n) in 3-D: N x 3, N m x 3), read instead
-    # of the two above when task_space is spatial (SPATIAL_FULL_SCALE).
-    spatial_max_wrench: list[float] = dc.field(default_factory=lambda: list(SPATIAL_FULL_SCALE))
-    spatial_max_jump: list[float] = dc.field(default_factory=lambda: list(SPATIAL_MAX_JUMP))
+    max_wrench: list[float] = dc.field(default_factory=list)
+    # Rate: a change between two samples above this is a fault; entries as
+    # for max_wrench, empty: the scene's WRIST_MAX_JUMP (planar 1 N, 1 N, 1 N m:
+    # the reference run's largest is 0.24 N, at the grasp's first load;
+    # reliability_noise's 0.42 N and 0.34 N m, real: its tracker's pose noise
+    # through K_i rho W^T e_o).
+    max_jump: list[float] = dc.field(default_factory=list)
     # Frozen: no entry changing by more than `frozen_tolerance` for
     # `frozen_time` (s) is a fault (a stuck or dead sensor; a live one moves
     # every sample).

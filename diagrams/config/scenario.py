@@ -174,17 +174,19 @@ class SensorConfig:
     # Seed of every noise source: the same scenario and seed repeat a run
     # bit for bit.
     random_seed: int = 0
-    # Standard deviation of the white noise on each wrist wrench F_i =
-    # (f_x, f_z, n) in N, N, N m, per arm. One independent Gaussian sample
-    # per control period.
+    # Standard deviation of the white noise on each wrist wrench F_i (one
+    # entry per wrench entry of the task space: planar (f_x, f_z, n), spatial
+    # (f, n); N and N m), per arm. One independent Gaussian sample per
+    # control period.
     wrench_noise_std: dict[str, list[float]] = dc.field(default_factory=dict, metadata=M_ENTRIES)
-    # Constant bias added to each wrist wrench (f_x, f_z, n), per arm.
+    # Constant bias added to each wrist wrench (entries as above), per arm.
     wrench_bias: dict[str, list[float]] = dc.field(default_factory=dict, metadata=M_ENTRIES)
     # Joint encoder resolution (rad): the measured q is resolution *
     # round(q / resolution); 0 is ideal. Joint velocities are not quantized.
     encoder_resolution: float = 0.0
-    # Standard deviation of the white noise on the measured object pose
-    # (x, z, theta) in m, m, rad, one sample per control period.
+    # Standard deviation of the white noise on each entry of the measured
+    # object pose vector (planar (x, z, theta); spatial (x, y, z, roll,
+    # pitch, yaw): m and rad), one sample per control period.
     object_pose_noise_std: list[float] = dc.field(default_factory=list)
     # Delay (s) of the object-state measurement (pose and velocity): a whole
     # number of control periods; 0 is none.
@@ -311,6 +313,8 @@ _MOVED_KEYS = {
     **{f"controller.{key}": f"controller.choi.{key}" for key in (
         "mode", "decoupling", "arm_damping", "arm_stiffness", "object_damping", "object_stiffness",
         "schedule")},
+    "faults.detection.spatial_max_wrench": "faults.detection.max_wrench",
+    "faults.detection.spatial_max_jump": "faults.detection.max_jump",
 }
 # Per-arm fields that were lists in arm order and are maps keyed by arm name.
 _PER_ARM_MAPS = (

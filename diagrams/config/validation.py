@@ -21,6 +21,7 @@ from coopmanip.diagrams.config.checks import per_arm_map as _per_arm_map
 from coopmanip.diagrams.config.checks import require as _require
 from coopmanip.diagrams.config.checks import vector as _vector
 from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.systems.arms import model_files
 from coopmanip.systems.common.errors import ModelNotFoundError
 from coopmanip.systems.common.task_space import TASK_SPACES as TASK_SPACE_OBJECTS
@@ -30,18 +31,6 @@ from coopmanip.systems.hardware.sensor_monitor import CHECK_NAMES
 TRAJECTORY_TYPES = ("circle", "hold")
 # The values of ``task_space``: the names of systems/common/task_space.py's instances.
 TASK_SPACES = tuple(TASK_SPACE_OBJECTS)
-# Per task space: m (pose, twist and wrench entries), n (joints of its arms:
-# the planar models and the UR5; the station checks the models), and the
-# lengths of the arm and object fields.
-_SIZES = {
-    "planar": {"m": 3, "n": 3, "base": 2, "grasp": 2, "orientation": 0, "pose": 3},
-    "spatial": {"m": 6, "n": 6, "base": 6, "grasp": 3, "orientation": 3, "pose": 6},
-}
-
-
-def sizes(scenario):
-    """The field lengths of the scenario's task space (``_SIZES``)."""
-    return _SIZES[scenario.task_space]
 
 
 def _validate_arms(s):
@@ -51,8 +40,8 @@ def _validate_arms(s):
     space."""
     _require(len(s.arms) >= 2, "arms", [a.name for a in s.arms], "cooperative manipulation needs k >= 2 arms")
     names = s.arm_names()
-    space = TASK_SPACE_OBJECTS[s.task_space]
-    orientation_size = sizes(s)["orientation"]
+    space = task_space_of(s)
+    orientation_size = space.grasp_orientation_size
     what = f"in the {s.task_space} task space"
     for i, arm in enumerate(s.arms):
         prefix = f"arms[{i}]"
@@ -113,13 +102,15 @@ def _validate_controller(s):
     _finite_positive("controller.control_period", c.control_period)
     _require(s.plant.time_step * (1 - 1e-9) <= c.control_period <= 0.1, "controller.control_period",
              c.control_period, f"must be in [plant.time_step = {s.plant.time_step:g}, 0.1] s")
-    _per_arm_map("controller.internal_force", c.internal_force, s.arm_names(), sizes(s)["m"],
+    _per_arm_map("controller.internal_force", c.internal_force, s.arm_names(), task_space_of(s).m,
                  why=f"in the {s.task_space} task space")
 
 
 def _validate_reliability(s):
     names = s.arm_names()
-    m, n = sizes(s)["m"], sizes(s)["n"]  # the station checks the models' joints
+    # One entry per joint: m, a non-redundant arm's joint count (a redundant
+    # arm's joint fields are not supported here yet).
+    m = n = task_space_of(s).m
     what = f"in the {s.task_space} task space"
     h = s.controller.control_period
     e = s.sensors
@@ -130,14 +121,10 @@ def _validate_reliability(s):
     _require(math.isfinite(e.encoder_resolution) and 0 <= e.encoder_resolution <= 0.1,
              "sensors.encoder_resolution", e.encoder_resolution, "must be in [0, 0.1] rad (0: ideal)")
     if e.object_pose_noise_std:
-        # The object-state layer (diagrams/station/hardware.py) is planar so far.
-        _require(s.task_space == "planar", "sensors.object_pose_noise_std", e.object_pose_noise_std,
-                 "must be empty in the spatial task space (no object-pose noise there yet)")
-        _vector("sensors.object_pose_noise_std", e.object_pose_noise_std, 3, nonnegative=True)
+        _vector("sensors.object_pose_noise_std", e.object_pose_noise_std, task_space_of(s).pose_size,
+                nonnegative=True, why=f"(one per pose entry {what})")
     d = e.object_pose_delay
     _require(math.isfinite(d) and 0 <= d <= 1.0, "sensors.object_pose_delay", d, "must be in [0, 1] s")
-    _require(d == 0 or s.task_space == "planar", "sensors.object_pose_delay", d,
-             "must be 0 in the spatial task space (no object-state delay there yet)")
     _require(abs(d / h - round(d / h)) < 1e-6, "sensors.object_pose_delay", d,
              f"must be a whole number of control periods ({h:g} s)")
     _per_arm_map("actuators.torque_limit", s.actuators.torque_limit, names, n, nonnegative=True,
@@ -194,9 +181,10 @@ def _validate_faults(s, fault_kinds):
     _require(d.fallback in FALLBACKS, "faults.detection.fallback", d.fallback, f"must be one of {FALLBACKS}")
     for name in ("max_wrench", "max_jump"):
         value = getattr(d, name)
-        _require(isinstance(value, list) and len(value) >= 1 and all(
+        _require(isinstance(value, list) and all(
             isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in value),
-            f"faults.detection.{name}", value, "must be a list of finite numbers > 0 (one, or one per wrench entry)")
+            f"faults.detection.{name}", value,
+            "must be a list of finite numbers > 0 (one, one per wrench entry, or none: the scene's sensor's)")
     _require(all(c in CHECK_NAMES.values() for c in d.fallback_checks), "faults.detection.fallback_checks",
              d.fallback_checks, f"entries must be among {list(CHECK_NAMES.values())}")
     _finite_positive("faults.detection.frozen_time", d.frozen_time)

@@ -40,7 +40,7 @@
 # Measured (12 s, adaptive_object, 2 kg): position error RMS per revolution
 # 0.951, 0.229, 0.050 mm; orientation error 36 urad; mass estimate 1.992 kg
 # (3 kg: 2.992 kg); grasp violation 0.25 um; V of K 39 from 4.0 to 0.0066,
-# never growing until 6.2 s.
+# never growing until 6.1 s (first rise at 6.144 s).
 name: spatial_kawasaki
 task_space: spatial
 duration: 12.0

@@ -1,34 +1,11 @@
 """The desired object motion of a scenario (``trajectory``), as a function of
-time: the circle of the paper's experiment (docs/scenarios.md), the spatial reference scenario's
-spatial circle with a yaw, or a hold at the start."""
+time: the scene's circle (``circle_reference`` of
+diagrams/station/{planar,spatial}_scene.py: the paper's experiment, the spatial
+reference scenario's circle with a yaw), or a hold at the start."""
 
 import numpy as np
 
-from coopmanip.systems.common.desired_trajectory import CircleReference, SpatialCircleReference
-
-# the spatial reference scenario (docs/scenarios.md): the yaw psi = 0.2 sin(phi) rad about the world z axis that turns
-# the box while its centre goes round, so that the rotational parameters of
-# sigma_o are excited. The scenario has no field for it (yet): every spatial
-# circle turns by this much.
-SPATIAL_YAW_AMPLITUDE = 0.2
-
-
-def _planar_circle(scenario, radius, circle):
-    return CircleReference(start=tuple(scenario.object.initial_pose), radius=radius, period=scenario.trajectory.period,
-                           revolutions=scenario.trajectory.revolutions)
-
-
-def _spatial_circle(scenario, radius, circle):
-    t = scenario.trajectory
-    pose = np.asarray(scenario.object.initial_pose, dtype=float)
-    return SpatialCircleReference(start_position=tuple(pose[:3]), radius=radius, period=t.period,
-                                  revolutions=t.revolutions,
-                                  yaw_amplitude=SPATIAL_YAW_AMPLITUDE if circle else 0.0,
-                                  start_rpy=tuple(pose[3:6]))
-
-
-# The circle of each task space, by name.
-_CIRCLES = {"planar": _planar_circle, "spatial": _spatial_circle}
+from coopmanip.diagrams.station.station import SCENES
 
 
 def make_reference(scenario):
@@ -38,7 +15,8 @@ def make_reference(scenario):
     the start pose ``object.initial_pose``. A hold is a circle of radius 0
     (and, spatially, no yaw)."""
     circle = scenario.trajectory.type == "circle"
-    return _CIRCLES[scenario.task_space](scenario, scenario.trajectory.radius if circle else 0.0, circle)
+    return SCENES[scenario.task_space].circle_reference(scenario, scenario.trajectory.radius if circle else 0.0,
+                                                        circle)
 
 
 def motion_end(scenario):

@@ -44,7 +44,7 @@ from pydrake.systems.primitives import (
 )
 
 from coopmanip.diagrams.config.errors import ScenarioError
-from coopmanip.diagrams.config.scenario import per_arm
+from coopmanip.diagrams.config.scenario import per_arm, task_space_of
 from coopmanip.diagrams.station.faults import AddFaults, faults_on
 from coopmanip.diagrams.station.station import OBJECT_NAME
 from coopmanip.systems.hardware.coulomb_friction import CoulombJointFriction
@@ -193,15 +193,19 @@ def AddSensorLayer(builder, scenario, station, model):
     # so it carries the change from the initial state x_0 (at rest at the
     # initial pose), which is added back after it: the delayed signal reads
     # x_0 before the first sample has come through, as the object truly is.
+    # The noise is added to the pose vector's entries (spatial: position and
+    # roll-pitch-yaw, a small-angle rotation noise), not to the twist.
+    space = task_space_of(scenario)
     port_name = f"{OBJECT_NAME}.state_estimated"
-    x_0 = np.concatenate([np.asarray(scenario.object.initial_pose, dtype=float), np.zeros(3)])
+    size, pose_size = space.object_state_size, space.pose_size
+    x_0 = np.concatenate([np.asarray(scenario.object.initial_pose, dtype=float), np.zeros(space.m)])
     delay_steps = round(e.object_pose_delay / h)
     terms = [station.GetOutputPort(port_name)]
     if e.object_pose_noise_std and any(v > 0 for v in e.object_pose_noise_std):
         source = builder.AddNamedSystem(
-            f"{OBJECT_NAME}.pose.noise", RandomSource(RandomDistribution.kGaussian, 3, h))
+            f"{OBJECT_NAME}.pose.noise", RandomSource(RandomDistribution.kGaussian, pose_size, h))
         interface.noise_sources.append(source)
-        D = np.vstack([np.diag(np.asarray(e.object_pose_noise_std, dtype=float)), np.zeros((3, 3))])
+        D = np.vstack([np.diag(np.asarray(e.object_pose_noise_std, dtype=float)), np.zeros((space.m, pose_size))])
         gain = builder.AddNamedSystem(f"{OBJECT_NAME}.pose.noise_std", MatrixGain(D))
         builder.Connect(source.get_output_port(0), gain.get_input_port())
         terms.append(gain.get_output_port())
@@ -209,13 +213,13 @@ def AddSensorLayer(builder, scenario, station, model):
         terms.append(builder.AddNamedSystem(f"{OBJECT_NAME}.pose.offset", ConstantVectorSource(-x_0))
                      .get_output_port())
     if len(terms) > 1 or delay_steps > 0:
-        signal = _sum(builder, f"{OBJECT_NAME}.pose_sensor", terms, 6)
+        signal = _sum(builder, f"{OBJECT_NAME}.pose_sensor", terms, size)
         if delay_steps > 0:
-            delay = builder.AddNamedSystem(f"{OBJECT_NAME}.pose_delay", DiscreteTimeDelay(h, delay_steps, 6))
+            delay = builder.AddNamedSystem(f"{OBJECT_NAME}.pose_delay", DiscreteTimeDelay(h, delay_steps, size))
             builder.Connect(signal, delay.get_input_port())
             offset = builder.AddNamedSystem(f"{OBJECT_NAME}.pose.initial", ConstantVectorSource(x_0))
             signal = _sum(builder, f"{OBJECT_NAME}.pose_delayed",
-                          [delay.get_output_port(), offset.get_output_port()], 6)
+                          [delay.get_output_port(), offset.get_output_port()], size)
         interface.outputs[port_name] = signal
     _add_faults(builder, scenario, interface, interface.GetOutputPort(port_name), port_name)
 

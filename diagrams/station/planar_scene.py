@@ -19,11 +19,18 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import FixedOffsetFrame, PlanarJoint
 
+from coopmanip.systems.common.desired_trajectory import CircleReference
+
 OBJECT_JOINT = "object_planar"
 # The object's pose vector (x, z, θ) is the joint's coordinates as they are.
 POSE_ORDER = np.arange(3)
 # ... and its state ``object.state_estimated``: no reordering.
 OBJECT_STATE_PERMUTATION = None
+# The wrist sensors' full scale and largest sample-to-sample change
+# (f_x, f_z, n: N, N, N m), the defaults of faults.detection.max_wrench and
+# max_jump (diagrams/config/faults.py says how they were chosen).
+WRIST_FULL_SCALE = (20.0, 20.0, 2.0)
+WRIST_MAX_JUMP = (1.0, 1.0, 1.0)
 
 
 def X_planar(x, z, theta):
@@ -42,3 +49,12 @@ def add_object_joint(plant, body):
     F = plant.AddFrame(FixedOffsetFrame("object_planar_F", plant.world_frame(), X_turn))
     M = plant.AddFrame(FixedOffsetFrame("object_planar_M", body.body_frame(), X_turn))
     return plant.AddJoint(PlanarJoint(OBJECT_JOINT, F, M))
+
+
+def circle_reference(scenario, radius, turning):
+    """The desired motion of ``scenario.trajectory`` with ``radius``: the
+    paper's circle in the x–z plane from the start pose (the block does not
+    turn; ``turning`` is the spatial scene's)."""
+    t = scenario.trajectory
+    return CircleReference(start=tuple(scenario.object.initial_pose), radius=radius, period=t.period,
+                           revolutions=t.revolutions)

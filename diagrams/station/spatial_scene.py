@@ -22,6 +22,8 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import RpyFloatingJoint
 
+from coopmanip.systems.common.desired_trajectory import SpatialCircleReference
+
 OBJECT_JOINT = "object_free"
 # The pose vector (p, rpy) from the joint's positions (rpy, p).
 POSE_ORDER = np.array([3, 4, 5, 0, 1, 2])
@@ -34,6 +36,20 @@ def _permutation():
 
 
 OBJECT_STATE_PERMUTATION = _permutation()
+# The wrist sensors' full scale and largest sample-to-sample change, (f, n)
+# in N x 3 and N m x 3: the defaults of faults.detection.max_wrench and
+# max_jump. A UR5-class 6-axis F/T sensor (ATI Mini45 class: 290 N, 10 N m).
+# Each UR5 of spatial_kawasaki carries half the 2 kg box, about 10 N; the
+# largest readings of a healthy 2 s run are 10.5 N and 0.62 N m, of a weak
+# shoulder motor (50 %) 11.8 N and 0.85 N m: far inside the range, which a
+# saturated bridge still leaves. The rate limit, 20 N and 2 N m per sample,
+# is above the real steps of a stiff weld: the grasp's first load (7.8 N in
+# the first period), a shoulder losing half its torque (11.3 N, 1.07 N m in
+# one 1 ms period, on both arms); a healthy run's largest after the first
+# load is 0.003 N. A dropout's step (10 N) is then seen by the frozen check,
+# frozen_time later.
+WRIST_FULL_SCALE = (200.0, 200.0, 200.0, 20.0, 20.0, 20.0)
+WRIST_MAX_JUMP = (20.0, 20.0, 20.0, 2.0, 2.0, 2.0)
 
 
 def grasp_frame(arm):
@@ -44,3 +60,22 @@ def grasp_frame(arm):
 def add_object_joint(plant, body):
     """The box's free joint (module docstring)."""
     return plant.AddJoint(RpyFloatingJoint(OBJECT_JOINT, plant.world_frame(), body.body_frame()))
+
+
+# The spatial reference scenario (docs/scenarios.md): the yaw psi = 0.2 sin(phi) rad about the world z axis that turns
+# the box while its centre goes round, so that the rotational parameters of
+# sigma_o are excited. The scenario has no field for it (yet): every spatial
+# circle turns by this much.
+SPATIAL_YAW_AMPLITUDE = 0.2
+
+
+def circle_reference(scenario, radius, turning):
+    """The desired motion of ``scenario.trajectory`` with ``radius``: the
+    centre round a horizontal circle from the start pose, turning by
+    ``SPATIAL_YAW_AMPLITUDE`` if ``turning`` (a hold does not)."""
+    t = scenario.trajectory
+    pose = np.asarray(scenario.object.initial_pose, dtype=float)
+    return SpatialCircleReference(start_position=tuple(pose[:3]), radius=radius, period=t.period,
+                                  revolutions=t.revolutions,
+                                  yaw_amplitude=SPATIAL_YAW_AMPLITUDE if turning else 0.0,
+                                  start_rpy=tuple(pose[3:6]))

@@ -24,6 +24,9 @@ class PlanarTaskSpace(TaskSpace):
     pose_size = 3
     position_size = 2
     orientation_size = 1
+    # A grasp's orientation in the plane is one angle (arms[i].grasp.angle),
+    # not a roll-pitch-yaw list.
+    grasp_orientation_size = 0
     grasp_point_size = 2
     # An arm's base: (x, z) of its first joint.
     base_size = 2
@@ -246,6 +249,10 @@ class PlanarTaskSpace(TaskSpace):
         """The pose a fraction s of the way from ``start`` to ``goal``: start + s (goal − start)."""
         start = np.asarray(start, dtype=float)
         return start + s * (np.asarray(goal, dtype=float) - start)
+
+    def interpolation_twist(self, start, goal):
+        """d/ds of ``interpolate_pose`` as a twist (v_x, v_z, omega): goal − start, the same all along."""
+        return np.asarray(goal, dtype=float) - np.asarray(start, dtype=float)
 
 
 @functools.lru_cache(maxsize=64)

@@ -34,6 +34,8 @@ class SpatialTaskSpace(TaskSpace):
     pose_size = 6
     position_size = 3
     orientation_size = 3
+    # A grasp's orientation: roll, pitch, yaw (arms[i].grasp.orientation).
+    grasp_orientation_size = 3
     grasp_point_size = 3
     # An arm's base: (x, y, z, roll, pitch, yaw) of its base link.
     base_size = 6
@@ -280,6 +282,13 @@ class SpatialTaskSpace(TaskSpace):
         turn = RotationMatrix(AngleAxis(s * angle, e / angle)) if angle > 0 else RotationMatrix()
         dp = Xg.translation() - X0.translation()
         return pose_vector(RigidTransform(turn @ X0.rotation(), X0.translation() + s * dp))
+
+    def interpolation_twist(self, start, goal):
+        """d/ds of ``interpolate_pose`` as a twist (v, omega) in the world: (p_goal − p_0, e), the same
+        all along (the turn is about the fixed world axis e)."""
+        X0, Xg = X_from_vector(start), X_from_vector(goal)
+        e = rotation_vector(Xg.rotation().matrix() @ X0.rotation().matrix().T)
+        return np.concatenate([Xg.translation() - X0.translation(), e])
 
 
 def _matmul(A, B):

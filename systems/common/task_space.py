@@ -12,7 +12,7 @@ branching on which one it has.
 Each instance gives:
 
 - its sizes (``m``, ``pose_size``, ``position_size``, ``orientation_size``,
-  ``object_state_size``, ``grasp_point_size``, ``base_size``,
+  ``object_state_size``, ``grasp_point_size``, ``grasp_orientation_size``, ``base_size``,
   ``sigma_o_size``) and the names of its entries, for tables and figures
   (``pose_names``, ``position_names``, ``twist_names``, ``wrench_names``,
   ``object_parameter_names``);

@@ -32,6 +32,7 @@ class TaskSpace:
     pose_size = 0
     position_size = 0
     orientation_size = 0
+    grasp_orientation_size = 0
     grasp_point_size = 0
     base_size = 0
     sigma_o_size = 0

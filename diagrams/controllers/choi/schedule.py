@@ -21,8 +21,6 @@
 import dataclasses as dc
 
 import numpy as np
-from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from coopmanip.diagrams.config.errors import ScenarioError
@@ -36,8 +34,6 @@ from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc
 from coopmanip.systems.common.desired_trajectory import minimum_jerk
 from coopmanip.systems.common.errors import KinematicsError
-from coopmanip.systems.common.rotations import X_from_vector, pose_vector, rotation_log
-from coopmanip.systems.common.task_space import PLANAR
 
 REFERENCE_NAME = "choi.reference"
 
@@ -127,23 +123,12 @@ def _min_jerk_segment(t, t0, duration, a, b):
     return a + s * (b - a), (ds / duration) * (b - a)
 
 
-def spatial_carry_pose(r0, goal, s):
-    """The spatial carry at s in [0, 1]: p along the line from r0 to goal,
-    R(s) = exp(s e^) R_0 with e = log(R_goal R_0^T) (world frame); returns
-    ((p, rpy), e, the change of p)."""
-    X0, Xg = X_from_vector(r0), X_from_vector(goal)
-    e = rotation_log(Xg.rotation().matrix() @ X0.rotation().matrix().T)
-    angle = np.linalg.norm(e)
-    turn = RotationMatrix(AngleAxis(s * angle, e / angle)) if angle > 0 else RotationMatrix()
-    dp = Xg.translation() - X0.translation()
-    return pose_vector(RigidTransform(turn @ X0.rotation(), X0.translation() + s * dp)), e, dp
-
-
-def _spatial_carry(t, t0, duration, r0, goal):
-    """The spatial min-jerk carry at time t: ((p, rpy), (v, w)), w = s' e."""
+def _carry(task_space, t, t0, duration, r0, goal):
+    """The min-jerk carry of the object at time t: the task space's
+    interpolation from r0 to goal at s(t), its twist s' d/ds."""
     s, ds, _ = minimum_jerk((t - t0) / duration)
-    r, e, dp = spatial_carry_pose(r0, goal, s)
-    return r, (ds / duration) * np.concatenate([dp, e])
+    return (task_space.interpolate_pose(r0, goal, s),
+            (ds / duration) * task_space.interpolation_twist(r0, goal), np.zeros(task_space.m))
 
 
 @dc.dataclass(frozen=True)
@@ -214,17 +199,11 @@ def make_schedule(scenario, layout):
     """
     r0 = np.asarray(scenario.object.initial_pose, dtype=float)
     c = scenario.controller.choi
-    m = layout.m
-    spatial = layout.task_space is not PLANAR
-    x_grasp = choi_configuration(scenario, layout, r0) if spatial else None
     if c.mode == "switch":
         w = c.schedule
 
         def reference(t):
-            if spatial:
-                return (*_spatial_carry(t, w.carry_start, w.carry_time, r0, w.goal_pose), np.zeros(m))
-            r, rd = _min_jerk_segment(t, w.carry_start, w.carry_time, r0, w.goal_pose)
-            return r, rd, np.zeros(3)
+            return _carry(layout.task_space, t, w.carry_start, w.carry_time, r0, w.goal_pose)
 
         times = times_between(w.carry_start, w.carry_start + w.carry_time, PATH_STEP_S)
         path = ("controller.choi.schedule", {"goal_pose": [float(v) for v in w.goal_pose],
@@ -242,7 +221,7 @@ def make_schedule(scenario, layout):
     offset = np.concatenate([np.zeros(n) if offsets[a] is None else offsets[a]
                              for a, n in zip(layout.arm_names, layout.arm_sizes)])
     return ChoiSchedule(mode=c.mode, schedule=c.schedule, scenario=scenario, layout=layout,
-                        x_grasp=choi_configuration(scenario, layout, r0) if x_grasp is None else x_grasp,
+                        x_grasp=choi_configuration(scenario, layout, r0),
                         approach_offset=offset, object_reference=reference)
 
 

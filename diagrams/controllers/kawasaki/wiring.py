@@ -33,9 +33,8 @@ from coopmanip.diagrams.controllers.kawasaki.report import kawasaki_metrics, tru
 from coopmanip.diagrams.controllers.kawasaki.validation import validate_kawasaki
 from coopmanip.diagrams.station.desired_motion import make_reference, sample_times
 from coopmanip.diagrams.station.path_check import STEP_S, check_path
-from coopmanip.diagrams.station.station import OBJECT_NAME
+from coopmanip.diagrams.station.station import OBJECT_NAME, SCENES
 from coopmanip.systems.common.desired_trajectory import DesiredObjectTrajectory
-from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.hardware.sensor_monitor import WristSensorMonitor
 from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
 from coopmanip.systems.kawasaki.force_distributor import ForceDistributor
@@ -88,20 +87,20 @@ def check_desired_path(scenario, model, *, step=PATH_CHECK_STEP_S):
 def wrist_monitor(scenario, size):
     """The WristSensorMonitor of ``faults.detection`` for a wrench of
     ``size`` entries, or None when detection is off or the variant uses no
-    force sensor. Its range and rate limits are the task space's
-    (``max_wrench``/``max_jump`` planar, ``spatial_max_*`` spatial)."""
+    force sensor. Its range and rate limits are ``max_wrench`` and
+    ``max_jump``, or where empty the scene's wrist sensor's."""
     d = scenario.faults.detection
     if not d.enabled or not KAWASAKI_VARIANTS[scenario.controller.kawasaki.variant].use_force:
         return None
-    prefix = "" if task_space_of(scenario) is PLANAR else "spatial_"
-    max_wrench, max_jump = getattr(d, f"{prefix}max_wrench"), getattr(d, f"{prefix}max_jump")
+    scene = SCENES[scenario.task_space]
+    max_wrench, max_jump = d.max_wrench or scene.WRIST_FULL_SCALE, d.max_jump or scene.WRIST_MAX_JUMP
     try:
         return WristSensorMonitor.from_times(
             size=size, max_wrench=max_wrench, max_jump=max_jump, frozen_time=d.frozen_time,
             frozen_tolerance=d.frozen_tolerance, hold_off=d.hold_off, period=scenario.controller.control_period,
             fallback_checks=d.fallback_checks)
     except ValueError as e:
-        raise ScenarioError(f"faults.detection.{prefix}max_wrench", [max_wrench, max_jump], str(e)) from None
+        raise ScenarioError("faults.detection.max_wrench", [list(max_wrench), list(max_jump)], str(e)) from None
 
 
 def AddKawasakiControllers(builder, scenario, station, model, *, object_gains, arm_gains):
