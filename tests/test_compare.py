@@ -63,7 +63,7 @@ def test_with_the_sensors_the_forces_are_two_orders_of_magnitude_better(fifteen_
 @pytest.mark.slow
 def test_the_comparison_figure(fifteen_seconds, tmp_path):
     path = tmp_path / "compare.png"
-    write_comparison_figure(path, {v: run[1] for v, run in fifteen_seconds.items()})
+    write_comparison_figure(path, {v: run[1] for v, run in fifteen_seconds.items()}, fifteen_seconds["adaptive"][0])
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000
 
 

@@ -345,12 +345,28 @@ def test_compare_figure_shows_both_variants_uncovered(adaptive_run, sensorless_l
                                1e3 * sensorless["object.reference_model.parameter_estimate"][:, 0])
 
 
-def test_compare_figure_without_the_scenario_has_no_bands(adaptive_run, sensorless_log):
-    # compare() may pass only the logs: the variants are still told apart.
-    fig = comparison_figure({"sensorless": sensorless_log[0], "adaptive": adaptive_run[1]})
-    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["sensorless", "adaptive"]
+def test_compare_figure_without_bands(adaptive_run, sensorless_log):
+    fig = comparison_figure({"sensorless": sensorless_log[0], "adaptive": adaptive_run[1]}, scenario(), bands=False)
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["sensorless", "adaptive", "true mass"]
     assert all(bands(ax) == [] for ax in fig.axes)
     assert_legends_cover_no_plot(fig)
+
+
+def test_the_compare_figure_reads_every_position_axis_in_3d():
+    """A spatial run's position error is |p^d − p| over x, y and z: an error
+    in y alone (the third pose entry in the plane would be the angle) shows
+    in panel (a)."""
+    spatial = load_scenario(name="spatial_kawasaki")
+    t = np.linspace(0.0, 1.0, 11)
+    desired = np.zeros((t.size, 6))
+    state = np.zeros((t.size, 12))
+    state[:, 1] = 2e-3  # 2 mm in y, nothing else
+    zeros = np.zeros((t.size, 6))
+    log = {"time": t, "object.position_desired": desired, "object.state_estimated": state,
+           "object.wrench_external": zeros, "object.reference_model.wrench_desired": zeros,
+           "object.wrench_internal": zeros, "object.reference_model.parameter_estimate": np.zeros((t.size, 10))}
+    fig = comparison_figure({"adaptive": log}, spatial, bands=False)
+    np.testing.assert_allclose(panel(fig, "a").get_lines()[0].get_ydata(), 2.0, rtol=1e-12)
 
 
 # --- recording.html -------------------------------------------------------------

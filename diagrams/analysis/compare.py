@@ -9,6 +9,7 @@ import sys
 import numpy as np
 
 from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS
 from coopmanip.diagrams.controllers.kawasaki.figure import (
     FIGURE_DPI,
@@ -63,7 +64,7 @@ def format_table(rows):
     return "\n".join(lines)
 
 
-def write_comparison_figure(path, logs, scenario=None):
+def write_comparison_figure(path, logs, scenario):
     """Writes ``comparison_figure`` to ``path`` (PNG at 110 dpi); returns the
     Figure."""
     fig = comparison_figure(logs, scenario)
@@ -71,21 +72,24 @@ def write_comparison_figure(path, logs, scenario=None):
     return fig
 
 
-def comparison_figure(logs, scenario=None):
-    """The variants' runs side by side, one colour per variant, as a
-    matplotlib Figure: (a) object position error, (b) external force error,
-    (c) internal force (all norms, log axes), (d) object mass estimate.
+def comparison_figure(logs, scenario, *, bands=True):
+    """The variants' runs of ``scenario`` side by side, one colour per
+    variant, as a matplotlib Figure: (a) object position error (every
+    position entry of the scenario's task space), (b) external force error,
+    (c) internal force (all norms, log axes), (d) object mass estimate
+    against the true mass (dashed).
 
-    With ``scenario`` (the one the variants ran on), the RMS over each
-    complete revolution is drawn as a thick step in the variant's colour
-    (the table's "first rev" and "last rev" are its first and last steps)
-    and the true mass as a dashed line.
+    With ``bands``, the RMS over each complete revolution is drawn as a
+    thick step in the variant's colour (the table's "first rev" and "last
+    rev" are its first and last steps).
     """
     # matplotlib through its object API, imported here: loading it is only
     # needed when a figure is written, and no pyplot state is touched.
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
 
+    task_space = task_space_of(scenario)
+    period, count = revolutions(scenario, next(iter(logs.values()))["time"])
     fig = Figure(figsize=(12, 8.5), layout="constrained")
     axes = fig.subplots(2, 2, sharex=True)
     (ax_e, ax_f), (ax_i, ax_m) = axes
@@ -94,27 +98,26 @@ def comparison_figure(logs, scenario=None):
     for k, (variant, log) in enumerate(logs.items()):
         colour = f"C{k}"
         t = log["time"]
-        error = 1e3 * np.linalg.norm(log["object.position_desired"][:, :2] - log["object.state_estimated"][:, :2],
-                                     axis=1)
+        error = 1e3 * task_space.pose_errors(log["object.position_desired"],
+                                             log["object.state_estimated"][:, :task_space.pose_size])[0]
         force_error = np.linalg.norm(log["object.wrench_external"] - log["object.reference_model.wrench_desired"],
                                      axis=1)
         internal = np.linalg.norm(log["object.wrench_internal"], axis=1)
         for ax, values in ((ax_e, error), (ax_f, force_error), (ax_i, internal)):
             ax.plot(t, values, color=colour, lw=0.7, alpha=0.7)
             series[ax].append(values)
-            if scenario is not None:
-                period, count = revolutions(scenario, t)
+            if bands:
                 draw_revolution_rms(ax, t, values, period, count, color=colour)
         ax_m.plot(t, 1e3 * log["object.reference_model.parameter_estimate"][:, 0], color=colour, lw=1.5)
         handles.append(Line2D([], [], color=colour, lw=1.5, label=variant))
     for ax, values in series.items():
         log_limits(ax, *values)
-    if scenario is not None:
-        ax_m.axhline(scenario.object.mass * 1e3, color="k", ls="--", lw=0.8)
-        handles += [Line2D([], [], color="0.3", lw=5.0, alpha=0.4, label="RMS per revolution"),
-                    Line2D([], [], color="k", ls="--", lw=0.8, label="true mass")]
-        for ax in axes.flat:
-            mark_revolutions(ax, period, count)
+    ax_m.axhline(scenario.object.mass * 1e3, color="k", ls="--", lw=0.8)
+    if bands:
+        handles.append(Line2D([], [], color="0.3", lw=5.0, alpha=0.4, label="RMS per revolution"))
+    handles.append(Line2D([], [], color="k", ls="--", lw=0.8, label="true mass"))
+    for ax in axes.flat:
+        mark_revolutions(ax, period, count)
     ax_e.set(ylabel="[mm] (log)", title=r"(a) object position error $\|r^d - r_o\|$ [mm]")
     ax_f.set(ylabel="[N] (log)", title=r"(b) external force error $\|W F - F_o^d\|$ [N]")
     ax_i.set(ylabel="[N] (log)", title=r"(c) internal force $\|(I - W^+W) F\|$ [N]")
@@ -123,9 +126,8 @@ def comparison_figure(logs, scenario=None):
         ax.set_xlabel("t [s]")
     # One legend for all panels, below them, where it covers no curve.
     fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False)
-    if scenario is not None:
-        fig.suptitle(f"{scenario.name}: Kawasaki variants side by side"
-                     + ("   (grey lines: end of each revolution)" if count else ""))
+    fig.suptitle(f"{scenario.name}: Kawasaki variants side by side"
+                 + ("   (grey lines: end of each revolution)" if count else ""))
     return fig
 
 
