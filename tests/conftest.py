@@ -65,7 +65,8 @@ class ProgressStream:
 # Test modules that read the same session runs (``kawasaki_runs``) run in one
 # process, so that no run is simulated twice; every other module is a group
 # of its own, so its module fixtures run once.
-SHARED_RUNS = {"test_compare": "kawasaki_experiment_runs", "test_kawasaki_closed_loop": "kawasaki_experiment_runs"}
+SHARED_RUNS = {"test_compare": "kawasaki_experiment_runs", "test_kawasaki_closed_loop": "kawasaki_experiment_runs",
+               "test_readme_numbers": "kawasaki_experiment_runs"}
 # The groups whose long runs dominate the suite (measured with --durations),
 # started first so that none of them is what the other process waits for
 # at the end.
