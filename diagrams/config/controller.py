@@ -25,6 +25,34 @@ M_ENTRIES = {"size": "m"}
 SIGMA_O_ENTRIES = {"size": "sigma_o_size"}
 
 
+# The values of ``controller.squeeze.mode`` and ``.limit`` (systems/kawasaki/squeeze.py's LIMITS).
+SQUEEZE_MODES = ("none", "fixed", "rule")
+
+
+@dc.dataclass
+class SqueezeConfig:
+    # The internal force f_int^d = lambda e that holds a friction grasp (K 17;
+    # docs/friction_grasp.md): every pad pushed along its inward normal by
+    # lambda, along a direction fixed in the object. "none": no squeeze (f_int^d is
+    # `internal_force`, as for welds); "fixed": lambda = `value`; "rule": the
+    # smallest lambda that keeps every pad within `margin` of its friction
+    # limits for the desired object wrench, at least `floor`
+    # (systems/kawasaki/squeeze.py), each tick for Kawasaki et al., once at
+    # the start for the hold controller. The pads start pressed with the
+    # squeeze of the first tick (`value`, or `floor`).
+    mode: str = "none"
+    # lambda (N) of "fixed".
+    value: float = 0.0
+    # c in (0, 1] of "rule": the pads' coefficients scaled by it.
+    margin: float = 0.8
+    # lambda_0 (N) of "rule": the least squeeze, for the loads the desired
+    # wrench does not know (an object mass still being learned).
+    floor: float = 0.0
+    # "ellipse" (the tangential and torsional loads together, Howe &
+    # Cutkosky's limit surface) or "separate" (one at a time).
+    limit: str = "ellipse"
+
+
 @dc.dataclass
 class ControllerConfig:
     # Which controller: a name in the controller registry
@@ -39,6 +67,8 @@ class ControllerConfig:
     # arm name; "all" applies to every arm not named; an arm not given has
     # none. Only its part in the null space of W acts.
     internal_force: dict[str, list[float]] = dc.field(default_factory=dict, metadata=M_ENTRIES)
+    # The squeeze of friction grasps (arms[i].grasp.kind: friction).
+    squeeze: SqueezeConfig = dc.field(default_factory=SqueezeConfig)
     # The controllers' own sections, {name: its configuration dataclass},
     # written inline in YAML (``controller.kawasaki: {rho: 50}``) and read as
     # attributes (``scenario.controller.kawasaki.rho``). The shipped ones:

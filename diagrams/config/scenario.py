@@ -39,6 +39,7 @@ from coopmanip.diagrams.config.checks import EVERY_ARM
 from coopmanip.diagrams.config.controller import M_ENTRIES, ControllerConfig
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.config.faults import FaultsConfig
+from coopmanip.diagrams.config.grasp import GraspConfig, ObjectFrictionConfig
 from coopmanip.diagrams.config.typed_yaml import TypedReader, dump_yaml, plain_data
 from coopmanip.systems.common.task_space import TASK_SPACES
 
@@ -53,21 +54,6 @@ def _plant_config(fields):
 # A scenario pickles (Dask ships scenarios; so does multiprocessing); Drake's
 # bound MultibodyPlantConfig does not by itself: it pickles as its fields.
 copyreg.pickle(MultibodyPlantConfig, lambda config: (_plant_config, (plain_data(config),)))
-
-
-@dc.dataclass
-class GraspConfig:
-    # Grasp point C_i in the object frame, p_oci^O of docs/conventions.md, in
-    # metres: planar (x, z); spatial (x, y, z).
-    position: list[float] = dc.field(default_factory=lambda: [-0.022, 0.0])
-    # Planar: angle (rad) of the wrist sensor frame relative to the object
-    # frame: 0 for a hand whose last link points along +x of the object, pi
-    # for one pointing along -x. Spatial: must be 0 (see `orientation`).
-    angle: float = 0.0
-    # Spatial: orientation of the grasp frame (the wrist sensor frame, tool z
-    # axis into the object) in the object frame, roll-pitch-yaw (rad; Drake's
-    # RollPitchYaw, R = R_z(yaw) R_y(pitch) R_x(roll)). Planar: empty.
-    orientation: list[float] = dc.field(default_factory=list)
 
 
 @dc.dataclass
@@ -141,6 +127,8 @@ class ObjectConfig:
     # r_o = (x, z, theta), spatial (x, y, z, roll, pitch, yaw) of the centre
     # of mass, metres and radians.
     initial_pose: list[float] = dc.field(default_factory=lambda: [0.0, 0.12, 0.0])
+    # The faces' friction, met by friction grasps' pads (unused by welds).
+    friction: ObjectFrictionConfig = dc.field(default_factory=ObjectFrictionConfig)
 
     def inertia_tensor(self):
         """The inertia tensor (3 x 3) about the centre of mass, in the object
@@ -247,6 +235,11 @@ class GuardConfig:
     # Tracking is checked from this time (s) on: the first samples of a run
     # are the grasp settling, not a departure from the path.
     tracking_check_start: float = 0.0
+    # A friction grasp's pad slipping on its face since the grasp closed:
+    # tangential distance (m) and twist about the normal (rad) that stop the
+    # run (the shipped friction runs slip micrometres).
+    max_pad_slip: float = 0.001
+    max_pad_twist: float = 0.05
 
 
 @dc.dataclass

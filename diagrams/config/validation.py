@@ -20,13 +20,16 @@ from coopmanip.diagrams.config.checks import finite_positive as _finite_positive
 from coopmanip.diagrams.config.checks import per_arm_map as _per_arm_map
 from coopmanip.diagrams.config.checks import require as _require
 from coopmanip.diagrams.config.checks import vector as _vector
+from coopmanip.diagrams.config.controller import SQUEEZE_MODES
 from coopmanip.diagrams.config.errors import ScenarioError
+from coopmanip.diagrams.config.grasp import validate_grasps
 from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.systems.arms import model_files
 from coopmanip.systems.common.errors import ModelNotFoundError
 from coopmanip.systems.common.task_space import TASK_SPACES as TASK_SPACE_OBJECTS
 from coopmanip.systems.hardware.fault_handling import FALLBACKS
 from coopmanip.systems.hardware.sensor_monitor import CHECK_NAMES
+from coopmanip.systems.kawasaki.squeeze import LIMITS as SQUEEZE_LIMITS
 
 TRAJECTORY_TYPES = ("circle", "hold")
 # The values of ``task_space``: the names of systems/common/task_space.py's instances.
@@ -136,7 +139,8 @@ def _validate_reliability(s):
     _finite_positive("guard.max_grasp_violation", g.max_grasp_violation)
     _finite_positive("guard.check_period", g.check_period)
     for name in ("max_position_error", "max_angle_error", "max_torque_over_limit", "max_torque",
-                 "min_mass_estimate_ratio", "max_mass_estimate_ratio", "tracking_check_start"):
+                 "min_mass_estimate_ratio", "max_mass_estimate_ratio", "tracking_check_start", "max_pad_slip",
+                 "max_pad_twist"):
         _finite_nonnegative(f"guard.{name}", getattr(g, name))
     _require(g.max_torque_over_limit == 0 or g.max_torque_over_limit >= 1, "guard.max_torque_over_limit",
              g.max_torque_over_limit, "must be 0 (off) or >= 1 (the actuator itself clips at 1)")
@@ -210,10 +214,11 @@ def validate(scenario, *, fault_kinds=None):
     _require(
         s.plant.discrete_contact_approximation == "sap",
         "plant.discrete_contact_approximation", s.plant.discrete_contact_approximation,
-        "the weld constraints of the grasp need 'sap'",
+        "the weld constraints and the friction pads of the grasps need 'sap'",
     )
     _require(s.task_space in TASK_SPACES, "task_space", s.task_space, f"must be one of {TASK_SPACES}")
     _validate_arms(s)
+    validate_grasps(s, squeeze_modes=SQUEEZE_MODES, squeeze_limits=SQUEEZE_LIMITS)
     _validate_object(s.object, s.task_space)
     _validate_trajectory(s.trajectory)
     _validate_controller(s)

@@ -14,6 +14,7 @@ import dataclasses as dc
 from coopmanip.diagrams.config.checks import finite_nonnegative
 from coopmanip.diagrams.config.scenario import stacked_per_arm, task_space_of
 from coopmanip.diagrams.controllers.base import Controller
+from coopmanip.diagrams.station.pads import squeeze_rule
 from coopmanip.systems.common.grasp import distribute_wrench
 from coopmanip.systems.hold.controller import HoldController
 
@@ -26,14 +27,23 @@ class HoldConfig:
     arm_stiffness: float = 5.0
 
 
-def static_wrench_distribution(scenario, gravity):
-    """F_i^d (k x m) holding the object still at its start pose: K 17 with F_o^d = g_o."""
+def static_wrench_distribution(scenario, gravity, squeeze=None):
+    """F_i^d (k x m) holding the object still at its start pose: K 17 with
+    F_o^d = g_o. f_int^d is ``controller.internal_force``, or with a
+    friction grasp's ``squeeze`` (a SqueezeRule, diagrams/station/pads.py)
+    lambda e: ``controller.squeeze.value`` ("fixed"), or the rule's lambda for
+    g_o ("rule"), once."""
     task_space = task_space_of(scenario)
-    W = task_space.grasp_matrix_at(task_space.orientation(scenario.object.initial_pose),
-                                   [arm.grasp.position for arm in scenario.arms])
+    R = task_space.orientation(scenario.object.initial_pose)
+    W = task_space.grasp_matrix_at(R, [arm.grasp.position for arm in scenario.arms])
     # g_o reads the mass alone of sigma_o.
     F_o = task_space.object_gravity([scenario.object.mass], gravity)
-    f_int = stacked_per_arm(scenario.controller.internal_force, scenario.arm_names(), task_space.m)
+    if squeeze is None:
+        f_int = stacked_per_arm(scenario.controller.internal_force, scenario.arm_names(), task_space.m)
+    elif scenario.controller.squeeze.mode == "fixed":
+        f_int = squeeze.internal_force(R, scenario.controller.squeeze.value)
+    else:
+        f_int = squeeze(R, F_o)[1]
     return distribute_wrench(W, F_o, f_int)
 
 
@@ -49,7 +59,7 @@ class Hold(Controller):
     def add_systems(self, builder, scenario, station, model):
         gains = scenario.controller.hold
         gravity = -model.plant.gravity_field().gravity_vector()[2]
-        F_d = static_wrench_distribution(scenario, gravity)
+        F_d = static_wrench_distribution(scenario, gravity, squeeze_rule(scenario, model))
         added = {}
         for i, arm in enumerate(scenario.arms):
             controller = builder.AddNamedSystem(

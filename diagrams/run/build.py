@@ -16,6 +16,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from coopmanip.diagrams.controllers.registry import controller_for
 from coopmanip.diagrams.station.hardware import AddPlantFriction, AddSensorLayer
+from coopmanip.diagrams.station.pads import PAD_PORTS
 from coopmanip.diagrams.station.station import OBJECT_NAME, MakeStation
 
 
@@ -46,6 +47,9 @@ def station_signals(scenario):
     names = []
     for arm in scenario.arm_names():
         names += [f"{arm}.state_estimated", f"{arm}.wrench_measured"]
+    for arm in scenario.arms:
+        if arm.grasp.kind == "friction":
+            names += [f"{arm.name}.{port}" for port in PAD_PORTS]
     names.append(f"{OBJECT_NAME}.state_estimated")
     return names
 

@@ -14,6 +14,9 @@
   times the true mass;
 - a closed grasp (its weld constraint active) drifting past
   ``guard.max_grasp_violation``;
+- a friction grasp's pad slipping on its face, since the grasp closed,
+  beyond ``guard.max_pad_slip`` (m) or twisting beyond
+  ``guard.max_pad_twist`` (rad): the station's ``{arm}.pad_slip``;
 - for a controller with a desired object path (a ``trajectory`` system), the
   true object pose more than ``guard.max_position_error`` (m) or
   ``guard.max_angle_error`` (rad) from it, from
@@ -72,7 +75,10 @@ class DivergenceGuard:
         self._instances = [(f"{a.name}.state", model.arm_instances[a.name]) for a in scenario.arms]
         self._instances.append((f"{OBJECT_NAME}.state", model.object_instance))
         self._arms = [(a.name, model.arm_kinematics[a.name], model.arm_instances[a.name],
-                       model.grasp_frames[a.name], model.weld_constraints[a.name]) for a in scenario.arms]
+                       model.grasp_frames[a.name], model.weld_constraints[a.name]) for a in scenario.arms
+                      if a.name in model.weld_constraints]
+        # A friction grasp's slip since it closed (diagrams/station/pads.py).
+        self._pads = [(name, built.station.GetOutputPort(f"{name}.pad_slip")) for name in model.pads]
         self._model = model
         self._systems = [(name, s) for name, s in _leaf_systems(built.diagram) if s is not self._plant]
         self._guard = g
@@ -121,7 +127,20 @@ class DivergenceGuard:
             if distance > self._limit:
                 return f"{name}.grasp", (f"grasp violation {distance * 1e3:.3f} mm exceeds "
                                          f"guard.max_grasp_violation = {self._limit * 1e3:g} mm")
-        return self._check_tracking(root_context, r_o)
+        return self._check_pads(root_context) or self._check_tracking(root_context, r_o)
+
+    def _check_pads(self, root_context):
+        g = self._guard
+        for name, port in self._pads:
+            slip = np.asarray(self._eval(port, root_context), dtype=float)
+            distance, twist = math.hypot(slip[0], slip[1]), abs(slip[2])
+            if g.max_pad_slip > 0 and not distance <= g.max_pad_slip:
+                return f"{name}.pad", (f"slip {distance * 1e3:.3f} mm at t = {root_context.get_time():.3f} s "
+                                       f"exceeds guard.max_pad_slip = {g.max_pad_slip * 1e3:g} mm")
+            if g.max_pad_twist > 0 and not twist <= g.max_pad_twist:
+                return f"{name}.pad", (f"twist {twist * 1e3:.2f} mrad at t = {root_context.get_time():.3f} s "
+                                       f"exceeds guard.max_pad_twist = {g.max_pad_twist * 1e3:g} mrad")
+        return None
 
     @staticmethod
     def _eval(port, root_context):

@@ -22,6 +22,10 @@ from pydrake.multibody.tree import FixedOffsetFrame, PlanarJoint
 from coopmanip.systems.common.desired_trajectory import CircleReference
 
 OBJECT_JOINT = "object_planar"
+# X_CP, a friction grasp's pad frame in the grasp frame (diagrams/station/pads.py):
+# z (the inward normal) along the grasp frame's x, the direction the hand
+# points (+x for angle 0), y kept (the plane's normal).
+PAD_FRAME = RigidTransform(RotationMatrix.MakeYRotation(math.pi / 2), [0.0, 0.0, 0.0])
 # The object's pose vector (x, z, θ) is the joint's coordinates as they are.
 POSE_ORDER = np.arange(3)
 # ... and its state ``object.state_estimated``: no reordering.

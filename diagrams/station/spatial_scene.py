@@ -15,7 +15,8 @@ spatial case; docs/scenarios.md, spatial reference scenario):
   plant's state (the pitch singularity at ±π/2 is far from every shipped
   run);
 - the grasp frame X_OC of each arm (station.py welds its sensor body there),
-  ``arms[i].grasp``: position and roll-pitch-yaw.
+  ``arms[i].grasp``: position and roll-pitch-yaw; a friction grasp's pad
+  frame is the grasp frame (``PAD_FRAME``), z into the box.
 """
 
 import numpy as np
@@ -25,6 +26,9 @@ from pydrake.multibody.tree import RpyFloatingJoint
 from coopmanip.systems.common.desired_trajectory import SpatialCircleReference
 
 OBJECT_JOINT = "object_free"
+# X_CP, a friction grasp's pad frame in the grasp frame (diagrams/station/pads.py):
+# the grasp frame itself, its z (the tool's) into the box.
+PAD_FRAME = RigidTransform()
 # The pose vector (p, rpy) from the joint's positions (rpy, p).
 POSE_ORDER = np.array([3, 4, 5, 0, 1, 2])
 

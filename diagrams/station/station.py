@@ -11,9 +11,12 @@ space's scene, one dispatch by task-space name (``SCENES``):
 - "spatial": a box on a free joint (diagrams/station/spatial_scene.py).
 
 The grasp is closed by one weld constraint per arm between its wrist sensor
-body and the object at its grasp frame; the initial arm configuration is
-solved from the object pose by each arm kind's start IK, with its limit and
-conditioning checks, so that every weld holds at t = 0.
+body and the object at its grasp frame, or, for an arm whose
+``grasp.kind`` is "friction", by a pad on the sensor body pressed against
+the object's face (diagrams/station/pads.py: nothing else holds the
+object); the initial arm configuration is solved from the object pose by
+each arm kind's start IK, with its limit and conditioning checks, so that
+every weld holds at t = 0 (every pad starts pressed in).
 
 Exported ports, for every arm name ``{arm}``, with m = 3 (planar) or 6
 (spatial) and n joints:
@@ -24,6 +27,8 @@ Exported ports, for every arm name ``{arm}``, with m = 3 (planar) or 6
   object at its grasp point, world frame, force first: planar
   (f_x, f_z, n), spatial (f, n); docs/conventions.md),
 
+per friction grasp ``{arm}.pad_slip``, ``{arm}.contact_wrench`` and
+``{arm}.friction_utilization`` (systems/hardware/pad_monitor.py),
 and ``object.state_estimated`` (r_o, r_o'), 2m entries: planar
 (x, z, theta, x', z', theta'); spatial (x, y, z, roll, pitch, yaw, v, w),
 the centre of mass, Drake's roll-pitch-yaw, then the twist linear first in
@@ -52,6 +57,7 @@ from pydrake.systems.primitives import MatrixGain
 
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.config.scenario import task_space_of
+from coopmanip.diagrams.station import pads as friction_pads
 from coopmanip.diagrams.station import planar_scene, spatial_scene
 from coopmanip.diagrams.station.arms import MakeArmPlant, arms_of
 from coopmanip.diagrams.station.planar_scene import X_planar
@@ -128,6 +134,9 @@ class StationModel:
     arm_kinds: dict = dc.field(default_factory=dict)
     # The object pose vector's entries in the object joint's positions (the scene's POSE_ORDER).
     object_pose_order: np.ndarray = None
+    # {arm: PadModel} of the friction grasps (diagrams/station/pads.py);
+    # ``weld_constraints`` holds the welded arms alone.
+    pads: dict = dc.field(default_factory=dict)
 
     def object_pose(self, plant_context):
         """The object's pose vector in ``plant_context``: the first half of
@@ -183,20 +192,30 @@ def AddPlantWithArmsAndObject(builder, scenario):
     (object_instance,) = parser.AddModelsFromString(_object_sdf(parser, scenario.object), "sdf")
     body = plant.GetBodyByName(OBJECT_BODY, object_instance)
     scene.add_object_joint(plant, body)
-    welds, grasps = {}, {}
+    welds, grasps, pad_ids = {}, {}, {}
     for arm in scenario.arms:
         sensor = plant.GetBodyByName(SENSOR_BODY, arm_instances[arm.name])
         X_OC = scene.grasp_frame(arm)
         plant.AddFrame(FixedOffsetFrame(f"{arm.name}_grasp", body.body_frame(), X_OC))
-        welds[arm.name] = plant.AddWeldConstraint(sensor, RigidTransform(), body, X_OC)
+        if arm.grasp.kind == "friction":
+            pad_ids[arm.name] = friction_pads.add_pad(plant, sensor, arm, scene.PAD_FRAME)
+        else:
+            welds[arm.name] = plant.AddWeldConstraint(sensor, RigidTransform(), body, X_OC)
         grasps[arm.name] = X_OC
+    if pad_ids:
+        friction_pads.make_faces_frictional(plant, scene_graph, body, scenario.object.friction)
     plant.Finalize()
+    pads = {arm.name: friction_pads.pad_model(scenario, i, grasps[arm.name], scene.PAD_FRAME, pad_ids[arm.name])
+            for i, arm in enumerate(scenario.arms) if arm.name in pad_ids}
 
     initial = {}
     r_o = np.asarray(scenario.object.initial_pose, dtype=float)
     X_WO = task_space.world_pose(r_o)
     for i, arm in enumerate(scenario.arms):
-        X_WC = X_WO @ grasps[arm.name]
+        # A friction grasp starts with its pad pressed in (diagrams/station/pads.py).
+        X_OC = grasps[arm.name] if arm.name not in pads else friction_pads.pressed_grasp_frame(
+            grasps[arm.name], pads[arm.name])
+        X_WC = X_WO @ X_OC
         try:
             q0 = kinds[arm.name].start(X_WC)
         except KinematicsError as e:
@@ -211,7 +230,7 @@ def AddPlantWithArmsAndObject(builder, scenario):
         plant=plant, scene_graph=scene_graph, arm_instances=arm_instances, object_instance=object_instance,
         weld_constraints=welds, arm_kinematics={name: kind.kinematics for name, kind in kinds.items()},
         initial_positions=initial, task_space=task_space, grasp_frames=grasps, arm_kinds=kinds,
-        object_pose_order=scene.POSE_ORDER)
+        object_pose_order=scene.POSE_ORDER, pads=pads)
 
 
 def _target(X):
@@ -242,6 +261,9 @@ def MakeStation(scenario):
         builder.Connect(plant.get_reaction_forces_output_port(), sensor.GetInputPort("reaction_forces"))
         builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
         builder.ExportOutput(sensor.GetOutputPort("wrench_measured"), f"{arm.name}.wrench_measured")
+    friction_pads.AddPadMonitors(
+        builder, model, plant.GetBodyByName(OBJECT_BODY, model.object_instance),
+        {name: plant.GetBodyByName(SENSOR_BODY, model.arm_instances[name]) for name in model.pads})
     object_state = plant.get_state_output_port(model.object_instance)
     permutation = SCENES[model.task_space.name].OBJECT_STATE_PERMUTATION
     if permutation is not None:
