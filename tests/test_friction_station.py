@@ -202,3 +202,27 @@ def test_a_pad_off_its_face_is_refused_by_the_station():
 
     with pytest.raises(ScenarioError, match=r"field 'arms\[0\]\.grasp\.position' = .*face y = -0.15 m"):
         MakeStation(friction_hold(1.25 * LAMBDA_STAR, y_a=-0.14))
+
+
+def test_the_summary_gives_the_largest_slip_where_and_when_and_the_cone_prediction(holding):
+    log, summary, built = holding
+    friction = summary["friction_grasp"]
+    # The static hold's bound by hand: each pad carries m g / 2, so lambda* = m g / (2 mu).
+    assert friction["squeeze_predicted_n"] == pytest.approx(LAMBDA_STAR, rel=1e-9)
+    slips = {arm: np.hypot(log[f"{arm}.pad_slip"][:, 0], log[f"{arm}.pad_slip"][:, 1]) for arm in built.model.pads}
+    worst = max(slips, key=lambda arm: slips[arm].max())
+    assert friction["max_slip_pad"] == worst
+    assert friction["max_slip_m"] == slips[worst].max()
+    assert friction["max_slip_time_s"] == log["time"][int(np.argmax(slips[worst]))]
+    # u_t = (m g / 2) / (mu lambda) = 0.8 at 1.25 lambda*; the pads start at it.
+    assert friction["max_combined_utilization"] == pytest.approx(0.8, abs=2e-3)
+    assert friction["pads"]["arm_a"]["min_normal_force_n"] > 0.99 * 1.25 * LAMBDA_STAR
+
+
+def test_the_run_figure_has_the_pads(holding, tmp_path):
+    from coopmanip.diagrams.results.friction_metrics import FIGURE_NAME, friction_figures
+
+    log, _, built = holding
+    figures = friction_figures(friction_hold(1.25 * LAMBDA_STAR), built.model, log)
+    figures[FIGURE_NAME](tmp_path / FIGURE_NAME)
+    assert (tmp_path / FIGURE_NAME).stat().st_size > 10_000

@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from coopmanip.diagrams.config.scenario import task_space_of
+from coopmanip.diagrams.results.friction_metrics import friction_summary
 from coopmanip.diagrams.station.hardware import saturation_report
 from coopmanip.diagrams.station.station import grasp_errors
 from coopmanip.systems.kawasaki.force_distributor import ObjectFrameDistribution
@@ -58,7 +59,9 @@ def external_and_internal_forces(log, scenario):
 
 def run_summary(scenario, built, log, wall_time):
     """The summary entries of every run: timing, grasp, object motion,
-    final wrist wrenches and, with torque limits, the saturation report."""
+    final wrist wrenches, with friction grasps their slip and utilization
+    (``friction_grasp``, diagrams/results/friction_metrics.py) and, with
+    torque limits, the saturation report."""
     violations = grasp_violation(log, scenario, built.model)
     task_space = task_space_of(scenario)
     r_o = task_space.poses(log["object.state_estimated"])
@@ -81,6 +84,8 @@ def run_summary(scenario, built, log, wall_time):
             arm: log[f"{arm}.wrench_measured"][-1].tolist() for arm in scenario.arm_names()
         },
     }
+    if built.model.pads:
+        summary["friction_grasp"] = friction_summary(log, scenario, built.model)
     if built.interface is not None and built.interface.torque_limits:
         summary["torque_saturation"] = saturation_report(log, built.interface)
     return summary

@@ -34,6 +34,7 @@ from coopmanip.diagrams.config.errors import (
     RunStopped,
     ScenarioError,
 )
+from coopmanip.diagrams.results.friction_metrics import friction_figures
 from coopmanip.diagrams.results.log_metrics import run_summary
 from coopmanip.diagrams.results.log_store import LogSpool
 from coopmanip.diagrams.results.replay import decorate_replay, frame_start
@@ -279,6 +280,6 @@ def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr, on_bu
         raise
     if out_dir is not None:
         html = meshcat.StaticHtml() if record else None
-        write_results(out_dir, log, summary, scenario=scenario, html=html,
-                      figures=built.controller.figures(scenario, built, log))
+        figures = {**built.controller.figures(scenario, built, log), **friction_figures(scenario, built.model, log)}
+        write_results(out_dir, log, summary, scenario=scenario, html=html, figures=figures)
     return summary
