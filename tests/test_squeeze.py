@@ -196,3 +196,38 @@ def test_grasps_without_an_internal_squeeze_refused():
     with pytest.raises(ValueError, match="positive alpha"):
         smallest_squeeze(np.zeros((2, 6)), R_OP, mu=MU, mu_t=MU_T, margin=MARGIN, floor=0.0,
                          alphas=[1.0, 0.0])
+
+
+def _source_outputs(source, F_o, state):
+    context = source.CreateDefaultContext()
+    source.GetInputPort("wrench_desired").FixValue(context, F_o)
+    source.GetInputPort("object.estimated_state").FixValue(context, state)
+    return (source.GetOutputPort("internal_force").Eval(context), source.GetOutputPort("squeeze").Eval(context))
+
+
+def test_squeeze_source_gives_the_rules_lambda_e_or_the_fixed_one_turned_with_the_object():
+    from coopmanip.systems.kawasaki.squeeze import SQUEEZE_ENTRIES, SqueezeSource
+
+    F_o = np.array([0, 0, MASS * G, 0, 0, 0])
+    at_rest = np.zeros(12)
+    column = {name: i for i, name in enumerate(SQUEEZE_ENTRIES)}
+    f_int, report = _source_outputs(SqueezeSource(rule(), task_space=SPATIAL), F_o, at_rest)
+    lam = MASS * G / 2 / (MARGIN * MU)  # 24.525 N by hand (test_static_hold_by_hand)
+    np.testing.assert_allclose(f_int, [0, lam, 0, 0, 0, 0, 0, -lam, 0, 0, 0, 0], atol=1e-12)
+    assert report[column["applied"]] == pytest.approx(lam, rel=1e-12)
+    assert report[column["rule"]] == pytest.approx(lam, rel=1e-12)
+    assert report[column["limiting_pad"]] in (0, 1)
+    # A fixed squeeze, the box yawed by 0.7 rad: lambda e turns with it
+    # (e_1 = R n_1), and the rule's lambda is still reported beside it.
+    yawed = np.zeros(12)
+    yawed[5] = 0.7
+    f_int, report = _source_outputs(SqueezeSource(rule(), value=30.0, task_space=SPATIAL), F_o, yawed)
+    R = RollPitchYaw(0.0, 0.0, 0.7).ToRotationMatrix().matrix()
+    np.testing.assert_allclose(f_int[:3], 30.0 * R @ R_OP[0][:, 2], atol=1e-12)
+    np.testing.assert_allclose(f_int[6:9], 30.0 * R @ R_OP[1][:, 2], atol=1e-12)
+    np.testing.assert_allclose(f_int[3:6], 0.0, atol=1e-12)
+    assert report[column["applied"]] == 30.0
+    assert report[column["rule"]] == pytest.approx(lam, rel=1e-9)  # a yaw leaves the weight tangential
+    # The floor sets it: limiting pad -1.
+    _, report = _source_outputs(SqueezeSource(rule(floor=40.0), task_space=SPATIAL), F_o, at_rest)
+    assert report[column["applied"]] == 40.0 and report[column["limiting_pad"]] == -1

@@ -69,6 +69,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from pydrake.common.value import Value
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.kawasaki.force_distributor import ObjectFrameDistribution
@@ -239,6 +241,10 @@ class SqueezeRule:
                 f"balance (docs/friction_grasp.md)")
         self._S = S
 
+    @property
+    def num_pads(self):
+        return len(self._R_OP)
+
     def __call__(self, R, F_o):
         """(SqueezeBound, f_int^d (m k, task frame), the shares W⁺ F_o^d (k × m, task frame)).
 
@@ -262,3 +268,65 @@ class SqueezeRule:
         """f_int^d = λ e (m k, task frame) at the object orientation ``R``."""
         Q = self._task_space.wrench_rotation(R)
         return (squeeze * self._e_object @ Q.T).ravel()
+
+
+# The entries of ``SqueezeSource``'s ``squeeze`` output.
+SQUEEZE_ENTRIES = ("applied", "rule", "tangential", "torsional", "combined", "tilt", "limiting_pad")
+
+
+class SqueezeSource(LeafSystem):
+    """f_int^d of a friction grasp each tick, for the force distributor (K 17).
+
+    .. pydrake_system::
+
+        name: SqueezeSource
+        input_ports:
+        - wrench_desired
+        - object.estimated_state
+        output_ports:
+        - internal_force
+        - squeeze
+
+    ``internal_force`` is λ e at the measured object orientation (m k, task
+    frame): with ``value`` None λ is the rule's (``SqueezeRule``), else the
+    fixed ``value`` (still along e, which turns with the object).
+    ``squeeze`` is (λ applied, the rule's λ, its tangential, torsional,
+    combined and tilt bounds, the pad that set it or −1 for the floor): the
+    rule is evaluated for a fixed squeeze too, so a log shows how far the
+    fixed one is from what the cones ask; a condition not checked is NaN.
+
+    Reads F_o^d and the object state only, as the distributor does: no arm's
+    signal (K's decentralization).
+    """
+
+    def __init__(self, rule, *, value=None, task_space=PLANAR):
+        super().__init__()
+        self._rule = rule
+        self._value = None if value is None else float(value)
+        self._task_space = task_space
+        k = rule.num_pads
+        self._F_o = self.DeclareVectorInputPort("wrench_desired", task_space.m)
+        self._state = self.DeclareVectorInputPort("object.estimated_state", task_space.object_state_size)
+        self._result = self.DeclareCacheEntry(
+            "squeeze", ValueProducer(allocate=Value[object]().Clone, calc=self._calc),
+            {self.all_input_ports_ticket()})
+        self.DeclareVectorOutputPort("internal_force", BasicVector(task_space.m * k), self._internal_force,
+                                     prerequisites_of_calc={self._result.ticket()})
+        self.DeclareVectorOutputPort("squeeze", BasicVector(len(SQUEEZE_ENTRIES)), self._squeeze,
+                                     prerequisites_of_calc={self._result.ticket()})
+
+    def _calc(self, context, value):
+        R = self._task_space.split_object_state(np.array(self._state.Eval(context))).R
+        bound, f_int, _ = self._rule(R, np.array(self._F_o.Eval(context)))
+        if self._value is not None:
+            f_int = self._rule.internal_force(R, self._value)
+        applied = bound.squeeze if self._value is None else self._value
+        entries = [bound.tangential, bound.torsional, bound.combined, bound.tilt]
+        report = [applied, bound.squeeze] + [x if math.isfinite(x) else math.nan for x in entries]
+        value.set_value((f_int, np.array(report + [bound.limiting_pad], dtype=float)))
+
+    def _internal_force(self, context, output):
+        output.SetFromVector(self._result.Eval(context)[0])
+
+    def _squeeze(self, context, output):
+        output.SetFromVector(self._result.Eval(context)[1])

@@ -1,7 +1,9 @@
 """Wires Kawasaki, Ramli & Ito's decentralized adaptive scheme (K §3-§5), planar or spatial.
 
 desired trajectory -> object reference model (F_o^d, sigma_o^) -> force
-distributor (F_i^d) -> one adaptive arm controller per arm, each reading
+distributor (F_i^d; with friction grasps, f_int^d from the squeeze of
+``controller.squeeze`` beside it, systems/kawasaki/squeeze.py) -> one
+adaptive arm controller per arm, each reading
 only its own arm's state and wrist wrench (plus the object state and the
 desired motion, which K A2 makes available to every arm). Each arm checks its
 own wrist sensor (``faults.detection``, systems/hardware/sensor_monitor.py) and knows
@@ -32,6 +34,7 @@ from coopmanip.diagrams.controllers.kawasaki.figure import write_kawasaki_figure
 from coopmanip.diagrams.controllers.kawasaki.report import kawasaki_metrics, true_object_parameters
 from coopmanip.diagrams.controllers.kawasaki.validation import validate_kawasaki
 from coopmanip.diagrams.station.desired_motion import make_reference, sample_times
+from coopmanip.diagrams.station.pads import squeeze_rule
 from coopmanip.diagrams.station.path_check import STEP_S, check_path
 from coopmanip.diagrams.station.station import OBJECT_NAME, SCENES
 from coopmanip.systems.common.desired_trajectory import DesiredObjectTrajectory
@@ -40,7 +43,10 @@ from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, Ada
 from coopmanip.systems.kawasaki.force_distributor import ForceDistributor
 from coopmanip.systems.kawasaki.object_reference_model import ObjectGains, ObjectReferenceModel
 from coopmanip.systems.kawasaki.robust_adaptation import from_config as robust_from_config
+from coopmanip.systems.kawasaki.squeeze import SqueezeSource
 
+# The friction grasp's squeeze (systems/kawasaki/squeeze.py), beside the distributor.
+SQUEEZE_NAME = "squeeze"
 # Spacing (s) of the samples of the desired path checked before a run.
 PATH_CHECK_STEP_S = STEP_S
 
@@ -140,17 +146,26 @@ def AddKawasakiControllers(builder, scenario, station, model, *, object_gains, a
         ForceDistributor(arm_names=names, grasp_points=[a.grasp.position for a in scenario.arms],
                          task_space=task_space),
     )
-    internal_force = builder.AddNamedSystem(
-        "internal_force", ConstantVectorSource(stacked_per_arm(c.internal_force, names, task_space.m)))
-    builder.Connect(internal_force.get_output_port(), distributor.GetInputPort("internal_force"))
-    builder.Connect(reference_model.GetOutputPort("wrench_desired"), distributor.GetInputPort("wrench_desired"))
-    builder.Connect(object_state, distributor.GetInputPort("object.estimated_state"))
-
     added = {
         "trajectory": trajectory,
         f"{OBJECT_NAME}.reference_model": reference_model,
         "force_distributor": distributor,
     }
+    rule = squeeze_rule(scenario, model)
+    if rule is None:
+        internal_force = builder.AddNamedSystem(
+            "internal_force", ConstantVectorSource(stacked_per_arm(c.internal_force, names, task_space.m)))
+        builder.Connect(internal_force.get_output_port(), distributor.GetInputPort("internal_force"))
+    else:
+        # A friction grasp: f_int^d = lambda e beside F^d, from F_o^d and the object state alone.
+        squeeze = builder.AddNamedSystem(SQUEEZE_NAME, SqueezeSource(
+            rule, value=c.squeeze.value if c.squeeze.mode == "fixed" else None, task_space=task_space))
+        builder.Connect(reference_model.GetOutputPort("wrench_desired"), squeeze.GetInputPort("wrench_desired"))
+        builder.Connect(object_state, squeeze.GetInputPort("object.estimated_state"))
+        builder.Connect(squeeze.GetOutputPort("internal_force"), distributor.GetInputPort("internal_force"))
+        added[SQUEEZE_NAME] = squeeze
+    builder.Connect(reference_model.GetOutputPort("wrench_desired"), distributor.GetInputPort("wrench_desired"))
+    builder.Connect(object_state, distributor.GetInputPort("object.estimated_state"))
     limits = per_arm(scenario.actuators.torque_limit, names)
     for arm in scenario.arms:
         regressor = model.arm_kinds[arm.name].regressor

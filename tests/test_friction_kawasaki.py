@@ -1,0 +1,68 @@
+"""Kawasaki et al. on the friction grasp (spatial_kawasaki_friction): the
+squeeze f_int^d = lambda e chosen each tick from the friction cones beside the
+force distributor (systems/kawasaki/squeeze.py's SqueezeSource), reading
+F_o^d and the object state alone, and the box carried around the path by
+friction.
+"""
+
+import numpy as np
+import pytest
+
+from coopmanip.diagrams.controllers.kawasaki.wiring import SQUEEZE_NAME
+from coopmanip.diagrams.run.build import MakeCooperativeDiagram
+from coopmanip.diagrams.run.scenarios import load_scenario
+from coopmanip.diagrams.run.simulate import run
+
+SCENARIO = "spatial_kawasaki_friction"
+# The force loop settles the pads in the first ticks (the wrist readings are
+# zero until the plant's first step): the combined utilization reaches 0.809
+# at 17 ms, then stays under the margin (0.7995 over 12 s, measured).
+AFTER_STARTUP_S = 0.05
+
+
+def _sources(diagram, system):
+    """{input port name: (source system name, its output port name)} of ``system`` in ``diagram``."""
+    found = {}
+    for (sink, i), (source, j) in diagram.connection_map().items():
+        if sink is system:
+            found[sink.get_input_port(i).get_name()] = (source.get_name(), source.get_output_port(j).get_name())
+    return found
+
+
+def test_the_squeeze_reads_the_desired_wrench_and_the_object_state_alone_and_feeds_the_distributor():
+    scenario = load_scenario(name=SCENARIO)
+    built = MakeCooperativeDiagram(scenario)
+    squeeze = built.diagram.GetSubsystemByName(SQUEEZE_NAME)
+    distributor = built.diagram.GetSubsystemByName("force_distributor")
+    reads = _sources(built.diagram, squeeze)
+    assert set(reads) == {"wrench_desired", "object.estimated_state"}
+    assert reads["wrench_desired"][1] == "wrench_desired"
+    assert "arm" not in " ".join(name for name, _ in reads.values())  # no arm's signal
+    assert _sources(built.diagram, distributor)["internal_force"] == (SQUEEZE_NAME, "internal_force")
+    # No weld holds the box.
+    assert not built.model.weld_constraints and set(built.model.pads) == {"arm_a", "arm_b"}
+
+
+@pytest.mark.slow
+def test_the_box_rides_the_spatial_path_on_friction_within_the_margin():
+    scenario = load_scenario(name=SCENARIO, text="duration: 2.0")
+    log, summary, _ = run(scenario)
+    assert summary["complete"]
+    t = log["time"]
+    q = log[f"{SQUEEZE_NAME}.squeeze"]
+    floor, margin = scenario.controller.squeeze.floor, scenario.controller.squeeze.margin
+    # lambda = max(floor, the cones' lambda); the path's loads lift it above
+    # the floor (26.0 N by 2 s, measured).
+    np.testing.assert_array_equal(q[:, 0], np.maximum(floor, q[:, 1]))
+    assert q[:, 1].max() > floor + 0.5
+    after = t >= AFTER_STARTUP_S
+    for arm in ("arm_a", "arm_b"):
+        slip = log[f"{arm}.pad_slip"]
+        # Measured 0.86 um at 1 s, creeping about 3 um/s after.
+        assert np.max(np.hypot(slip[:, 0], slip[:, 1])) < 10e-6
+        use = log[f"{arm}.friction_utilization"]
+        assert use[after, 3].max() < margin
+        # N = lambda + the W+ share's normal part (1.5 N at most here).
+        assert np.max(np.abs(use[after, 0] - q[after, 0])) < 2.0
+    # The welded run's first revolution: 0.951 mm; 2 s is half of it.
+    assert summary["object_position_error_rms_m"] < 2e-3
