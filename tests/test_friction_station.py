@@ -226,3 +226,37 @@ def test_the_run_figure_has_the_pads(holding, tmp_path):
     figures = friction_figures(friction_hold(1.25 * LAMBDA_STAR), built.model, log)
     figures[FIGURE_NAME](tmp_path / FIGURE_NAME)
     assert (tmp_path / FIGURE_NAME).stat().st_size > 10_000
+
+
+# The planar block (50 g, 30 x 20 x 30 mm) held on its -x and +x faces by
+# 16 mm pads, through the same station code: lambda* = m g / (2 mu).
+PLANAR_MASS = 0.05
+PLANAR_PAD = "{size: 0.016, thickness: 0.005, resolution_hint: 0.004}"
+
+
+def planar_friction_hold(squeeze, *, duration=0.3):
+    text = f"""
+duration: {duration}
+plant: {{contact_model: hydroelastic}}
+trajectory: {{type: hold}}
+controller: {{type: hold, squeeze: {{mode: fixed, value: {squeeze}}}}}
+arms:
+  - {{name: arm_a, grasp: {{position: [-0.015, 0.0], kind: friction, pad: {PLANAR_PAD}}}}}
+  - {{name: arm_b, model: "package://coop/arms/arm_b.sdf", base: [0.12, 0.0],
+     grasp: {{position: [0.015, 0.0], angle: 3.141592653589793, kind: friction, pad: {PLANAR_PAD}}}}}
+"""
+    return load_scenario(name="kawasaki_experiment", text=text)
+
+
+def test_planar_pads_hold_above_the_cone_and_let_go_below_it():
+    planar_star = PLANAR_MASS * G / (2 * MU)
+    log, summary, built = run(planar_friction_hold(1.25 * planar_star))
+    friction = summary["friction_grasp"]
+    assert friction["squeeze_predicted_n"] == pytest.approx(planar_star, rel=1e-9)
+    assert friction["max_slip_m"] < 1e-6
+    # The pads' normals along +-x of the block (planar_scene.PAD_FRAME).
+    np.testing.assert_allclose(built.model.pads["arm_a"].X_OP.rotation().matrix()[:, 2], [1, 0, 0], atol=1e-12)
+    use = log["arm_b.friction_utilization"][-50:]
+    np.testing.assert_allclose(use[:, 1], (PLANAR_MASS * G / 2) / (MU * 1.25 * planar_star), rtol=2e-3)
+    with pytest.raises(DivergenceError, match=r"arm_[ab]\.pad slip [0-9.]+ mm at t = "):
+        run(planar_friction_hold(0.95 * planar_star, duration=1.0))
