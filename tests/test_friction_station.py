@@ -260,3 +260,19 @@ def test_planar_pads_hold_above_the_cone_and_let_go_below_it():
     np.testing.assert_allclose(use[:, 1], (PLANAR_MASS * G / 2) / (MU * 1.25 * planar_star), rtol=2e-3)
     with pytest.raises(DivergenceError, match=r"arm_[ab]\.pad slip [0-9.]+ mm at t = "):
         run(planar_friction_hold(0.95 * planar_star, duration=1.0))
+
+
+def test_slip_onsets_bracket_the_prediction_and_the_figure_draws(tmp_path):
+    from coopmanip.diagrams.results.friction_metrics import slip_onsets, write_onset_figure
+
+    def row(mu, squeeze, slip):
+        return {"object.friction.mu_dynamic": str(mu), "controller.squeeze.value": str(squeeze),
+                "friction_grasp.max_slip_m": str(slip), "friction_grasp.squeeze_predicted_n": str(MASS * G / (2 * mu))}
+
+    rows = [row(0.5, 17.658, 0.137), row(0.5, 21.582, 3.2e-7), row(0.5, 10.0, 0.8), row(0.5, 30.0, 3e-7),
+            row(1.0, 8.829, 0.135), row(1.0, 10.791, 3.2e-7)]
+    onsets = slip_onsets(rows)
+    assert onsets[0.5] == {"predicted_n": pytest.approx(19.62), "slipped_n": 17.658, "held_n": 21.582}
+    assert onsets[1.0]["slipped_n"] == 8.829 and onsets[1.0]["held_n"] == 10.791
+    write_onset_figure(tmp_path / "onset.png", rows)
+    assert (tmp_path / "onset.png").stat().st_size > 5_000

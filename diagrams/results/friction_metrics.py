@@ -15,7 +15,11 @@ squeeze it commanded (``squeeze.squeeze`` of systems/kawasaki/squeeze.py's
   path of the combined bound of the squeeze rule for the true object's
   Newton–Euler wrench, F_o = Y_o(r^d, ṙ^d, r̈^d) σ_o (K 7 with the
   desired motion); for a static hold m g / (2 μ) per pair of pads;
-- ``write_friction_figure``: ``friction_grasp.png``.
+- ``write_friction_figure``: ``friction_grasp.png``;
+- ``slip_onsets`` and ``write_onset_figure``: from a squeeze study's rows
+  (studies/friction_squeeze.yaml), per μ the largest squeeze that slipped
+  and the least that held against the prediction λ*, and the figure of the
+  slip against λ / λ* with the bound at 1.
 
 The log's first sample precedes the plant's first step, whose sampled
 contact results it reports (none: N = 0): the utilizations are taken from
@@ -151,3 +155,47 @@ def friction_figures(scenario, model, log):
     if not model.pads:
         return {}
     return {FIGURE_NAME: lambda path: write_friction_figure(path, log, scenario, model)}
+
+
+# The squeeze study's columns (studies/friction_squeeze.yaml's results.csv).
+STUDY_MU = "object.friction.mu_dynamic"
+STUDY_SQUEEZE = "controller.squeeze.value"
+STUDY_SLIP = "friction_grasp.max_slip_m"
+STUDY_PREDICTED = "friction_grasp.squeeze_predicted_n"
+
+
+def slip_onsets(rows, *, max_slip=1e-3):
+    """{mu: {"predicted_n", "slipped_n" (the largest squeeze whose slip
+    exceeded ``max_slip``, or None), "held_n" (the least that did not, or
+    None)}} of a squeeze study's rows (dicts of its columns)."""
+    out = {}
+    for row in rows:
+        mu, squeeze, slip = float(row[STUDY_MU]), float(row[STUDY_SQUEEZE]), float(row[STUDY_SLIP])
+        entry = out.setdefault(mu, {"predicted_n": float(row[STUDY_PREDICTED]), "slipped_n": None, "held_n": None})
+        if slip > max_slip:
+            entry["slipped_n"] = max(squeeze, entry["slipped_n"] or -np.inf)
+        else:
+            entry["held_n"] = min(squeeze, entry["held_n"] or np.inf)
+    return dict(sorted(out.items()))
+
+
+def write_onset_figure(path, rows, *, max_slip=1e-3):
+    """The largest slip of every sample against its squeeze over the
+    cone's λ*, one series per μ, the bound λ = λ* and the slip limit."""
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(7.0, 4.5))
+    ax = figure.subplots()
+    for mu in sorted({float(row[STUDY_MU]) for row in rows}):
+        mine = sorted((float(r[STUDY_SQUEEZE]) / float(r[STUDY_PREDICTED]), float(r[STUDY_SLIP]))
+                      for r in rows if float(r[STUDY_MU]) == mu)
+        ratio, slip = zip(*mine)
+        ax.semilogy(ratio, slip, "o-", label=f"μ = {mu:g}")
+    ax.axvline(1.0, color="tab:red", lw=1, label="predicted λ* = m g / (2 μ)")
+    ax.axhline(max_slip, color="k", ls=":", lw=1, label=f"slip {max_slip * 1e3:g} mm")
+    ax.set_xlabel("fixed squeeze λ / λ*")
+    ax.set_ylabel("largest pad slip [m]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
