@@ -30,3 +30,7 @@ def test_bench_reports_every_case(tmp_path):
     # The UR5's regressor (6 joints) and the planar arms' (3) are both timed.
     assert sorted(r["joints"] for r in spatial["regressor"].values()) == [3, 3, 6]
     assert spatial["whole_run"]["complete"] is True
+    # The plant's cost with the friction grasp beside the weld's.
+    assert set(report["grasp"]["runs"]) == {"plant_weld", "plant_friction"}
+    assert report["grasp"]["runs"]["plant_weld"]["ratio_to_plant"] == 1.0
+    assert "held by two 80 mm hydroelastic pads" in result.stdout

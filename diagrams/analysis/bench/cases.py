@@ -71,6 +71,30 @@ def build_bare_plant(scenario):
     return station, fix_inputs
 
 
+def build_held_plant(scenario):
+    """The station alone, its actuation inputs fixed at the torques the
+    scenario's controller commands at the start (for the hold controller:
+    gravity compensation and J^T F_i^d, with a friction grasp's squeeze),
+    nothing logged: the plant's own cost per tick while it holds the object
+    (with zero torques a friction grasp opens and its pads stop costing).
+    Returns (diagram, a function fixing the inputs in a context)."""
+    built = MakeCooperativeDiagram(scenario)
+    context = built.diagram.CreateDefaultContext()
+    if built.prepare_context is not None:
+        built.prepare_context(context)
+    held = built.diagram.GetSubsystemByName("station")
+    station_context = held.GetMyContextFromRoot(context)
+    torques = {arm: np.array(held.GetInputPort(f"{arm}.actuation").Eval(station_context))
+               for arm in scenario.arm_names()}
+    station, _ = MakeStation(scenario)
+
+    def fix_inputs(context):
+        for arm, tau in torques.items():
+            station.GetInputPort(f"{arm}.actuation").FixValue(context, tau)
+
+    return station, fix_inputs
+
+
 def build_inverse_dynamics_reference(scenario, *, kp=100.0, kd=20.0):
     """The station held at its start pose by Drake's C++
     ``InverseDynamicsController``, one per arm on the arm's own model

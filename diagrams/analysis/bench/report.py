@@ -164,6 +164,14 @@ def format_report(result):
         lines += ["", (f"Whole spatial_kawasaki run through simulate(): {w['simulated_s']:g} s simulated in "
                        f"{w['wall_s']:.1f} s wall (real-time factor {w['real_time_factor']:.2f}, build and "
                        f"metrics included)")]
+    grasp = result.get("grasp")
+    if grasp:
+        some = next(iter(grasp["runs"].values()))
+        lines += ["", (f"## The plant with each grasp: spatial_hold's station, torques frozen, "
+                       f"{some['simulated_s']:g} s simulated (median of {len(some['wall_s_runs'])})"), ""]
+        lines += _table(["grasp", "µs per tick", "× weld", "CPU (s)", "× weld, CPU"], [
+            [row["label"], f"{row['us_per_tick']:.0f}", f"{row['ratio_to_plant']:.2f}", f"{row['cpu_s']:.2f}",
+             f"{row['cpu_ratio_to_plant']:.2f}"] for row in grasp["runs"].values()])
     studies = result.get("studies")
     if studies:
         lines += ["", (f"## Study throughput ({studies['samples']} samples of kawasaki_experiment, "

@@ -11,13 +11,32 @@ import time
 
 import numpy as np
 
-from coopmanip.diagrams.analysis.bench.cases import Case, build_cooperative, build_inverse_dynamics_reference
+from coopmanip.diagrams.analysis.bench.cases import (
+    Case,
+    build_cooperative,
+    build_held_plant,
+    build_inverse_dynamics_reference,
+)
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import simulate
 from coopmanip.diagrams.station.arms import arms_of
 
 KAWASAKI_SCENARIO = "spatial_kawasaki"
 CHOI_SCENARIO = "spatial_choi_closed"
+HOLD_SCENARIO = "spatial_hold"
+# spatial_hold's two arms as friction grasps (docs/friction_grasp.md), the
+# squeeze fixed at the rule's 24.525 N for the static hold.
+FRICTION_GRASP = (
+    "{plant: {contact_model: hydroelastic}, controller: {squeeze: {mode: fixed, value: 24.525}}, "
+    "arms: [{name: arm_a, model: 'package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf', "
+    "base: [0.0, -0.55, 0.0, 0.0, 0.0, 1.5707963267948966], grasp: {position: [0.0, -0.15, 0.0], "
+    "orientation: [1.5707963267948966, 0.0, 3.141592653589793], kind: friction}, "
+    "ik_guess: [0.0, -1.0, 1.5, -0.5, 1.5707963267948966, 0.0]}, "
+    "{name: arm_b, model: 'package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf', "
+    "base: [0.0, 0.55, 0.0, 0.0, 0.0, -1.5707963267948966], grasp: {position: [0.0, 0.15, 0.0], "
+    "orientation: [1.5707963267948966, 0.0, 0.0], kind: friction}, "
+    "ik_guess: [0.0, -1.0, 1.5, -0.5, 1.5707963267948966, 0.0]}]}"
+)
 _QUIET = "{visualization: {record: false}}"
 
 
@@ -26,6 +45,19 @@ def spatial_scenario(name=KAWASAKI_SCENARIO, controller=None):
     mapping for ``controller:``) if given."""
     texts = [_QUIET] + ([f"{{controller: {controller}}}"] if controller else [])
     return load_scenario(name=name, text=texts)
+
+
+def grasp_cases():
+    """The plant's cost per tick with each grasp: spatial_hold's station
+    alone, its torques frozen at the hold controller's start command
+    (``build_held_plant``), welded and held by friction pads; the weld is
+    their ratio's base."""
+    weld = load_scenario(name=HOLD_SCENARIO, text=_QUIET)
+    friction = load_scenario(name=HOLD_SCENARIO, text=[_QUIET, FRICTION_GRASP])
+    return [
+        Case("plant_weld", "(g1) two UR5s holding the box, welded, torques frozen", weld, build_held_plant),
+        Case("plant_friction", "(g2) the same held by two 80 mm hydroelastic pads", friction, build_held_plant),
+    ]
 
 
 def spatial_cases():

@@ -52,7 +52,7 @@ from coopmanip.diagrams.analysis.bench.cases import (
 )
 from coopmanip.diagrams.analysis.bench.profile import function_profile, profile_case
 from coopmanip.diagrams.analysis.bench.report import evaluate_targets, machine
-from coopmanip.diagrams.analysis.bench.spatial import regressor_cost, spatial_cases, whole_run
+from coopmanip.diagrams.analysis.bench.spatial import grasp_cases, regressor_cost, spatial_cases, whole_run
 from coopmanip.diagrams.analysis.bench.study_throughput import study_throughput
 from coopmanip.diagrams.analysis.stability import stability_throughput
 
@@ -175,6 +175,11 @@ def run_bench(options, progress=sys.stderr):
                                 spatial_times["spatial_plant"]) for case in spatial},
         "regressor": regressor_cost(spatial[1].scenario) | regressor_cost(cases[0].scenario),
     }
+    grasp = grasp_cases()
+    _say(progress, f"grasp table: {options.spatial_duration:g} s simulated, {options.repeats} runs per case")
+    grasp_times = time_cases(grasp, options.spatial_duration, options.repeats, progress)
+    result["grasp"] = {"runs": {case.key: _row(case, grasp_times[case.key], options.spatial_duration,
+                                               grasp_times["plant_weld"]) for case in grasp}}
     _say(progress, "the whole spatial_kawasaki run through simulate()")
     result["spatial"]["whole_run"] = whole_run(options.spatial_run_duration)
     _say(progress, f"study throughput: {options.study_samples} samples of {options.study_duration:g} s, "
