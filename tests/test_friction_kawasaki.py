@@ -66,3 +66,21 @@ def test_the_box_rides_the_spatial_path_on_friction_within_the_margin():
         assert np.max(np.abs(use[after, 0] - q[after, 0])) < 2.0
     # The welded run's first revolution: 0.951 mm; 2 s is half of it.
     assert summary["object_position_error_rms_m"] < 2e-3
+
+
+@pytest.mark.slow
+def test_a_stuck_wrist_sensor_loses_the_squeeze_and_the_guard_stops_the_run_naming_the_pad():
+    # Arm A's wrist reading frozen from 0.5 s, no detection: its force loop
+    # works on the frozen reading and its pad slides (measured: 41 um at
+    # 1.5 s, the guard at 2.071 s). The box is not lost silently.
+    from coopmanip.diagrams.config.errors import DivergenceError
+
+    text = ("{duration: 3.0, faults: {inject: [{signal: wrench, kind: stuck, arm: arm_a, start: 0.5, duration: 2.5}],"
+            " detection: {enabled: false}}}")
+    with pytest.raises(DivergenceError, match=r"arm_a\.pad slip 1\.0[0-9]* mm at t = [0-9.]+ s exceeds") as stopped:
+        run(load_scenario(name=SCENARIO, text=text))
+    assert 1.0 < stopped.value.time < 3.0
+    log = stopped.value.log
+    slip = log["arm_a.pad_slip"]
+    before = log["time"] <= 0.5
+    assert np.max(np.hypot(slip[before, 0], slip[before, 1])) < 1e-6  # it held until the fault
