@@ -84,3 +84,18 @@ def test_a_stuck_wrist_sensor_loses_the_squeeze_and_the_guard_stops_the_run_nami
     slip = log["arm_a.pad_slip"]
     before = log["time"] <= 0.5
     assert np.max(np.hypot(slip[before, 0], slip[before, 1])) < 1e-6  # it held until the fault
+
+
+def test_a_fixed_squeeze_below_the_paths_bound_lets_the_moving_box_slip():
+    # The cones' least fixed squeeze along the path is 20.36 N over the 12 s
+    # and 19.82 N over its first second (the summary's squeeze_predicted_n,
+    # over the run's duration; the static hold's 19.62 N); at 18.32 N (0.9 of
+    # the whole path's) the box slips out of the moving hands and the guard
+    # stops the run.
+    from coopmanip.diagrams.config.errors import DivergenceError
+
+    text = "{duration: 1.0, controller: {squeeze: {mode: fixed, value: 18.32}}}"
+    with pytest.raises(DivergenceError, match=r"arm_[ab]\.pad slip [0-9.]+ mm at t = ") as stopped:
+        run(load_scenario(name=SCENARIO, text=text))
+    assert stopped.value.time < 1.0
+    assert stopped.value.summary["friction_grasp"]["squeeze_predicted_n"] == pytest.approx(19.820, abs=1e-3)
