@@ -201,6 +201,19 @@ def test_square_case_is_exactly_K25_to_K29_on_the_ur5(ur5):
         assert square.undelivered is not None
 
 
+def test_the_mid_range_posture_leaves_an_unlimited_joint_alone():
+    """A joint without limits (continuous, or a model that gives none) has no middle: no
+    pull and no barrier on it (q̄_j = 0, w_j = 0); the limited joints keep theirs."""
+    lower, upper = np.array([-1.0, -np.inf, 0.0]), np.array([3.0, np.inf, 2.0])
+    P = ns.PostureObjective.mid_range(lower, upper, gain=2.0, margin=0.3, barrier_weight=5.0)
+    np.testing.assert_array_equal(P.nominal, [1.0, 0.0, 1.0])
+    np.testing.assert_array_equal(P.weights, [1 / 16, 0.0, 1 / 4])
+    q = np.array([2.9, 123.0, 1.0])  # joint 1 inside its barrier, joint 2 far out
+    grad = P.gradient(q)
+    assert grad[1] == 0.0 and np.all(np.isfinite(P.hessian_diagonal(q)))
+    assert grad[0] == pytest.approx(1.9 / 16 + 5.0 * 0.2**2 / 0.3) and grad[2] == 0.0
+
+
 def test_lyapunov_parts_split_the_joint_space_energy(panda):
     """½ s_qᵀ H s_q = ½ s_iᵀ Λ s_i + ½ s_nᵀ H s_n (the H-orthogonal split): a pure
     self-motion residual (J s_q = 0) is all null-space part, which a square-J

@@ -56,6 +56,7 @@ from coopmanip.systems.arms import null_space as ns
 from coopmanip.systems.arms.arm_model import SENSOR_BODY
 from coopmanip.systems.arms.arm_regressor import ArmRegressor
 from coopmanip.systems.arms.pinocchio_kinematics import PinocchioArmKinematics
+from coopmanip.systems.arms.pinocchio_model import mass_matrix
 from coopmanip.systems.arms.pinocchio_regressor import PinocchioArmRegressor
 from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
 from coopmanip.systems.common.errors import ArmModelError, KinematicsError
@@ -135,6 +136,7 @@ class ArmKind:
         middle[limited] = (lower[limited] + upper[limited]) / 2
         self.seed = np.asarray(ik_guess, dtype=float) if len(ik_guess) else middle
         self._plant = None
+        self._pinocchio_data = None
         fast = FAST_PATHS.get(task_space.name)
         chosen = fast(self) if fast is not None else None
         if chosen is None:
@@ -225,13 +227,22 @@ class ArmKind:
             q = self.solve(X_WG, guess=q)
         return q
 
-    def nominal_posture(self):
+    def nominal_posture(self, *, gain=1.0, margin=POSTURE_MARGIN, barrier_weight=POSTURE_BARRIER):
         """The self-motion's objective Φ of a redundant arm (systems/arms/
         null_space.py): the middle of the joint ranges, weighted by their
-        width, with a barrier from 0.3 rad inside each limit."""
+        width, with a barrier from ``margin`` (0.3 rad) inside each limit;
+        ν = −``gain`` ∇Φ."""
         lower, upper = self.position_limits
-        return ns.PostureObjective.mid_range(lower, upper, gain=1.0, margin=POSTURE_MARGIN,
-                                             barrier_weight=POSTURE_BARRIER)
+        return ns.PostureObjective.mid_range(lower, upper, gain=gain, margin=margin, barrier_weight=barrier_weight)
+
+    def mass_matrix(self, q):
+        """H(q) of the arm's own model (n × n): Pinocchio's CRBA on the model
+        built from the own-model plant (its reflected rotor inertias
+        included), equal to ``plant``'s CalcMassMatrix to rounding
+        (tests/test_redundant_kawasaki_wired.py)."""
+        if self._pinocchio_data is None:
+            self._pinocchio_data = self.model.pinocchio.createData()
+        return mass_matrix(self.model.pinocchio, self._pinocchio_data, q)
 
 
 def resolve_redundancy(kinematics, X_WG, guess, objective, *, iterations=200):

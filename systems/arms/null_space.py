@@ -202,9 +202,14 @@ class PostureObjective:
 
     @classmethod
     def mid_range(cls, lower, upper, *, gain, margin=0.0, barrier_weight=0.0):
-        """q̄ the middle of the joint ranges, w_j = 1 / (u_j − l_j)² (Siciliano et al. §3.5.1)."""
+        """q̄ the middle of the joint ranges, w_j = 1 / (u_j − l_j)² (Siciliano et al. §3.5.1);
+        a joint without both limits has q̄_j = 0 and w_j = 0 (no pull, and no
+        barrier at an infinite limit)."""
         lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-        return cls(nominal=0.5 * (lower + upper), weights=1.0 / (upper - lower) ** 2, gain=gain,
+        limited = np.isfinite(lower) & np.isfinite(upper)
+        middle = 0.5 * (np.where(limited, lower, 0.0) + np.where(limited, upper, 0.0))
+        width = np.where(limited, upper - lower, np.inf)
+        return cls(nominal=middle, weights=1.0 / width**2, gain=gain,
                    lower=lower, upper=upper, margin=margin, barrier_weight=barrier_weight)
 
     def _barrier_terms(self, q):

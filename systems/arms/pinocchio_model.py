@@ -118,6 +118,13 @@ def pinocchio_model(plant, instance, base_body):
     return model, moving
 
 
+def mass_matrix(model, data, q):
+    """H(q) (n × n, symmetric) of a model built here: Pinocchio's CRBA, which
+    fills the upper triangle and adds the ``armature`` to the diagonal."""
+    H = pinocchio.crba(model, data, np.asarray(q, dtype=float))
+    return np.triu(H) + np.triu(H, 1).T
+
+
 def _check_order(plant, joints):
     starts = [joint.position_start() for joint in joints]
     if starts != sorted(starts) or any(j.num_positions() != 1 for j in joints):

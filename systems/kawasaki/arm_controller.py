@@ -13,6 +13,12 @@ grasp vector turns with the object (W_i^T' from the measured angular rate),
 and dF_i' comes from a first-order filter of dF_i (time constant tau_f):
 z' = (dF_i - z) / tau_f, dF_i' ~ (dF_i - z) / tau_f.
 
+A redundant arm (n > m, ``self_motion`` given) takes the law of
+systems/kawasaki/redundancy.py instead of K 25-29: q'_r = J^+ r'_ir + N nu,
+tau = Y_q sigma_i^ + J^T (F_i^d - K_i s_i) - N_W^T K_n s_n,
+sigma_i^' = -Gamma_i Y_q^T s_q (docs/redundant_arms.md); r'_ir, the force
+terms, the faults and the updates are the same.
+
 One code path for either task space (systems/common/task_space.py,
 ``task_space``: planar m = 3, spatial m = 6), the terms of
 systems/kawasaki/terms.py: the task space applies W_i^T and its rate (the
@@ -68,6 +74,7 @@ class ArmControlTerms(NamedTuple):
     force_terms: bool = True  # Omega dF + Psi eta in K 23 this tick
     saturated: bool = False  # a joint of tau beyond its limit
     reading_finite: bool = True  # every entry of F_i a number (else no state takes it)
+    s_q: np.ndarray = None  # q' - q'_r of a redundant arm's law (None: the square law)
 
 
 @dc.dataclass(frozen=True)
@@ -140,13 +147,15 @@ class AdaptiveArmController(LeafSystem):
         - parameter_estimate
         - force_integral
 
-    Sizes with m = task_space.m and n = m joints: ``estimated_state``
+    Sizes with m = task_space.m and n joints (n = m, or n > m with
+    ``self_motion``): ``estimated_state``
     (q, q') 2n; ``wrench_measured``, ``wrench_desired`` (F_i, F_i^d: planar
     (f_x, f_z, n), spatial (f, n), applied by the arm to the object, world
     frame) m; ``object.estimated_state``, ``desired_state`` object states in the
     layout of systems/kawasaki/terms.py (planar 6, spatial 12);
     ``desired_acceleration`` m; ``actuation`` n; ``residual`` (s_i) m;
-    ``force_integral`` (eta_i) m.
+    ``force_integral`` (eta_i) m. With ``self_motion``, the output
+    ``joint_residual`` (s_q = q' - q'_r, n): V's arm part is 1/2 s_q^T H s_q.
 
     State: sigma_i^ (``parameter_estimate``), eta_i (``force_integral``) and
     the force filter z_i; explicit Euler at the control period.
@@ -180,23 +189,30 @@ class AdaptiveArmController(LeafSystem):
             (back-calculation; K 24 integrates the measured dF_i). Adds the
             output ``saturated`` (1 on a tick that clips).
         task_space: systems.task_space.PLANAR (default) or SPATIAL.
+        self_motion: systems.kawasaki.redundancy.SelfMotionGains (K_n, the
+            posture objective, H for N-bar) for the redundant law, or None
+            for the square law of K 25-29 (n = m). Needed for n > m; for
+            n = m the redundant law is the square one to rounding.
 
     Raises:
-        ValueError: the arm is not non-redundant in the task space (m
-            joints, K A1), the gains, the grasp point or a monitor do not
-            have the task space's size, or sigma_i^(0) does not have one
-            entry per parameter.
+        ValueError: the arm has fewer joints than m, or more without
+            ``self_motion`` (or ``self_motion`` for another n), the gains,
+            the grasp point or a monitor do not have the task space's size,
+            or sigma_i^(0) does not have one entry per parameter.
     """
 
     def __init__(self, *, kinematics, regressor, grasp_point, gains, period, initial_estimate,
                  adapt=True, use_force=True, robust=None, monitor=None, fallback="hold_integral",
-                 torque_limit=None, task_space=PLANAR):
+                 torque_limit=None, task_space=PLANAR, self_motion=None):
         super().__init__()
         m = task_space.m
         n = getattr(kinematics, "num_joints", None) or kinematics.num_velocities
-        if n != m:
+        if n < m or (n > m and self_motion is None):
             raise ValueError(f"the {task_space.name} task space needs a {m}-joint arm (square J, K A1), "
-                             f"not {n} joints")
+                             f"or more joints with their self_motion gains, not {n} joints")
+        if self_motion is not None and self_motion.num_joints != n:
+            raise ValueError(f"the self-motion gains are for {self_motion.num_joints} joints; the arm has {n}")
+        self._self_motion = self_motion
         if regressor.num_velocities != n:
             raise ValueError(f"the regressor models {regressor.num_velocities} joints; the arm has {n}")
         if np.shape(initial_estimate) != (regressor.num_parameters,):
@@ -262,6 +278,9 @@ class AdaptiveArmController(LeafSystem):
                                      prerequisites_of_calc={self._terms.ticket()})
         self.DeclareStateOutputPort("parameter_estimate", self._sigma)
         self.DeclareStateOutputPort("force_integral", self._eta)
+        if self_motion is not None:
+            self.DeclareVectorOutputPort("joint_residual", BasicVector(n), self._output("s_q"),
+                                         prerequisites_of_calc={self._terms.ticket()})
         if monitor is not None:
             # The verdicts of the last tick, from the state: what the arm
             # acted on (systems/hardware/sensor_monitor.py).
@@ -300,6 +319,10 @@ class AdaptiveArmController(LeafSystem):
         controller runs with: what a report (V of K 35) must use."""
         return self._gains
 
+    def self_motion(self):
+        """The SelfMotionGains of the redundant law, or None (the square law)."""
+        return self._self_motion
+
     def _cache(self, name, calc, port):
         return self.DeclareCacheEntry(name, ValueProducer(allocate=Value[object]().Clone, calc=calc),
                                       {port.ticket()})
@@ -308,7 +331,10 @@ class AdaptiveArmController(LeafSystem):
         # A copy: the cache outlives this evaluation of the port.
         x = np.array(self._state.Eval(context))
         q, v = x[: self._n], x[self._n :]
-        value.set_value((q, v, arm_jacobians(self._kin, q, v)))
+        # The redundant law needs no inverse (a non-square J has none).
+        jacobians = (arm_jacobians(self._kin, q, v) if self._self_motion is None
+                     else self._kin.jacobian_and_derivative(q, v))
+        value.set_value((q, v, jacobians))
 
     def _calc_motion(self, port):
         def calc(context, value):
@@ -352,8 +378,13 @@ class AdaptiveArmController(LeafSystem):
             self._desired_acceleration.Eval(context), self._p_object, rho=g.rho, force_term=force_term,
             force_term_rate=force_term_rate,
         )
-        law = adaptive_law_terms(self._kin, self._regressor, q, v, ref, F_d, state.get_value(self._sigma),
-                                 K=g.K, Gamma=g.Gamma, torque_limit=self._limit, jacobians=jacobians)
+        sigma = state.get_value(self._sigma)
+        if self._self_motion is None:
+            law = adaptive_law_terms(self._kin, self._regressor, q, v, ref, F_d, sigma, K=g.K, Gamma=g.Gamma,
+                                     torque_limit=self._limit, jacobians=jacobians)
+        else:
+            law = self._self_motion.law(self._kin, self._regressor, q, v, ref, F_d, sigma, K=g.K, Gamma=g.Gamma,
+                                        torque_limit=self._limit, jacobians=jacobians)
         saturated = law.undelivered is not None
         # K 24 integrates the measured force error as it is: the wrist sensor
         # already measures what the clipped torque delivered (systems/
@@ -362,7 +393,8 @@ class AdaptiveArmController(LeafSystem):
         value.set_value(ArmControlTerms(s=law.s, dF=dF, dF_rate=dF_rate, tau=law.tau,
                                         adaptation_rate=law.adaptation_rate, monitor=monitor,
                                         force_terms=force_terms, saturated=saturated,
-                                        reading_finite=reading_finite))
+                                        reading_finite=reading_finite,
+                                        s_q=getattr(law, "s_q", None)))
 
     def _output(self, field):
         def calc(context, output):

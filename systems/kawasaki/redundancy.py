@@ -44,6 +44,8 @@ rule. The undelivered task-space wrench is K_i J (s̃_q − s_q) (J⁻ᵀ (τ �
 for n = m).
 """
 
+import dataclasses as dc
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -94,8 +96,50 @@ def joint_reference(J, J_dot, reference, nu=None, nu_dot=None):
     return qd_r, qdd_r, J_pinv, N
 
 
+@dc.dataclass(frozen=True)
+class SelfMotionGains:
+    """What one arm's law needs beyond K 26–29 for its self-motion (module docstring).
+
+    Attributes:
+        damping: K_n (n), N m s/rad, ≥ 0 (zeros: no null-space torque).
+        posture: a ``null_space.PostureObjective`` (ν = −k_ν ∇Φ), or None (ν = 0).
+        mass_matrix: q ↦ H(q) of the arm's own model, for the dynamically
+            consistent N̄; None: the Moore–Penrose N.
+
+    Raises:
+        ValueError: a damping entry negative or not finite, or a posture of
+            another number of joints.
+    """
+
+    damping: np.ndarray
+    posture: ns.PostureObjective = None
+    mass_matrix: Callable = None
+
+    def __post_init__(self):
+        damping = np.array(self.damping, dtype=float)
+        if damping.ndim != 1 or not np.all(np.isfinite(damping)) or np.any(damping < 0):
+            raise ValueError(f"SelfMotionGains.damping must be finite numbers >= 0, one per joint, "
+                             f"not {self.damping!r}")
+        damping.flags.writeable = False
+        object.__setattr__(self, "damping", damping)
+        if self.posture is not None and len(self.posture.nominal) != len(damping):
+            raise ValueError(f"the posture has {len(self.posture.nominal)} joints, the damping {len(damping)}")
+
+    @property
+    def num_joints(self):
+        return len(self.damping)
+
+    def law(self, kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma, torque_limit=None,
+            jacobians=None):
+        """``redundant_adaptive_law`` with these gains (H evaluated at q)."""
+        H = None if self.mass_matrix is None else self.mass_matrix(q)
+        return redundant_adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, K=K, Gamma=Gamma,
+                                      K_null=self.damping, posture=self.posture, mass_matrix=H,
+                                      torque_limit=torque_limit, jacobians=jacobians)
+
+
 def redundant_adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma, K_null=0.0,
-                           posture=None, mass_matrix=None, torque_limit=None):
+                           posture=None, mass_matrix=None, torque_limit=None, jacobians=None):
     """K 25–29 for one arm with n ≥ m joints at one instant (module docstring).
 
     Args:
@@ -111,11 +155,14 @@ def redundant_adaptive_law(kinematics, regressor, q, v, reference, F_d, sigma, *
         mass_matrix: H(q) of the arm's own model for the dynamically
             consistent N̄, or None for the Moore–Penrose N.
         torque_limit: the joints' limits (inf: none), or None.
+        jacobians: (J, J̇) at (q, v) when the caller has them (the
+            controller keeps them once per plant sample), or None.
     """
     q = np.asarray(q, dtype=float)
     v = np.asarray(v, dtype=float)
-    J = np.asarray(kinematics.jacobian(q), dtype=float)
-    J_dot = np.asarray(kinematics.jacobian_dot(q, v), dtype=float)
+    if jacobians is None:
+        jacobians = kinematics.jacobian(q), kinematics.jacobian_dot(q, v)
+    J, J_dot = (np.asarray(M, dtype=float) for M in jacobians[:2])
     nu, nu_dot = (None, None) if posture is None else posture.reference(q, v)
     qd_r, qdd_r, _, N = joint_reference(J, J_dot, reference, nu, nu_dot)
     N_W = N if mass_matrix is None else ns.null_space_projector(J, ns.weighted_pseudo_inverse(J, mass_matrix))
@@ -159,3 +206,12 @@ def arm_dissipation(law, *, K, K_null, viscous=None):
     if viscous is not None:
         D += float(law.s_q @ (np.asarray(viscous) * law.s_q))
     return D
+
+
+def self_motion_distance(J, q, nominal):
+    """|N (q − q̄)|, N = I − J⁺J: how far the arm's posture is from the nominal
+    q̄ along its self-motion (rad), the drift the posture term bounds
+    (docs/redundant_arms.md). 0 for n = m."""
+    J = np.asarray(J, dtype=float)
+    N = ns.null_space_projector(J, ns.pseudo_inverse(J))
+    return float(np.linalg.norm(N @ (np.asarray(q, dtype=float) - np.asarray(nominal, dtype=float))))
