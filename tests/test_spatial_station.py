@@ -256,7 +256,8 @@ def test_spatial_arm_inverse_kinematics_refuses_limits_and_singularity(station):
     # Kawasaki runs in 3-D, but not with the planar experiment's 3-entry gains.
     ("{controller: {type: kawasaki}}", r"controller\.kawasaki\.arm_gain.*must have 6 entries"),
     ("{controller: {internal_force: {all: [1, 0, 0]}}}", r"controller\.internal_force\.all.*6 entries"),
-    ("{actuators: {torque_limit: {all: [1, 1, 1]}}}", r"actuators\.torque_limit\.all.*6 entries"),
+    # The per-joint lists (torque limits, Coulomb friction) follow each arm's model: checked
+    # when the station is built (tests/test_redundant_kawasaki_wired.py).
     ("{sensors: {object_pose_noise_std: [1e-5, 1e-5, 1e-4]}}", r"sensors\.object_pose_noise_std.*6 entries"),
 ])
 def test_spatial_field_lengths_are_checked_by_name(text, field):

@@ -33,9 +33,14 @@ def finite_nonnegative(field, value):
 
 
 def vector(field, value, size, *, positive=False, nonnegative=False, why=""):
-    """``value`` is a list of ``size`` finite numbers (> 0, >= 0 if asked)."""
+    """``value`` is a list of ``size`` finite numbers (> 0, >= 0 if asked);
+    ``size`` None: of any length but empty (one per joint of an arm the
+    loader does not know: checked against it when the station is built)."""
     require(isinstance(value, (list, tuple, np.ndarray)), field, value, "must be a list")
-    require(len(value) == size, field, value, f"must have {size} entries" + (f" {why}" if why else ""))
+    if size is None:
+        require(len(value) >= 1, field, value, "must have at least one entry" + (f" {why}" if why else ""))
+    else:
+        require(len(value) == size, field, value, f"must have {size} entries" + (f" {why}" if why else ""))
     require(all(math.isfinite(v) for v in value), field, value, "entries must be finite")
     if positive:
         require(all(v > 0 for v in value), field, value, "entries must be > 0")
@@ -44,7 +49,7 @@ def vector(field, value, size, *, positive=False, nonnegative=False, why=""):
 
 
 def per_arm_map(field, mapping, names, size, *, nonnegative=False, why=""):
-    """A map keyed by arm name (or EVERY_ARM) of ``size``-vectors."""
+    """A map keyed by arm name (or EVERY_ARM) of ``size``-vectors (None: any length, ``vector``)."""
     for key, value in mapping.items():
         require(key == EVERY_ARM or key in names, f"{field}.{key}", value,
                 f"is not an arm (arms: {', '.join(names)}; '{EVERY_ARM}' for every arm not named)")

@@ -240,6 +240,8 @@ class GuardConfig:
     # run (the shipped friction runs slip micrometres).
     max_pad_slip: float = 0.001
     max_pad_twist: float = 0.05
+    # Stop when a joint passes its model file's position limit (ArmKind.position_limits).
+    joint_limits: bool = True
 
 
 @dc.dataclass

@@ -111,9 +111,7 @@ def _validate_controller(s):
 
 def _validate_reliability(s):
     names = s.arm_names()
-    # One entry per joint: m, a non-redundant arm's joint count (a redundant
-    # arm's joint fields are not supported here yet).
-    m = n = task_space_of(s).m
+    m = task_space_of(s).m
     what = f"in the {s.task_space} task space"
     h = s.controller.control_period
     e = s.sensors
@@ -130,10 +128,12 @@ def _validate_reliability(s):
     _require(math.isfinite(d) and 0 <= d <= 1.0, "sensors.object_pose_delay", d, "must be in [0, 1] s")
     _require(abs(d / h - round(d / h)) < 1e-6, "sensors.object_pose_delay", d,
              f"must be a whole number of control periods ({h:g} s)")
-    _per_arm_map("actuators.torque_limit", s.actuators.torque_limit, names, n, nonnegative=True,
+    # One per joint of each arm: their lengths are the station's to check
+    # (diagrams/station/hardware.py), against the arm's model.
+    _per_arm_map("actuators.torque_limit", s.actuators.torque_limit, names, None, nonnegative=True,
                  why="(one per joint)")
     f = s.plant_friction
-    _per_arm_map("plant_friction.coulomb", f.coulomb, names, n, nonnegative=True, why="(one per joint)")
+    _per_arm_map("plant_friction.coulomb", f.coulomb, names, None, nonnegative=True, why="(one per joint)")
     _finite_positive("plant_friction.velocity_scale", f.velocity_scale)
     g = s.guard
     _finite_positive("guard.max_grasp_violation", g.max_grasp_violation)

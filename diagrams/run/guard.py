@@ -5,6 +5,9 @@
 
 - a NaN or an infinity in every state of the diagram (the plant's, per model
   instance, and every controller's);
+- with ``guard.joint_limits``, an arm's joint past a position limit of its
+  model (its arm kind's ``position_limits``; the message names the arm, the
+  joint, its value and the limit, the run's stop message the time);
 - a commanded joint torque (what the controller sends, before the
   actuator's saturation) that is not finite, beyond
   ``guard.max_torque_over_limit`` times its actuator limit, or, on a joint
@@ -80,6 +83,8 @@ class DivergenceGuard:
         # A friction grasp's slip since it closed (diagrams/station/pads.py).
         self._pads = [(name, built.station.GetOutputPort(f"{name}.pad_slip")) for name in model.pads]
         self._model = model
+        self._joint_limits = [(a.name, model.arm_instances[a.name], model.arm_kinds[a.name])
+                              for a in scenario.arms] if g.joint_limits else []
         self._systems = [(name, s) for name, s in _leaf_systems(built.diagram) if s is not self._plant]
         self._guard = g
         # What each arm commands: the port its controller drives (the
@@ -115,7 +120,8 @@ class DivergenceGuard:
                 x = context.get_continuous_state_vector().CopyToVector()
                 if not np.all(np.isfinite(x)):
                     return f"{name}.continuous_state", _describe(x)
-        found = self._check_commands(root_context) or self._check_estimates(root_context)
+        found = (self._check_joint_limits(plant_context) or self._check_commands(root_context)
+                 or self._check_estimates(root_context))
         if found is not None:
             return found
         r_o = self._model.object_pose(plant_context)
@@ -140,6 +146,16 @@ class DivergenceGuard:
             if g.max_pad_twist > 0 and not twist <= g.max_pad_twist:
                 return f"{name}.pad", (f"twist {twist * 1e3:.2f} mrad at t = {root_context.get_time():.3f} s "
                                        f"exceeds guard.max_pad_twist = {g.max_pad_twist * 1e3:g} mrad")
+        return None
+
+    def _check_joint_limits(self, plant_context):
+        for name, instance, kind in self._joint_limits:
+            q = self._plant.GetPositions(plant_context, instance)
+            lower, upper = kind.position_limits
+            for j in np.flatnonzero((q < lower) | (q > upper)):
+                side, limit = ("lower", lower[j]) if q[j] < lower[j] else ("upper", upper[j])
+                return f"{name}.joint_limit", (f"joint {j + 1} ({kind.joint_names[j]}) at {q[j]:.6f} rad is "
+                                               f"{abs(q[j] - limit):.2g} rad past its {side} limit {limit:.6f} rad")
         return None
 
     @staticmethod

@@ -43,6 +43,9 @@ class KawasakiVariant:
     object_feedback: bool
 
 
+# The values of ``controller.kawasaki.null_space_projector``.
+NULL_SPACE_PROJECTORS = ("dynamically_consistent", "moore_penrose")
+
 # The variants of ``controller.kawasaki.variant``: the one list of them.
 KAWASAKI_VARIANTS = {
     # K §3: arm and object parameters unknown.
@@ -87,3 +90,23 @@ class KawasakiConfig:
     # Robust modification of the adaptation laws K 15 and K 28 (off by
     # default, as in the paper).
     robust: RobustAdaptationConfig = dc.field(default_factory=RobustAdaptationConfig)
+    # Redundant arms (more joints n than the task's m; docs/redundant_arms.md,
+    # systems/kawasaki/redundancy.py): q'_r = J^+ r'_ir + N nu and the torque
+    # term -N_W^T K_n s_n. An arm with n = m runs K 25-29 and takes none of these.
+    # Null-space damping K_n (N m s/rad) on the self-motion residual
+    # s_n = N_W s_q, one entry per joint of the arm, keyed by arm name; "all"
+    # applies to every redundant arm not named; none given: K_n = 0.
+    null_space_damping: dict[str, list[float]] = dc.field(default_factory=dict)
+    # Posture gain k_nu (1/s): nu = -k_nu grad Phi(q) pulls the self-motion to
+    # the middle of the joint ranges (the arm kind's nominal posture); 0: nu = 0,
+    # the plain pseudo-inverse.
+    posture_gain: float = 0.0
+    # delta (rad): the joint-limit barrier of Phi starts this far inside each limit.
+    posture_margin: float = 0.3
+    # kappa (1/rad^2): the weight of that barrier; 0: none.
+    posture_barrier: float = 5.0
+    # N_W of the null-space torque: "dynamically_consistent" (N-bar = I - J-bar J
+    # with H of the arm's own model: no task-space acceleration, so on a rigid
+    # grasp no change of the contact wrench) or "moore_penrose" (N = I - J^+ J:
+    # no static task-space wrench only).
+    null_space_projector: str = "dynamically_consistent"

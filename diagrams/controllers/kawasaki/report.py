@@ -10,13 +10,20 @@ over the 3k or 6k entries (newtons and newton-metres together).
 The Theorem 1 monitor V of K 35 (K 39, K 41) takes the true object inertia
 M_o (planar diag(m, m, I), spatial blockdiag(m I, R I_b R^T) at every sample)
 and each arm's task-space inertia M_i = J^-T H J^-1 from the arm's own model
-plant (its arm kind's ``plant``).
+plant (its arm kind's ``plant``); a redundant arm's term is 1/2 s_q^T H s_q,
+its null-space part reported apart, with the self-motion drift
+(self_motion_report.py).
 """
 
 import numpy as np
 
 from coopmanip.diagrams.config.scenario import task_space_of
 from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS
+from coopmanip.diagrams.controllers.kawasaki.self_motion_report import (
+    joint_space_arm_term,
+    null_space_lyapunov,
+    self_motion_metrics,
+)
 from coopmanip.diagrams.results.log_metrics import external_and_internal_forces, per_cycle, rms
 from coopmanip.diagrams.station.desired_motion import make_reference
 from coopmanip.systems.kawasaki.lyapunov import kawasaki_lyapunov
@@ -72,9 +79,14 @@ def lyapunov_from_log(log, scenario, built):
         n = built.model.arm_kinematics[arm.name].num_joints
         q = log[f"{arm.name}.state_estimated"][:, :n]
         sigma_i = controller.regressor().true_parameters()
+        if controller.self_motion() is None:
+            s, M = log[f"{arm.name}.controller.residual"], task_space_inertia(
+                built.model.arm_kinds[arm.name].plant, built.model.arm_kinematics[arm.name], q)
+        else:
+            s, M = joint_space_arm_term(log, arm.name, built)
         arms.append({
-            "s": log[f"{arm.name}.controller.residual"],
-            "M": task_space_inertia(built.model.arm_kinds[arm.name].plant, built.model.arm_kinematics[arm.name], q),
+            "s": s,
+            "M": M,
             "dsigma": log[f"{arm.name}.controller.parameter_estimate"] - sigma_i if variant.adapt_arms else None,
             "Gamma": controller.gains().Gamma,
             "eta": log[f"{arm.name}.controller.force_integral"] if variant.use_force else None,
@@ -113,7 +125,17 @@ def kawasaki_metrics(log, scenario, built):
     log["object.position_desired"] = r_d
     sigma_hat_o = log["object.reference_model.parameter_estimate"][-1]
     increases = np.diff(V)
-    return {
+    redundant = {}
+    null_parts = null_space_lyapunov(log, scenario, built)
+    if null_parts:
+        V_null = sum(null_parts.values())
+        log["lyapunov.V_null_space"] = V_null
+        redundant = {
+            "self_motion": self_motion_metrics(log, scenario, built, period=traj.period, cycles=cycles),
+            "lyapunov_null_space": {"start": float(V_null[0]), "end": float(V_null[-1]), "max": float(V_null.max()),
+                                    "max_share_of_V": float(np.max(V_null / np.maximum(V, 1e-300)))},
+        }
+    return redundant | {
         "object_position_error_rms_per_cycle_m": per_cycle(t, position_error, traj.period, cycles),
         "object_orientation_error_rms_per_cycle_rad": per_cycle(t, orientation_error, traj.period, cycles),
         "internal_force_rms_per_cycle_N": per_cycle(t, np.linalg.norm(F_int, axis=1), traj.period, cycles),

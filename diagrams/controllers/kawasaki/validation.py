@@ -5,19 +5,27 @@ space (systems/common/task_space.py): every gain diagonal has m entries
 (K_i, K_o, Omega_i, Psi_i), Gamma_o and sigma_o^(0) one per entry of sigma_o
 (2 planar, 7 spatial), as the fields' metadata says
 (diagrams/config/controller.py). The robust modification is sized for the
-planar sigma_o = (m, I): off in 3-D.
+planar sigma_o = (m, I): off in 3-D. The redundant arms' null-space
+damping has one entry per joint of its arm, which the loader does not know:
+its lengths are checked when the controllers are wired (wiring.py,
+``self_motion_gains``).
 """
 
 from coopmanip.diagrams.config.checks import (
     finite_nonnegative,
     finite_positive,
     one_of,
+    per_arm_map,
     require,
     task_space_length,
     vector,
 )
 from coopmanip.diagrams.config.scenario import task_space_of
-from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS, KawasakiConfig
+from coopmanip.diagrams.controllers.kawasaki.config import (
+    KAWASAKI_VARIANTS,
+    NULL_SPACE_PROJECTORS,
+    KawasakiConfig,
+)
 from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.kawasaki.robust_adaptation import NONE as NO_ROBUST_ADAPTATION
 from coopmanip.systems.kawasaki.robust_adaptation import TYPES as ROBUST_ADAPTATION_TYPES
@@ -61,3 +69,8 @@ def validate_kawasaki(scenario, k):
             f"{FIELD}.robust.type", k.robust.type,
             f"must be '{NO_ROBUST_ADAPTATION}' {what} (its bounds are those of the planar sigma_o)")
     validate_robust(k.robust)
+    per_arm_map(f"{FIELD}.null_space_damping", k.null_space_damping, scenario.arm_names(), None, nonnegative=True)
+    finite_nonnegative(f"{FIELD}.posture_gain", k.posture_gain)
+    finite_positive(f"{FIELD}.posture_margin", k.posture_margin)
+    finite_nonnegative(f"{FIELD}.posture_barrier", k.posture_barrier)
+    one_of(f"{FIELD}.null_space_projector", k.null_space_projector, NULL_SPACE_PROJECTORS)

@@ -17,7 +17,11 @@ SPEC §7.2's circle with a yaw), each arm with the kinematics and regressor
 of its own arm kind (``model.arm_kinds``: any arm model, Pinocchio's). Every gain
 diagonal of ``controller.kawasaki`` then has m entries and Gamma_o one per
 entry of sigma_o (the entry's validation,
-diagrams/controllers/kawasaki/validation.py).
+diagrams/controllers/kawasaki/validation.py). An arm with more joints than m
+runs the redundant law (systems/kawasaki/redundancy.py) with its self-motion
+gains (``self_motion_gains``: its null-space damping, one per joint, checked
+here against its arm kind; the posture objective of its joint limits; H of
+its own model for N-bar).
 
 ``KAWASAKI`` is the controller's registry object.
 """
@@ -25,6 +29,7 @@ diagrams/controllers/kawasaki/validation.py).
 import numpy as np
 from pydrake.systems.primitives import ConstantVectorSource
 
+from coopmanip.diagrams.config.checks import EVERY_ARM
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.config.scenario import per_arm, stacked_per_arm, task_space_of
 from coopmanip.diagrams.controllers.base import Controller
@@ -42,6 +47,7 @@ from coopmanip.systems.hardware.sensor_monitor import WristSensorMonitor
 from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
 from coopmanip.systems.kawasaki.force_distributor import ForceDistributor
 from coopmanip.systems.kawasaki.object_reference_model import ObjectGains, ObjectReferenceModel
+from coopmanip.systems.kawasaki.redundancy import SelfMotionGains
 from coopmanip.systems.kawasaki.robust_adaptation import from_config as robust_from_config
 from coopmanip.systems.kawasaki.squeeze import SqueezeSource
 
@@ -77,6 +83,44 @@ def arm_gains(scenario):
                             Omega=np.asarray(k.force_gain, dtype=float),
                             Psi=np.asarray(k.force_integral_gain, dtype=float), Gamma=k.arm_adaptation_gain,
                             filter_time_constant=k.force_filter_time_constant)
+
+
+def self_motion_gains(scenario, model):
+    """{arm: SelfMotionGains, or None for an arm with n = m} of
+    ``controller.kawasaki``: K_n = ``null_space_damping`` (its entry for the
+    arm, else "all", else zeros), the posture objective of the arm kind's
+    joint limits (``ArmKind.nominal_posture`` with k_nu, delta and kappa of
+    the section; none for k_nu = 0) and, for N-bar, H of the arm's own model.
+
+    Raises:
+        ScenarioError: naming ``controller.kawasaki.null_space_damping.<key>``
+            when its length is not the arm's joints, or when it names an arm
+            with n = m (which has no self-motion; "all" skips those).
+    """
+    k = scenario.controller.kawasaki
+    m = model.task_space.m
+    field = "controller.kawasaki.null_space_damping"
+    gains = {}
+    for arm in scenario.arms:
+        kind = model.arm_kinds[arm.name]
+        n = kind.num_joints
+        key = arm.name if arm.name in k.null_space_damping else EVERY_ARM
+        damping = k.null_space_damping.get(key)
+        if n == m:
+            if key == arm.name:
+                raise ScenarioError(f"{field}.{key}", damping, f"{arm.name} has n = m = {m} joints: no self-motion")
+            gains[arm.name] = None
+            continue
+        if damping is None:
+            damping = [0.0] * n
+        elif len(damping) != n:
+            raise ScenarioError(f"{field}.{key}", damping, f"must have {n} entries (one per joint of {arm.name})")
+        posture = None if k.posture_gain == 0 else kind.nominal_posture(
+            gain=k.posture_gain, margin=k.posture_margin, barrier_weight=k.posture_barrier)
+        weighted = k.null_space_projector == "dynamically_consistent"
+        gains[arm.name] = SelfMotionGains(damping=damping, posture=posture,
+                                          mass_matrix=kind.mass_matrix if weighted else None)
+    return gains
 
 
 def check_desired_path(scenario, model, *, step=PATH_CHECK_STEP_S):
@@ -167,6 +211,7 @@ def AddKawasakiControllers(builder, scenario, station, model, *, object_gains, a
     builder.Connect(reference_model.GetOutputPort("wrench_desired"), distributor.GetInputPort("wrench_desired"))
     builder.Connect(object_state, distributor.GetInputPort("object.estimated_state"))
     limits = per_arm(scenario.actuators.torque_limit, names)
+    self_motion = self_motion_gains(scenario, model)
     for arm in scenario.arms:
         regressor = model.arm_kinds[arm.name].regressor
         sigma_i = regressor.true_parameters()
@@ -184,6 +229,7 @@ def AddKawasakiControllers(builder, scenario, station, model, *, object_gains, a
                 fallback=scenario.faults.detection.fallback,
                 torque_limit=limits[arm.name],
                 task_space=task_space,
+                self_motion=self_motion[arm.name],
             ),
         )
         connect = builder.Connect
