@@ -18,7 +18,7 @@ from test_spatial_kawasaki import lyapunov_growth
 from coopmanip.diagrams.config.errors import DivergenceError, ScenarioError
 from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS
 from coopmanip.diagrams.controllers.kawasaki.report import task_space_inertia, true_object_parameters
-from coopmanip.diagrams.controllers.kawasaki.self_motion_report import joint_space_inertias
+from coopmanip.diagrams.controllers.kawasaki.self_motion_report import change_per_cycle, joint_space_inertias
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.guard import DivergenceGuard
 from coopmanip.diagrams.run.scenarios import load_scenario
@@ -233,6 +233,17 @@ def test_per_joint_fields_of_the_right_lengths_build():
     assert built.interface.torque_limits["arm_b"] == [87, 87, 87, 87, 12, 12, 12]
 
 
+def test_the_drift_change_per_revolution_is_zero_for_a_periodic_signal():
+    """max |d(t) - d(t - T)| per revolution: 0 for a T-periodic d, the growth per
+    revolution for a periodic d plus a ramp; a revolution not covered whole is left out."""
+    t = np.arange(0.0, 12.0 + 1e-9, 1e-3)
+    periodic = 0.3 + 0.2 * np.sin(2 * np.pi * t / 4.0)
+    np.testing.assert_allclose(change_per_cycle(t, periodic, period=4.0, cycles=3), [0.0, 0.0], atol=1e-12)
+    ramp = periodic + 0.05 * t / 4.0
+    np.testing.assert_allclose(change_per_cycle(t, ramp, period=4.0, cycles=3), [0.05, 0.05], rtol=1e-9)
+    assert change_per_cycle(t[t < 10.0], ramp[t < 10.0], period=4.0, cycles=3) == pytest.approx([0.05])
+
+
 # --- the guard's joint limits ----------------------------------------------------------------
 
 
@@ -368,16 +379,26 @@ def test_two_pandas_carry_the_box_with_their_joints_inside_the_limits(panda_runs
 
 @pytest.mark.slow
 def test_the_null_space_term_bounds_the_self_motion_drift(panda_runs):
-    """With K_n and nu the posture returns to near its start after the revolution; without
-    them (the plain pseudo-inverse law) it does not: the closed loop shows Klein and
-    Huang's non-cyclicity, the drift of docs/redundant_arms.md's kinematic table."""
+    """One revolution with and without the null-space term (K_n = 0, nu = 0: the plain
+    pseudo-inverse). With it both joint paths return to within 0.04 rad of their start
+    (measured 0.013 and 0.035 rad); without it arm A's does not (0.109 rad: Klein and
+    Huang's non-cyclicity, 0.11 rad more each revolution over 12 s, examples/
+    redundant_arms.py; arm B drifts 0.06 rad per revolution, which its first return,
+    0.028 rad, does not yet show). Undamped, the self-motion residual keeps its energy:
+    in this revolution V's null-space part reaches 5.9e-5 of V, against 2.5e-6 with
+    K_n = 5 N m s/rad (1.1 % and 5.5e-5 over the 12 s run). The task does not notice:
+    the same grasp and tracking."""
     _, _, with_term, _ = panda_runs.get(PANDAS, ONE_REVOLUTION)
     _, _, without, _ = panda_runs.get(PANDAS, WITHOUT_NULL_SPACE)
     assert without["complete"] and without["max_grasp_violation_m"] < 0.5e-3
-    for arm in ("arm_a", "arm_b"):
-        back_with = with_term["self_motion"][arm]["return_per_cycle_rad"][0]
-        back_without = without["self_motion"][arm]["return_per_cycle_rad"][0]
-        assert back_without > 2 * back_with, (arm, back_with, back_without)
+    returns = {arm: (with_term["self_motion"][arm]["return_per_cycle_rad"][0],
+                     without["self_motion"][arm]["return_per_cycle_rad"][0]) for arm in ("arm_a", "arm_b")}
+    assert all(back < 0.04 for back, _ in returns.values()), returns
+    assert returns["arm_a"][1] > 0.08 and returns["arm_a"][1] > 4 * returns["arm_a"][0], returns
+    share = with_term["lyapunov_null_space"]["max_share_of_V"], without["lyapunov_null_space"]["max_share_of_V"]
+    assert share[1] > 2e-5 and share[1] > 10 * share[0], share
+    assert without["object_position_error_rms_per_cycle_m"][0] == pytest.approx(
+        with_term["object_position_error_rms_per_cycle_m"][0], rel=0.05)
 
 
 @pytest.mark.slow

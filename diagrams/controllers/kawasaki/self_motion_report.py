@@ -76,10 +76,27 @@ def joint_margins(log, arm, built):
     return np.minimum(q - lower, upper - q)
 
 
+def change_per_cycle(t, d, *, period, cycles):
+    """[max |d(t) - d(t - T)| over revolution k, k = 2, 3, ...] of a signal
+    sampled uniformly: near 0 for a cyclic joint path, the drift otherwise.
+    Only revolutions the samples cover whole."""
+    if len(t) < 2:
+        return []
+    shift = round(float(period / (t[1] - t[0])))
+    change = []
+    for k in range(2, cycles + 1):
+        i0, i1 = np.searchsorted(t, (k - 1) * period - 1e-9), np.searchsorted(t, k * period - 1e-9)
+        if i1 > len(t) - 1:
+            break
+        change.append(float(np.max(np.abs(d[i0:i1] - d[i0 - shift:i1 - shift]))))
+    return change
+
+
 def self_motion_metrics(log, scenario, built, *, period, cycles):
     """The summary's ``self_motion`` entry: per redundant arm, the drift
     d(t) (its largest, its end, its largest per revolution), |q(kT) - q(0)|
-    after each revolution k, and the least joint margin with its joint."""
+    after each revolution k, max |d(t) - d(t - T)| over each revolution from
+    the second, and the least joint margin with its joint."""
     t = log["time"]
     out = {}
     for arm in redundant_arms(scenario, built):
@@ -92,6 +109,7 @@ def self_motion_metrics(log, scenario, built, *, period, cycles):
             if i >= len(t):
                 break
             returns.append(float(np.linalg.norm(q[i] - q[0])))
+        change = change_per_cycle(t, d, period=period, cycles=cycles)
         margins = joint_margins(log, arm, built)
         j = int(np.argmin(margins.min(axis=0)))
         out[arm] = {
@@ -99,6 +117,7 @@ def self_motion_metrics(log, scenario, built, *, period, cycles):
             "drift_end_rad": float(d[-1]),
             "drift_max_per_cycle_rad": per_cycle(t, d, period, cycles, reduce=np.max),
             "return_per_cycle_rad": returns,
+            "drift_change_per_cycle_rad": change,
             "least_joint_margin_rad": float(margins[:, j].min()),
             "least_margin_joint": kind.joint_names[j],
         }
