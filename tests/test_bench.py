@@ -27,8 +27,11 @@ def test_bench_reports_every_case(tmp_path):
                                                      "spatial_kawasaki_ratio", "spatial_run_wall_s"}
     spatial = report["spatial"]
     assert set(spatial["runs"]) == {"spatial_plant", "spatial_kawasaki", "spatial_choi", "spatial_idc"}
-    # The UR5's regressor (6 joints) and the planar arms' (3) are both timed.
-    assert sorted(r["joints"] for r in spatial["regressor"].values()) == [3, 3, 6]
+    assert set(spatial["panda_runs"]) == {"panda_plant", "panda_kawasaki", "panda_choi"}
+    assert all(r["ratio_to_plant"] > 0 for r in spatial["panda_runs"].values())
+    assert "two Pandas (7 joints)" in result.stdout
+    # The Panda's regressor (7 joints), the UR5's (6) and the planar arms' (3) are all timed.
+    assert sorted(r["joints"] for r in spatial["regressor"].values()) == [3, 3, 6, 7]
     assert spatial["whole_run"]["complete"] is True
     # The plant's cost with the friction grasp beside the weld's.
     assert set(report["grasp"]["runs"]) == {"plant_weld", "plant_friction"}

@@ -1,7 +1,8 @@
 """The spatial pipeline on the bench (two UR5 arms carrying the 2 kg box,
 docs/scenarios.md): the plant alone, Kawasaki et al. adaptive, Choi on the
 closed chain, and Drake's InverseDynamicsController on the same station, at
-the scenario's 1 ms; the cost of one call of each arm's regressor (the
+the scenario's 1 ms; the same three for two Franka Pandas (7 joints, the
+redundant laws: panda_kawasaki, panda_choi_closed); the cost of one call of each arm's regressor (the
 6-DOF arm's is where the spatial tick's time goes); and the wall time of the
 whole ``spatial_kawasaki`` run as ``coop simulate`` runs it (targets: the
 Kawasaki tick at most 3 times the plant alone's, the 12 s run within 2
@@ -37,13 +38,20 @@ FRICTION_GRASP = (
     "orientation: [1.5707963267948966, 0.0, 0.0], kind: friction}, "
     "ik_guess: [0.0, -1.0, 1.5, -0.5, 1.5707963267948966, 0.0]}]}"
 )
+# The redundant pair (7-DOF Franka Pandas, docs/redundant_arms.md).
+PANDA_KAWASAKI_SCENARIO = "panda_kawasaki"
+PANDA_CHOI_SCENARIO = "panda_choi_closed"
+# Unheld, the Pandas sag under the box onto a joint limit within 0.3 s; the
+# plant's limit constraint holds them there, which is what the plant alone
+# costs: the guard's joint-limit stop would end the timed run instead.
+_NO_JOINT_LIMIT_STOP = "{guard: {joint_limits: false}}"
 _QUIET = "{visualization: {record: false}}"
 
 
-def spatial_scenario(name=KAWASAKI_SCENARIO, controller=None):
+def spatial_scenario(name=KAWASAKI_SCENARIO, controller=None, extra=()):
     """A shipped spatial scenario, unrecorded, with ``controller`` (a YAML
-    mapping for ``controller:``) if given."""
-    texts = [_QUIET] + ([f"{{controller: {controller}}}"] if controller else [])
+    mapping for ``controller:``) if given and the overlays ``extra``."""
+    texts = [_QUIET] + ([f"{{controller: {controller}}}"] if controller else []) + list(extra)
     return load_scenario(name=name, text=texts)
 
 
@@ -69,6 +77,21 @@ def spatial_cases():
         Case("spatial_choi", "(3s) Choi, closed chain, 3-D", spatial_scenario(CHOI_SCENARIO), build_cooperative),
         Case("spatial_idc", "(4s) Drake InverseDynamicsController, UR5s",
              spatial_scenario(controller="{type: none}"), build_inverse_dynamics_reference),
+    ]
+
+
+def panda_cases():
+    """The Panda pair's rows (two 7-joint arms and the box, 1 ms), like the
+    UR5 pair's: the plant alone, Kawasaki et al. on the redundant law, Choi
+    on the closed chain."""
+    return [
+        Case("panda_plant", "(1) two Pandas and the box alone, zero torque",
+             spatial_scenario(PANDA_KAWASAKI_SCENARIO, controller="{type: none}", extra=[_NO_JOINT_LIMIT_STOP]),
+             build_cooperative),
+        Case("panda_kawasaki", "(2) Kawasaki et al., redundant law, Pandas",
+             spatial_scenario(PANDA_KAWASAKI_SCENARIO), build_cooperative),
+        Case("panda_choi", "(3) Choi, closed chain, Pandas", spatial_scenario(PANDA_CHOI_SCENARIO),
+             build_cooperative),
     ]
 
 

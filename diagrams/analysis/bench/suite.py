@@ -30,7 +30,10 @@ roughly in proportion to the number of Python calls).
 Then the scaling tables (plant alone and ``adaptive`` for 2, 3, 4 arms, and
 at 1, 2, 4 kHz with the plant stepping at the control period), the
 throughput of Choi's stability analysis (analytic check and Drake
-``Linearize`` check), and the targets, each a ratio measured in this run.
+``Linearize`` check), the spatial tables (two UR5s, and two 7-joint
+Pandas on the redundant laws: the plant alone against each scheme,
+``--spatial-duration`` each), and the targets, each a ratio measured in
+this run.
 
 Writes everything to ``--out`` (default ``out/bench.json``) and prints the
 tables. The numbers are the machine's and its load's: nothing here is a test.
@@ -52,7 +55,13 @@ from coopmanip.diagrams.analysis.bench.cases import (
 )
 from coopmanip.diagrams.analysis.bench.profile import function_profile, profile_case
 from coopmanip.diagrams.analysis.bench.report import evaluate_targets, machine
-from coopmanip.diagrams.analysis.bench.spatial import grasp_cases, regressor_cost, spatial_cases, whole_run
+from coopmanip.diagrams.analysis.bench.spatial import (
+    grasp_cases,
+    panda_cases,
+    regressor_cost,
+    spatial_cases,
+    whole_run,
+)
 from coopmanip.diagrams.analysis.bench.study_throughput import study_throughput
 from coopmanip.diagrams.analysis.stability import stability_throughput
 
@@ -180,6 +189,13 @@ def run_bench(options, progress=sys.stderr):
     grasp_times = time_cases(grasp, options.spatial_duration, options.repeats, progress)
     result["grasp"] = {"runs": {case.key: _row(case, grasp_times[case.key], options.spatial_duration,
                                                grasp_times["plant_weld"]) for case in grasp}}
+    panda = panda_cases()
+    _say(progress, f"Panda table: {options.spatial_duration:g} s simulated, {options.repeats} runs per case")
+    panda_times = time_cases(panda, options.spatial_duration, options.repeats, progress)
+    result["spatial"]["panda_runs"] = {
+        case.key: _row(case, panda_times[case.key], options.spatial_duration, panda_times["panda_plant"])
+        for case in panda}
+    result["spatial"]["regressor"] |= regressor_cost(panda[1].scenario)
     _say(progress, "the whole spatial_kawasaki run through simulate()")
     result["spatial"]["whole_run"] = whole_run(options.spatial_run_duration)
     _say(progress, f"study throughput: {options.study_samples} samples of {options.study_duration:g} s, "
