@@ -185,3 +185,17 @@ def test_check_arms_on_the_worked_example_of_adding_an_arm():
                          cwd=root, capture_output=True, text=True, timeout=TIMEOUT_S, check=False)
     assert bad.returncode == 2
     assert bad.stderr.strip().splitlines()[-1].startswith("check_arms: error: scenario field 'arms[0].model'")
+
+
+def test_redundant_arms_prints_every_run_s_numbers(tmp_path):
+    """examples/redundant_arms.py, 0.2 s of each of its three runs (the README's numbers
+    are its 12 s runs): every run completes, the grasp holds to micrometres, the V line
+    and each Panda's self-motion line are printed, the JSON has the mixed pair's Panda
+    only as a redundant arm."""
+    text = run_script("redundant_arms.py", tmp_path, "--duration", "0.2", "--json", "numbers.json")
+    assert text.count("(complete)") == 3 and "STOPPED" not in text
+    numbers = json.loads((tmp_path / "numbers.json").read_text())
+    assert set(numbers) == {"panda_kawasaki", "panda_kawasaki, no null-space term", "mixed_ur5_panda_kawasaki"}
+    assert all(r["grasp_violation_max_um"] < 5 for r in numbers.values())
+    assert set(numbers["mixed_ur5_panda_kawasaki"]["arms"]) == {"arm_b"}
+    assert all(0.2 < a["least_joint_margin_rad"] < 1.0 for r in numbers.values() for a in r["arms"].values())
