@@ -133,6 +133,29 @@ class ChainLayout:
         """Length of x: n_1 + n_2 + m closed, n_1 + n_2 open."""
         return self.num_arm_joints + (self.m if closed else 0)
 
+    @functools.cached_property
+    def _plant_indices(self):
+        """{(closed, "q" or "v"): the plant indices of x or x' (read-only)},
+        and {closed: np.ix_ of the velocity indices}: made once, the control
+        tick reads them three times."""
+        out = {}
+        for closed in (True, False):
+            for which, arms, obj in (("q", self.arm_q, self.object_q), ("v", self.arm_v, self.object_v)):
+                idx = np.concatenate(list(arms) + ([obj] if closed else []))
+                idx.setflags(write=False)
+                out[closed, which] = idx
+            out[closed, "ix"] = np.ix_(out[closed, "v"], out[closed, "v"])
+        return out
+
+    @functools.cached_property
+    def joint_damping_vector(self):
+        """The viscous damping of every plant velocity (zero off the arms), read-only."""
+        damping = np.zeros(self.num_velocities)
+        for vi, d in zip(self.arm_v, self.joint_damping):
+            damping[vi] = d
+        damping.setflags(write=False)
+        return damping
+
 
 def chain_layout(plant, *, arm_names, arm_instances, object_instance, kinematics, grasp_frames, task_space):
     """Builds the ChainLayout of two arms and an object in ``plant``.
@@ -185,11 +208,7 @@ def chain_layout(plant, *, arm_names, arm_instances, object_instance, kinematics
 
 
 def _indices(layout, closed, which):
-    if which == "q":
-        parts = list(layout.arm_q) + ([layout.object_q] if closed else [])
-    else:
-        parts = list(layout.arm_v) + ([layout.object_v] if closed else [])
-    return np.concatenate(parts)
+    return layout._plant_indices[bool(closed), which]
 
 
 def choi_state(layout, q, v, *, closed=True):
@@ -213,9 +232,8 @@ def set_choi_state(plant, context, layout, x, xdot, *, closed=True):
 
 def mass_matrix(plant, context, layout, *, closed=True):
     """M = blockdiag(H_1, H_2, M_0) (C 2) in Choi's order (rotor inertia included)."""
-    idx = _indices(layout, closed, "v")
     M = plant.CalcMassMatrix(context)
-    return M[np.ix_(idx, idx)]
+    return M[_indices(layout, closed, "ix")]
 
 
 def mass_matrices(plant, context, layout, X, *, closed=True):
@@ -239,10 +257,7 @@ def bias(plant, context, layout, *, closed=True):
     idx = _indices(layout, closed, "v")
     v = plant.GetVelocities(context)
     full = plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context)
-    damping = np.zeros(layout.num_velocities)
-    for vi, d in zip(layout.arm_v, layout.joint_damping):
-        damping[vi] = d
-    return (full + damping * v)[idx]
+    return (full + layout.joint_damping_vector * v)[idx]
 
 
 @dc.dataclass

@@ -265,9 +265,17 @@ class SpatialTaskSpace(TaskSpace):
         rows about the object's own axes (R its orientation), so that a stiff
         axis stays with the object as it turns."""
         k = np.asarray(gain, dtype=float)
-        R = rpy_matrix(np.asarray(poses)[..., 3:6])
+        poses = np.asarray(poses)
+        R = rpy_matrix(poses[..., 3:6])
         R_T = np.swapaxes(R, -1, -2)
         rotational = _matmul(R * k[3:][..., None, :], R_T)
+        if poses.shape == (6,) and rotational.dtype != object:
+            # One float state (the control tick): the same numbers, filled in
+            # place of the broadcasts and concatenations.
+            out = np.zeros((6, 6))
+            out[:3, :3] = np.diag(k[:3]) + 0.0
+            out[3:, 3:] = rotational
+            return out
         zero = np.zeros(rotational.shape, dtype=rotational.dtype)
         translational = np.broadcast_to(np.diag(k[:3]), rotational.shape) + zero
         return np.concatenate([np.concatenate([translational, zero], axis=-1),
