@@ -16,9 +16,11 @@ from coopmanip.diagrams.config.scenario import Scenario
 from coopmanip.diagrams.station.arms import MakeArmPlant
 from coopmanip.systems.arms.arm_regressor import ArmRegressor
 from coopmanip.systems.arms.planar_arm import PlanarArm, link_lengths_from_plant
+from coopmanip.systems.common.errors import KinematicsError
 from coopmanip.systems.common.grasp import distribute_wrench, rotate_planar
 from coopmanip.systems.common.linear_algebra import inverse_3x3
 from coopmanip.systems.common.task_space import PLANAR
+from coopmanip.systems.common.task_space_base import TaskSpace
 from coopmanip.systems.kawasaki.force_distributor import ObjectFrameDistribution
 from coopmanip.systems.kawasaki.terms import ArmReference, adaptive_law_terms, arm_reference_terms
 
@@ -141,3 +143,43 @@ def test_batched_net_and_internal_wrench(k):
         f = F[j].ravel()
         assert_twin(net[j], W @ f)
         assert_twin(internal[j], f - np.linalg.pinv(W) @ (W @ f))
+
+
+@pytest.mark.parametrize("elbow", ["up", "down"])
+def test_closed_form_inverse_many(elbow):
+    """The planar closed form on a stack of poses (the stability grid) is the
+    one-pose form's pose by pose: the same refusals (out of reach, near the
+    stretched or folded singularity) and the same angles to rounding."""
+    config = Scenario().arms[0]
+    plant = MakeArmPlant(config, PLANAR)
+    kinematics = PlanarArm(*link_lengths_from_plant(plant, plant.GetModelInstanceByName(config.name)))
+    rng = np.random.default_rng(4)
+    reach = sum(kinematics.lengths)
+    poses = np.column_stack([kinematics.base[0] + rng.uniform(-1.2, 1.2, 400) * reach,
+                             kinematics.base[1] + rng.uniform(-1.2, 1.2, 400) * reach,
+                             rng.uniform(-4.0, 4.0, 400)])
+    Q, ok = kinematics.closed_form_inverse_many(poses, elbow=elbow)
+    refused = 0
+    for pose, q, solved in zip(poses, Q, ok):
+        try:
+            expected = kinematics.closed_form_inverse(pose, elbow=elbow)
+        except KinematicsError:
+            refused += 1
+            assert not solved and np.isnan(q).all()
+            continue
+        assert solved
+        assert_twin(q, expected)
+    assert 0 < refused < len(poses)
+
+
+def test_planar_frame_poses():
+    """A frame fixed in the object, at many object poses in one pass (the
+    stability grid's grasp frames), is the pose-by-pose composition
+    world_pose(r) X_OF of the generic task space, to rounding."""
+    rng = np.random.default_rng(5)
+    poses = rng.normal(size=(300, 3)) * [0.3, 0.3, 2.5]
+    for config in Scenario().arms:
+        X_OF = PLANAR.to_drake_pose([config.grasp.position[0], config.grasp.position[1], config.grasp.angle])
+        fast = PLANAR.frame_poses(poses, X_OF)
+        twin = np.array(TaskSpace.frame_poses(PLANAR, poses, X_OF))
+        assert_twin(fast, twin)

@@ -19,7 +19,11 @@ from coopmanip.diagrams.analysis.stability import Analyzer, analyze, grid_poses
 from coopmanip.diagrams.analysis.stability_report import table, write_report
 from coopmanip.diagrams.analysis.stability_simulation import simulate_perturbed
 from coopmanip.diagrams.config.scenario import scenario_data
-from coopmanip.diagrams.controllers.choi.schedule import choi_configuration
+from coopmanip.diagrams.controllers.choi.schedule import (
+    choi_configuration,
+    choi_configurations,
+    choi_configurations_batched,
+)
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
 from coopmanip.diagrams.station.station import AddPlantWithArmsAndObject
@@ -231,6 +235,29 @@ def test_batch_equals_one_pose_at_a_time():
             np.testing.assert_allclose(r[key], alone[key], rtol=1e-12, atol=1e-12)
         assert r["lyapunov"] == pytest.approx(alone["lyapunov"], rel=1e-12)
         assert r["verdict"] == alone["verdict"]
+
+
+def test_batched_configurations_are_the_pose_by_pose_ones():
+    """The grid's configurations in one pass of numpy per arm
+    (``choi_configurations_batched``, what ``analytic_batch`` uses) are the
+    pose-by-pose solve's to rounding (measured: below 2e-15 rad), with the
+    same refusals and the same messages, on a grid wide enough that some
+    poses are out of reach and at perturbed poses past limits and
+    singularities."""
+    s = load_scenario(name="choi_closed")
+    a = Analyzer(s)
+    _, _, grid = grid_poses(s, (6, 5), (0.3, 0.3))
+    rng = np.random.default_rng(3)
+    perturbed = np.asarray(s.object.initial_pose) + rng.normal(size=(200, 3)) * [0.1, 0.1, 1.5]
+    for poses in (np.asarray(grid).reshape(-1, 3), perturbed):
+        X, errors = choi_configurations(s, a.layout, poses)
+        Xb, errors_b = choi_configurations_batched(s, a.layout, poses)
+        refused = [e is not None for e in errors]
+        assert 0 < sum(refused) < len(poses)
+        assert [e is not None for e in errors_b] == refused
+        assert [str(e) for e in errors_b] == [str(e) for e in errors]
+        np.testing.assert_array_equal(np.isnan(Xb), np.isnan(X))
+        np.testing.assert_allclose(Xb, X, rtol=0, atol=1e-13)
 
 
 def test_grid_of_100_poses():

@@ -53,7 +53,7 @@ from coopmanip.diagrams.analysis.linearization import (
 )
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.config.scenario import task_space_of
-from coopmanip.diagrams.controllers.choi.schedule import choi_configuration, choi_configurations
+from coopmanip.diagrams.controllers.choi.schedule import choi_configuration, choi_configurations_batched
 from coopmanip.diagrams.controllers.choi.wiring import MakeChainModel, choi_gains
 from coopmanip.diagrams.controllers.registry import controller_for
 from coopmanip.diagrams.station.desired_motion import make_reference
@@ -114,7 +114,7 @@ class Analyzer:
         ``reachable`` False (with ``why``) where the arms cannot take it."""
         chain = "closed" if closed else "open"
         poses = np.asarray(poses, dtype=float).reshape(-1, self.layout.task_space.pose_size)
-        X, errors = choi_configurations(self.scenario, self.layout, poses)
+        X, errors = choi_configurations_batched(self.scenario, self.layout, poses)
         ok = np.flatnonzero([e is None for e in errors])
         results = [{"chain": chain, "pose": p.tolist(), "reachable": False, "why": str(e)}
                    for p, e in zip(poses, errors)]

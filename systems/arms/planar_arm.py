@@ -193,6 +193,34 @@ class PlanarArm:
                 return q
         raise KinematicsError(f"no '{elbow}' elbow solution")  # pragma: no cover
 
+    def closed_form_inverse_many(self, poses, *, elbow="up", min_sin_elbow=0.05):
+        """``closed_form_inverse`` at every pose of ``poses`` (N x 3) in one
+        pass of numpy (the stability grid): (Q (N x 3), ok (N)), ``ok`` False
+        (and the row NaN) where the one-pose form raises. The same formulas,
+        on arrays instead of Python floats: equal to it to rounding
+        (tests/test_fast_paths.py)."""
+        if self.num_joints != 3:
+            raise KinematicsError(f"closed-form inverse kinematics needs 3 joints, not {self.num_joints}")
+        l1, l2, l3 = self.lengths
+        x, z, phi = np.asarray(poses, dtype=float).reshape(-1, 3).T
+        wx = x - l3 * np.cos(phi) - self.base[0]
+        wz = z - l3 * np.sin(phi) - self.base[1]
+        c2 = (wx * wx + wz * wz - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+        s2_abs = np.sqrt(np.maximum(0.0, 1.0 - c2 * c2))
+        ok = (np.abs(c2) <= 1.0) & (s2_abs >= min_sin_elbow)
+        side = np.sign(np.where(np.abs(wx) > 1e-12, wx, 1.0))
+        Q = np.full((len(x), 3), np.nan)
+        chosen = np.zeros(len(x), dtype=bool)
+        for s2 in (s2_abs, -s2_abs):
+            q2 = np.arctan2(s2, c2)
+            q1 = np.arctan2(wz, wx) - np.arctan2(l2 * s2, l1 + l2 * c2)
+            q3 = phi - q1 - q2
+            above = (wx * (l1 * np.sin(q1)) - wz * (l1 * np.cos(q1))) * side > 0
+            take = ok & ~chosen & (above == (elbow == "up"))
+            Q[take] = np.column_stack([q1, q2, np.arctan2(np.sin(q3), np.cos(q3))])[take]
+            chosen |= take
+        return Q, ok & chosen
+
 
 def _wrap(angle):
     return math.atan2(math.sin(angle), math.cos(angle))

@@ -57,6 +57,28 @@ class PlanarTaskSpace(TaskSpace):
         poses = np.asarray(poses, dtype=float)
         return np.stack([poses[..., 0], np.zeros(poses.shape[:-1]), poses[..., 1]], axis=-1)
 
+    def world_pose(self, pose_vector):
+        """The RigidTransform of a pose vector: the numbers of ``world_positions``
+        and ``world_rotations``, with fewer numpy calls for the one pose the
+        control tick and the stability grid ask for at a time."""
+        pose = np.asarray(pose_vector, dtype=float)
+        if pose.shape != (3,):
+            return super().world_pose(pose)
+        theta = pose[..., 2]
+        c, s = np.cos(theta), np.sin(theta)
+        R = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+        return RigidTransform(RotationMatrix(R), np.array([pose[0], 0.0, pose[1]]))
+
+    def frame_poses(self, pose_vectors, X_OF):
+        """(N × 3) poses (x, z, φ) of a frame fixed in the object at pose
+        vectors (N × 3), in one pass: p_o + R(θ) p_OF and θ + a (wrapped),
+        equal to the base class's pose-by-pose composition to rounding."""
+        poses = np.asarray(pose_vectors, dtype=float).reshape(-1, 3)
+        x, z, a = self.from_drake_pose(X_OF)
+        c, s, phi = np.cos(poses[:, 2]), np.sin(poses[:, 2]), poses[:, 2] + a
+        return np.column_stack([poses[:, 0] + c * x - s * z, poses[:, 1] + s * x + c * z,
+                                np.arctan2(np.sin(phi), np.cos(phi))])
+
     def world_rotations(self, poses):
         """(…, 3, 3) rotations of pose vectors: θ about −y."""
         theta = np.asarray(poses, dtype=float)[..., 2]

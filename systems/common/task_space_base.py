@@ -85,6 +85,12 @@ class TaskSpace:
         p, R = self.world_positions(pose_vector), self.world_rotations(pose_vector)
         return RigidTransform(RotationMatrix(R), p)
 
+    def frame_poses(self, pose_vectors, X_OF):
+        """The world poses of a frame F fixed in the object (X_OF) at object
+        pose vectors (N × pose_size): ``from_drake_pose(world_pose(r) @ X_OF)``
+        of each, stacked (the planar task space does it in one pass)."""
+        return [self.from_drake_pose(self.world_pose(r) @ X_OF) for r in np.asarray(pose_vectors, dtype=float)]
+
     def pose_errors(self, desired, actual):
         """(distance, angle) between pose vectors (N × pose_size, or one):
         |p^d − p| (m) and the rotation angle of R^d Rᵀ (rad, in [0, π])."""

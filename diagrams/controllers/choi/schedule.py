@@ -19,6 +19,7 @@
 """
 
 import dataclasses as dc
+import functools
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -30,6 +31,7 @@ from coopmanip.diagrams.station.desired_motion import make_reference, sample_tim
 from coopmanip.diagrams.station.path_check import STEP_S as PATH_STEP_S
 from coopmanip.diagrams.station.path_check import check_path
 from coopmanip.diagrams.station.station import SCENES
+from coopmanip.systems.arms.arm_kind import MIN_SINGULAR_VALUE
 from coopmanip.systems.choi import chain_kinematics as ck
 from coopmanip.systems.choi import closed_chain as cc
 from coopmanip.systems.common.desired_trajectory import minimum_jerk
@@ -38,23 +40,29 @@ from coopmanip.systems.common.errors import KinematicsError
 REFERENCE_NAME = "choi.reference"
 
 
-def _arm_configurations(scenario, layout, r_o, guesses, *, check):
-    """Per arm, q placing its grasp frame X_WO X_OC on the object at pose r_o,
-    by its arm kind from ``guesses`` (per arm; the planar closed form needs
-    none): with ``check``, ``ArmKind.solve`` (the joint limits and the
-    station's conditioning bound, as at the start), else its inverse
-    kinematics alone; or the ScenarioError naming the arm."""
+def _arm_solvers(scenario, layout):
+    """Per arm, (its ArmKind, X_OC its grasp frame in the object frame, its
+    name): looked up once for many poses (a grid, a path's ticks)."""
     kinds = arms_of(scenario)
     scene = SCENES[layout.task_space.name]
-    X_WO = layout.task_space.world_pose(r_o)
+    return [(kinds[arm.name], scene.grasp_frame(arm), arm.name) for arm in scenario.arms]
+
+
+def _arm_configurations(solvers, task_space, r_o, guesses, *, check):
+    """Per arm, q placing its grasp frame X_WO X_OC on the object at pose r_o,
+    by its arm kind (``_arm_solvers``) from ``guesses`` (per arm; the planar
+    closed form needs none): with ``check``, ``ArmKind.solve`` (the joint
+    limits and the station's conditioning bound, as at the start), else its
+    inverse kinematics alone; or the ScenarioError naming the arm."""
+    X_WO = task_space.world_pose(r_o)
     q = []
-    for i, arm in enumerate(scenario.arms):
-        kind, X_WG = kinds[arm.name], X_WO @ scene.grasp_frame(arm)
+    for i, (kind, X_OC, name) in enumerate(solvers):
+        X_WG = X_WO @ X_OC
         try:
             q.append(kind.solve(X_WG, guess=guesses[i]) if check
                      else kind.kinematics.inverse_kinematics(X_WG, guess=guesses[i]))
         except KinematicsError as e:
-            return ScenarioError(f"arms[{i}] ({arm.name})", np.asarray(r_o).round(4).tolist(), str(e))
+            return ScenarioError(f"arms[{i}] ({name})", np.asarray(r_o).round(4).tolist(), str(e))
     return q
 
 
@@ -96,12 +104,51 @@ def choi_configurations(scenario, layout, poses, *, check=True, guess=None):
     errors = [None] * len(poses)
     guesses = (start_guess(scenario, layout) if guess is None
                else ck.split_arms(layout, np.asarray(guess, dtype=float)))
+    solvers = _arm_solvers(scenario, layout)
     for k, r_o in enumerate(poses):
-        q = _arm_configurations(scenario, layout, r_o, guesses, check=check)
+        q = _arm_configurations(solvers, layout.task_space, r_o, guesses, check=check)
         if isinstance(q, ScenarioError):
             errors[k] = q
         else:
             X[k] = np.concatenate(q + [r_o])
+    return X, errors
+
+
+def choi_configurations_batched(scenario, layout, poses):
+    """``choi_configurations(scenario, layout, poses)`` (with the checks) in
+    one pass of numpy per arm where every arm's kinematics has a closed form
+    for many poses (the planar arms' ``closed_form_inverse_many``; the
+    stability grid): the grasp frames' poses (the task space's
+    ``frame_poses``), the closed form, the joint limits and sigma_min(J) on
+    the whole stack. Equal to the pose-by-pose solve to rounding; a pose any
+    arm refuses is solved again pose by pose, which gives its ScenarioError.
+    Otherwise the same as ``choi_configurations``."""
+    solvers = _arm_solvers(scenario, layout)
+    if not all(hasattr(kind.kinematics, "closed_form_inverse_many") for kind, _, _ in solvers):
+        return choi_configurations(scenario, layout, poses)
+    ts = layout.task_space
+    poses = np.asarray(poses, dtype=float).reshape(-1, layout.m)
+    ok = np.ones(len(poses), dtype=bool)
+    arms = []
+    for i, (kind, X_OC, _) in enumerate(solvers):
+        try:
+            Q, reached = kind.kinematics.closed_form_inverse_many(ts.frame_poses(poses, X_OC),
+                                                                  elbow=kind.kinematics.elbow)
+        except KinematicsError:  # no closed form for this arm (its number of joints)
+            return choi_configurations(scenario, layout, poses)
+        lower, upper = kind.position_limits
+        ok &= reached & np.all((Q >= lower) & (Q <= upper), axis=1)
+        J = layout.chains[i].grasp_pose_and_jacobian(np.where(ok[:, None], Q, 0.0))[2]
+        ok &= np.linalg.svd(J, compute_uv=False)[:, -1] >= MIN_SINGULAR_VALUE
+        arms.append(Q)
+    X = np.full((len(poses), layout.size()), np.nan)
+    X[ok] = np.concatenate(arms + [poses], axis=1)[ok]
+    errors = [None] * len(poses)
+    refused = np.flatnonzero(~ok)
+    if len(refused):
+        X[refused], again = choi_configurations(scenario, layout, poses[refused])
+        for k, e in zip(refused, again):
+            errors[k] = e
     return X, errors
 
 
@@ -174,13 +221,30 @@ class ChoiSchedule:
             return np.concatenate([q, self.x_grasp[arms:]]), np.concatenate([qd, np.zeros(m)])
         r, rd, _ = self.object_reference(t)
         # The path was checked for reach when the schedule was made.
-        x = choi_configuration(self.scenario, self.layout, r, check=False, guess=self.x_grasp)
-        p = ck.grasp_vectors(self.layout, x)
-        J = ck.arm_jacobians(self.layout, x)
+        x = self._configuration(r)
+        frames = ck.arm_frames(self.layout, x)
+        p = ck.grasp_vectors(self.layout, x, frames=frames)
+        J = [f[2] for f in frames]
         # q_i' = A_i^+ r': the object's desired twist through each arm, with
         # no self-motion (A_i^+ = A_i^-1 for a square arm).
         qd = [_joint_rate(ck.constraint_block(self.layout, J[i], p[i]), rd) for i in range(2)]
         return x, np.concatenate(qd + [rd])
+
+    @functools.cached_property
+    def _solvers(self):
+        """``_arm_solvers`` of the schedule's arms, looked up once, not every
+        tick (a frozen dataclass allows the cache)."""
+        return _arm_solvers(self.scenario, self.layout)
+
+    def _configuration(self, r_o):
+        """``choi_configuration(scenario, layout, r_o, check=False,
+        guess=x_grasp)``, the same numbers, with the arms looked up once."""
+        r_o = np.asarray(r_o, dtype=float)
+        q = _arm_configurations(self._solvers, self.layout.task_space, r_o,
+                                ck.split_arms(self.layout, self.x_grasp), check=False)
+        if isinstance(q, ScenarioError):
+            raise q
+        return np.concatenate(q + [r_o])
 
 
 def _joint_rate(A, rd):
