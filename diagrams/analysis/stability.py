@@ -42,6 +42,7 @@ or over a grid of object poses, and returns the report (diagrams/analysis/stabil
 prints and writes it).
 """
 
+import math
 import time
 
 import numpy as np
@@ -349,7 +350,7 @@ def grid_maps(results, chains, xs, zs):
     return out
 
 
-def stability_throughput(scenario, *, grid=DEFAULT_GRID, linearizations=3):
+def stability_throughput(scenario, *, grid=DEFAULT_GRID, linearizations=3, repeats=5):
     """Throughput of the analysis on the closed chain of ``scenario``.
 
     - Analytic check (``Analyzer.analytic_batch``: gains, decoupling
@@ -364,9 +365,14 @@ def stability_throughput(scenario, *, grid=DEFAULT_GRID, linearizations=3):
     analyzer = Analyzer(scenario)
     _, _, poses = grid_poses(scenario, shape=grid)
     analyzer.analytic_batch(poses[:1], True)  # first-call costs outside the timing
-    start = time.perf_counter()
-    results = analyzer.analytic_batch(poses, True)
-    analytic_s = time.perf_counter() - start
+    # The fastest of ``repeats`` passes, wall and CPU time of this process
+    # (the grid takes milliseconds: one pass is at the mercy of the load).
+    analytic_s = analytic_cpu_s = math.inf
+    for _ in range(repeats):
+        wall, cpu = time.perf_counter(), time.process_time()
+        results = analyzer.analytic_batch(poses, True)
+        analytic_s = min(analytic_s, time.perf_counter() - wall)
+        analytic_cpu_s = min(analytic_cpu_s, time.process_time() - cpu)
 
     start = time.perf_counter()
     analyzer.linearization  # noqa: B018 - the property builds the diagram, outside the per-pose timing
@@ -383,6 +389,9 @@ def stability_throughput(scenario, *, grid=DEFAULT_GRID, linearizations=3):
         "analytic_reachable": sum(r["reachable"] for r in results),
         "analytic_s": analytic_s,
         "analytic_configurations_per_s": len(poses) / analytic_s,
+        "analytic_cpu_s": analytic_cpu_s,
+        "analytic_configurations_per_cpu_s": len(poses) / max(analytic_cpu_s, 1e-9),
+        "analytic_repeats": repeats,
         "build_ms": 1e3 * build_s,
         "linearize_configurations": len(path),
         "linearize_ms_per_configuration": 1e3 * float(np.median(walls)),

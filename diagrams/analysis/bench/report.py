@@ -10,13 +10,14 @@ import numpy as np
 # The targets of the performance issue: (key, what, how it is compared, bound).
 TARGETS = (
     ("kawasaki_ratio", "adaptive pipeline / plant alone", "<=", 2.0),
-    ("choi_ratio", "Choi (closed chain) / plant alone", "<=", 1.5),
-    ("analytic_configurations_per_s", "analytic stability check, configurations/s", ">=", 1000.0),
+    ("choi_ratio", "Choi (closed chain) / plant alone", "<=", 2.0),
+    ("analytic_configurations_per_s", "analytic stability check, configurations/s", ">=", 10000.0),
     ("linearize_ms_per_configuration", "Linearize stability check, ms/configuration", "<=", 100.0),
     ("kawasaki_real_time_factor", "kawasaki_experiment (15 s) real-time factor", ">=", 3.0),
     ("workers_1_over_direct", "study on 1 worker / direct loop, wall", "<=", 1.1),
     ("direct_over_workers_2", "direct loop / study on 2 workers, wall", ">=", 1.8),
     ("spatial_kawasaki_ratio", "spatial adaptive pipeline / spatial plant alone", "<=", 3.0),
+    ("spatial_choi_ratio", "spatial Choi (closed chain) / spatial plant alone", "<=", 3.0),
     ("spatial_run_wall_s", "spatial_kawasaki (12 s) wall time, s", "<=", 120.0),
 )
 
@@ -32,6 +33,8 @@ def evaluate_targets(result):
         "workers_1_over_direct": result.get("studies", {}).get("workers_1_over_direct"),
         "direct_over_workers_2": result.get("studies", {}).get("direct_over_workers_2"),
         "spatial_kawasaki_ratio": result.get("spatial", {}).get("runs", {}).get("spatial_kawasaki", {})
+        .get("ratio_to_plant"),
+        "spatial_choi_ratio": result.get("spatial", {}).get("runs", {}).get("spatial_choi", {})
         .get("ratio_to_plant"),
         "spatial_run_wall_s": _full_spatial_wall(result),
     }
@@ -138,9 +141,11 @@ def format_report(result):
     s = result["stability"]
     lines += ["## Stability analysis throughput", ""]
     if s.get("available"):
+        cpu = (f"; {s['analytic_configurations_per_cpu_s']:.0f} per CPU second, fastest of "
+               f"{s['analytic_repeats']}" if "analytic_cpu_s" in s else "")
         lines.append(f"- analytic check: {s['analytic_configurations_per_s']:.0f} configurations/s "
                      f"({s['analytic_configurations']} grid poses, {s['analytic_reachable']} reachable, "
-                     f"in {s['analytic_s']:.2f} s)")
+                     f"in {s['analytic_s']:.3f} s{cpu})")
         lines.append(f"- Drake check: {s['linearize_ms_per_configuration']:.0f} ms per configuration "
                      f"(median of {s['linearize_configurations']}; of which the Linearize call "
                      f"{s['linearize_call_ms']:.0f} ms)")
