@@ -41,11 +41,15 @@ def wrap_angle(angle):
     small errors of a tracking loop must not lose their low digits to a
     subtraction from π.
     """
+    if type(angle) is float and -math.pi < angle <= math.pi:  # one angle inside (the control tick)
+        return np.float64(angle)
     a = np.asarray(angle)
     if a.dtype == object:
         turns = np.array([math.floor((math.pi - v.value()) / (2 * math.pi)) for v in a.ravel()]).reshape(a.shape)
         return a + 2 * math.pi * turns
     inside = (a > -np.pi) & (a <= np.pi)
+    if a.dtype == np.float64 and inside.all():  # nothing to wrap: the same array np.where would make
+        return a.copy()[()]
     return np.where(inside, a, np.pi - np.mod(np.pi - a, 2 * np.pi))[()]
 
 
