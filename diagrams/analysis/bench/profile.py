@@ -1,4 +1,4 @@
-"""Where a control tick goes: wall time per Python system, and per function."""
+"""Where a control tick goes: CPU time per Python system, and per function."""
 
 import sys
 import time
@@ -20,7 +20,7 @@ def python_systems(diagram):
 
 
 class PythonSystemProfiler:
-    """Wall time spent in each Python system's callbacks, exclusive of the
+    """CPU time spent in each Python system's callbacks, exclusive of the
     other systems' (a ``sys.setprofile`` hook).
 
     A callback is a Python function entered directly from a pydrake call
@@ -32,12 +32,17 @@ class PythonSystemProfiler:
     callback is Drake's: the plant, the C++ systems, the framework.
 
     The hook itself costs time on every Python and C call; the figures are
-    "profiled" microseconds, larger than the unprofiled cost.
+    "profiled" microseconds, larger than the unprofiled cost. The clock is
+    the process's CPU time (``clock``), not the wall: on the shared 2-core
+    machine a wall-clock profile charges every system the time other
+    processes held the core (at load average 11 it read 36 ms a tick for
+    a tick of 3 ms of CPU).
     """
 
     FRAMEWORK = "(plant, C++ systems, framework)"
 
-    def __init__(self, diagram):
+    def __init__(self, diagram, clock=time.process_time):
+        self._clock = clock
         self._owner_of = {id(system): name for name, system in python_systems(diagram)}
         self._systems = [system for _, system in python_systems(diagram)]  # kept alive for the ids
         self.seconds = dict.fromkeys(list(self._owner_of.values()) + [self.FRAMEWORK], 0.0)
@@ -48,13 +53,13 @@ class PythonSystemProfiler:
         self._since = 0.0
 
     def __enter__(self):
-        self._since = time.perf_counter()
+        self._since = self._clock()
         sys.setprofile(self._hook)
         return self
 
     def __exit__(self, *exc):
         sys.setprofile(None)
-        self._charge(time.perf_counter())
+        self._charge(self._clock())
         return False
 
     def _charge(self, now):
@@ -71,12 +76,12 @@ class PythonSystemProfiler:
             if self._c_calls and self._c_calls[-1] is frame.f_back:
                 owner = self._owner_of.get(id(_self_of(frame)))
                 if owner is not None:
-                    self._charge(time.perf_counter())
+                    self._charge(self._clock())
                     self._owners.append((frame, owner))
                     self._current = owner
                     self.callbacks[owner] += 1
         elif event == "return" and self._owners and self._owners[-1][0] is frame:
-            self._charge(time.perf_counter())
+            self._charge(self._clock())
             self._owners.pop()
             self._current = self._owners[-1][1] if self._owners else self.FRAMEWORK
 
@@ -106,13 +111,13 @@ def profile_case(case, duration, *, warmup=0.05):
 
 
 def function_profile(case, duration, *, top=15, warmup=0.05):
-    """The ``top`` functions by own time (cProfile), per tick, in profiled µs."""
+    """The ``top`` functions by own CPU time (cProfile), per tick, in profiled µs."""
     import cProfile
     import pstats
 
     _, simulator = make_simulator(case)
     simulator.AdvanceTo(warmup)
-    profile = cProfile.Profile()
+    profile = cProfile.Profile(time.process_time)  # CPU time, as the per-system profile
     profile.enable()
     simulator.AdvanceTo(warmup + duration)
     profile.disable()

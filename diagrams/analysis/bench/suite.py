@@ -22,7 +22,7 @@ fixed at zero and nothing logged (no Python runs at all), and
 
 For each run: wall time (median of ``--repeats`` runs, the runs of all cases
 interleaved so that a change of the machine's load hits them alike), the
-real-time factor, the ratio to (1), and a per-tick breakdown of the wall time
+real-time factor, the ratio to (1), and a per-tick breakdown of the CPU time
 spent in every Python system of the diagram, measured by a profiling hook in
 a separate, shorter run (so in "profiled" microseconds, inflated by the hook
 roughly in proportion to the number of Python calls).
