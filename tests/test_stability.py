@@ -7,7 +7,6 @@ import json
 import math
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -261,11 +260,9 @@ def test_batched_configurations_are_the_pose_by_pose_ones():
 
 
 def test_grid_of_100_poses():
+    # Its speed is the bench's (coop bench, benchmarks/stability_grid.py), not a test's.
     s = load_scenario(name="choi_closed")
-    start = time.perf_counter()
     report = analyze(s, at="grid", grid=(10, 10), extent=(0.04, 0.04))
-    elapsed = time.perf_counter() - start
-    assert elapsed < 5.0  # seconds (benchmarks/stability_grid.py times it: ~0.02 s)
     results = report["results"]
     assert len(results) == 100
     reachable = [r for r in results if r["reachable"]]
