@@ -96,6 +96,8 @@ def _validate_trajectory(t):
     _finite_positive("trajectory.period", t.period)
     _require(isinstance(t.revolutions, int) and t.revolutions >= 0, "trajectory.revolutions",
              t.revolutions, "must be a whole number >= 0")
+    _require(len(t.turn_amplitude) <= 1 and all(math.isfinite(a) and abs(a) <= 1.0 for a in t.turn_amplitude),
+             "trajectory.turn_amplitude", t.turn_amplitude, "must be empty or one number within [-1, 1] rad")
 
 
 def _validate_controller(s):

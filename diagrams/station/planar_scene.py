@@ -19,6 +19,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import FixedOffsetFrame, PlanarJoint
 
+from coopmanip.diagrams.config.scenario import turn_amplitude
 from coopmanip.systems.common.desired_trajectory import CircleReference
 
 OBJECT_JOINT = "object_planar"
@@ -57,8 +58,9 @@ def add_object_joint(plant, body):
 
 def circle_reference(scenario, radius, turning):
     """The desired motion of ``scenario.trajectory`` with ``radius``: the
-    paper's circle in the x–z plane from the start pose (the block does not
-    turn; ``turning`` is the spatial scene's)."""
+    paper's circle in the x–z plane from the start pose; if ``turning``, the
+    block turns by theta^d = theta_0 + A sin(phi), A of
+    ``trajectory.turn_amplitude`` (0 by default: the paper's path)."""
     t = scenario.trajectory
     return CircleReference(start=tuple(scenario.object.initial_pose), radius=radius, period=t.period,
-                           revolutions=t.revolutions)
+                           revolutions=t.revolutions, turn_amplitude=turn_amplitude(t, 0.0) if turning else 0.0)

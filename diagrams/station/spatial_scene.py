@@ -23,6 +23,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import RpyFloatingJoint
 
+from coopmanip.diagrams.config.scenario import turn_amplitude
 from coopmanip.systems.common.desired_trajectory import SpatialCircleReference
 
 OBJECT_JOINT = "object_free"
@@ -68,18 +69,19 @@ def add_object_joint(plant, body):
 
 # The spatial reference scenario (docs/scenarios.md): the yaw psi = 0.2 sin(phi) rad about the world z axis that turns
 # the box while its centre goes round, so that the rotational parameters of
-# sigma_o are excited. The scenario has no field for it (yet): every spatial
-# circle turns by this much.
+# sigma_o are excited: every spatial circle turns by this much unless
+# ``trajectory.turn_amplitude`` says otherwise.
 SPATIAL_YAW_AMPLITUDE = 0.2
 
 
 def circle_reference(scenario, radius, turning):
     """The desired motion of ``scenario.trajectory`` with ``radius``: the
     centre round a horizontal circle from the start pose, turning by
-    ``SPATIAL_YAW_AMPLITUDE`` if ``turning`` (a hold does not)."""
+    ``trajectory.turn_amplitude`` (default ``SPATIAL_YAW_AMPLITUDE``) if
+    ``turning`` (a hold does not)."""
     t = scenario.trajectory
     pose = np.asarray(scenario.object.initial_pose, dtype=float)
     return SpatialCircleReference(start_position=tuple(pose[:3]), radius=radius, period=t.period,
                                   revolutions=t.revolutions,
-                                  yaw_amplitude=SPATIAL_YAW_AMPLITUDE if turning else 0.0,
+                                  yaw_amplitude=turn_amplitude(t, SPATIAL_YAW_AMPLITUDE) if turning else 0.0,
                                   start_rpy=tuple(pose[3:6]))

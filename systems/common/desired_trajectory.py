@@ -33,35 +33,38 @@ def minimum_jerk(tau):
 
 @dc.dataclass(frozen=True)
 class CircleReference:
-    """p^d = p_0 + R (cos phi - 1, sin phi), theta^d = theta_0 (docs/scenarios.md).
+    """p^d = p_0 + R (cos phi - 1, sin phi), theta^d = theta_0 + A sin phi (docs/scenarios.md).
 
     phi rises 0 -> 2 pi in each revolution of ``period`` seconds along a
     minimum-jerk profile, so the motion is C^2 and rests between revolutions.
-    After ``revolutions`` the reference rests at the start.
+    After ``revolutions`` the reference rests at the start. The paper's path
+    keeps theta^d = theta_0 (A = 0); a turn A != 0 gives the block an angular
+    acceleration, which excites its inertia (docs/identification.md).
     """
 
     start: tuple
     radius: float
     period: float
     revolutions: int
+    turn_amplitude: float = 0.0
 
     def __call__(self, t):
         """(r^d, r'^d, r''^d) at time t."""
         x0, z0, theta0 = self.start
-        if t >= self.period * self.revolutions or self.radius == 0.0:
+        if t >= self.period * self.revolutions or (self.radius == 0.0 and self.turn_amplitude == 0.0):
             return np.array(self.start, dtype=float), np.zeros(3), np.zeros(3)
         tau = math.fmod(t, self.period) / self.period
         s, ds, dds = minimum_jerk(tau)
         phi = 2.0 * math.pi * s
         dphi = 2.0 * math.pi * ds / self.period
         ddphi = 2.0 * math.pi * dds / self.period**2
-        c, sn, R = math.cos(phi), math.sin(phi), self.radius
-        r = np.array([x0 + R * (c - 1.0), z0 + R * sn, theta0])
-        rd = np.array([-R * sn * dphi, R * c * dphi, 0.0])
+        c, sn, R, A = math.cos(phi), math.sin(phi), self.radius, self.turn_amplitude
+        r = np.array([x0 + R * (c - 1.0), z0 + R * sn, theta0 + A * sn])
+        rd = np.array([-R * sn * dphi, R * c * dphi, A * c * dphi])
         rdd = np.array([
             -R * (sn * ddphi + c * dphi * dphi),
             R * (c * ddphi - sn * dphi * dphi),
-            0.0,
+            A * (c * ddphi - sn * dphi * dphi),
         ])
         return r, rd, rdd
 
