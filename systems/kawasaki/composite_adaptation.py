@@ -54,6 +54,7 @@ its prior), where it approaches the least-squares fit of the same filtered
 data (``least_squares_estimate``).
 """
 
+import dataclasses as dc
 from typing import NamedTuple
 
 import numpy as np
@@ -212,3 +213,84 @@ def least_squares_estimate(Y_fs, F_fs, weight, prior, *, rcond):
     b = (np.asarray(F_fs, dtype=float) * r[None, :]).ravel()
     prior = np.asarray(prior, dtype=float)
     return prior + np.linalg.pinv(A, rcond=rcond) @ (b - A @ prior)
+
+
+@dc.dataclass(frozen=True)
+class CompositeLaw:
+    """The composite term of one object layer: the filter's cutoff λ (1/s),
+    the weights R (m, ≥ 0), and the arms whose wrist readings it reads (names,
+    in the order of its input ports, and their grasp points p_oci^O).
+
+    Raises:
+        ValueError: λ is not positive, R has a negative entry, or the names and
+            grasp points differ in number.
+    """
+
+    cutoff: float
+    weight: tuple
+    arm_names: tuple
+    grasp_points: tuple
+
+    def __post_init__(self):
+        object.__setattr__(self, "cutoff", float(self.cutoff))
+        object.__setattr__(self, "weight", tuple(float(w) for w in self.weight))
+        object.__setattr__(self, "arm_names", tuple(self.arm_names))
+        object.__setattr__(self, "grasp_points", tuple(tuple(float(c) for c in p) for p in self.grasp_points))
+        if not (self.cutoff > 0.0 and np.isfinite(self.cutoff)) or any(not (w >= 0.0) for w in self.weight):
+            raise ValueError(f"a composite law needs cutoff > 0 and weights >= 0, not {self.cutoff}, {self.weight}")
+        if len(self.arm_names) != len(self.grasp_points):
+            raise ValueError(f"{len(self.arm_names)} arm names for {len(self.grasp_points)} grasp points")
+
+
+def composite_increment(law, task_space, motion, wrenches, filters, Y_o, s_o, sigma_hat, *, Gamma, period,
+                        gravity=STANDARD_GRAVITY):
+    """One tick of the composite law for an object layer: (the increment of
+    σ̂_o, the filters' next FilterState).
+
+    The increment is h σ̂_o' of ``composite_rate``. A wrist reading that is
+    not a number is no reading: that tick the law is K 15 alone and the
+    filters hold (no state takes it in, as the arms' own rule).
+
+    Args:
+        law: CompositeLaw.  task_space: PLANAR or SPATIAL.
+        motion: the object's ObjectMotion (the layer's object state).
+        wrenches: every arm's wrist reading F_i, in ``law.arm_names`` order.
+        filters: the FilterState before the tick.
+        Y_o, s_o: K 14's regressor and K 16's residual.
+        sigma_hat: σ̂_o.  Gamma: diagonal of Γ_o.  period: h.
+    """
+    wrenches = [np.asarray(F, dtype=float) for F in wrenches]
+    if not all(np.all(np.isfinite(F)) for F in wrenches):
+        return -period * np.asarray(Gamma, dtype=float) * (Y_o.T @ s_o), filters
+    data = filter_step(
+        filters, momentum_regressor(task_space, motion.R, motion.omega, motion.twist),
+        gravity_regressor(task_space, motion.R, motion.omega, gravity),
+        measured_object_wrench(task_space, motion.R, law.grasp_points, wrenches),
+        coefficient=filter_coefficient(law.cutoff, period), period=period)
+    rate = composite_rate(Y_o, s_o, data.Y_f, data.F_f, sigma_hat, Gamma=Gamma, weight=law.weight)
+    return period * rate, data.next_state
+
+
+def filtered_samples(task_space, object_states, wrenches, grasp_points, *, cutoff, period, gravity=STANDARD_GRAVITY):
+    """(Y_f (N, m, p), F_f (N, m)) of logged samples: the object states (N,
+    state size) and each arm's readings (a list of (N, m)), the filters run
+    from rest over them as the law runs them (a log sample is one tick's
+    inputs). What a report needs for ε = F_f − Y_f σ_o (V_c) and the fit."""
+    a = filter_coefficient(cutoff, period)
+    state = initial_filter_state(task_space)
+    Y_fs, F_fs = [], []
+    for k, x in enumerate(np.asarray(object_states, dtype=float)):
+        motion = task_space.split_object_state(x)
+        readings = [np.asarray(W[k], dtype=float) for W in wrenches]
+        if all(np.all(np.isfinite(F)) for F in readings):
+            data = filter_step(state, momentum_regressor(task_space, motion.R, motion.omega, motion.twist),
+                               gravity_regressor(task_space, motion.R, motion.omega, gravity),
+                               measured_object_wrench(task_space, motion.R, grasp_points, readings),
+                               coefficient=a, period=period)
+            state = data.next_state
+            Y_fs.append(data.Y_f)
+            F_fs.append(data.F_f)
+        else:
+            Y_fs.append(np.full_like(state.momentum, np.nan))
+            F_fs.append(np.full_like(state.wrench, np.nan))
+    return np.array(Y_fs), np.array(F_fs)

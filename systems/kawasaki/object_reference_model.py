@@ -5,6 +5,11 @@ F_o^d = Y_o(r''_or) sigma_o^ - K_o s_o          (K 14; K 40 drops K_o s_o)
 sigma_o^' = -Gamma_o Y_o^T s_o                  (K 15)
 s_o = r'_o - r'_or                              (K 16)
 
+or, with a ``composite`` law (an option, not the paper's: the layer then
+reads every arm's wrist wrench), Slotine & Li's composite law
+sigma_o^' = -Gamma_o (Y_o^T s_o + Y_f^T R (Y_f sigma_o^ - F_f))
+(systems/kawasaki/composite_adaptation.py, docs/identification.md).
+
 One code path for either task space (systems/common/task_space.py): the
 terms are systems/kawasaki/terms.py's ``object_reference_terms`` and
 ``object_adaptation_rate`` (the spatial e_o and the form of its rate in
@@ -21,6 +26,12 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from coopmanip.systems.common.object_model import STANDARD_GRAVITY
 from coopmanip.systems.common.task_space import PLANAR
+from coopmanip.systems.kawasaki.composite_adaptation import (
+    composite_increment,
+    filter_state_vector,
+    initial_filter_state,
+    split_filter_state,
+)
 from coopmanip.systems.kawasaki.terms import object_adaptation_rate, object_reference_terms
 
 
@@ -94,6 +105,9 @@ class ObjectReferenceModel(LeafSystem):
         robust: a RobustAdaptation modifying K 15 (with this system's Gamma_o),
             or None.
         task_space: systems.task_space.PLANAR (default) or SPATIAL.
+        composite: a composite_adaptation.CompositeLaw, or None (K 15). Adds
+            an input ``{arm}.wrench_measured`` (m) per arm of the law and the
+            state group of its filters (z_p, z_g, z_F).
 
     Raises:
         ValueError: a gain or the initial estimate has the wrong size for
@@ -101,7 +115,7 @@ class ObjectReferenceModel(LeafSystem):
     """
 
     def __init__(self, *, period, gains, initial_estimate, adapt=True, feedback=True, gravity=STANDARD_GRAVITY,
-                 robust=None, task_space=PLANAR):
+                 robust=None, task_space=PLANAR, composite=None):
         super().__init__()
         m, p = task_space.m, task_space.sigma_o_size
         self._task_space = task_space
@@ -140,6 +154,10 @@ class ObjectReferenceModel(LeafSystem):
             self.DeclareVectorOutputPort(name, BasicVector(m), self._output(field),
                                          prerequisites_of_calc={self._terms.ticket()})
         self.DeclareStateOutputPort("parameter_estimate", self._sigma)
+        self._composite = composite
+        if composite is not None:
+            self._wrenches = [self.DeclareVectorInputPort(f"{name}.wrench_measured", m) for name in composite.arm_names]
+            self._filters = self.DeclareDiscreteState(filter_state_vector(initial_filter_state(task_space)))
         if self._adapt:
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
 
@@ -151,6 +169,10 @@ class ObjectReferenceModel(LeafSystem):
         """The ObjectGains (rho, K_o, Gamma_o) this system runs with: what a
         report (V of K 35) must use."""
         return self._gains
+
+    def composite(self):
+        """The CompositeLaw this system runs with, or None (K 15)."""
+        return self._composite
 
     def _calc_object_motion(self, context, value):
         value.set_value(self._task_space.split_object_state(np.array(self._object_state.Eval(context))))
@@ -172,7 +194,16 @@ class ObjectReferenceModel(LeafSystem):
         sigma = context.get_discrete_state().get_value(self._sigma)
         # Explicit Euler of K 15: the rate of the step's gain h Gamma_o, the
         # increment -(h Gamma_o) Y_o^T s_o in one product, as it always was.
-        increment = object_adaptation_rate(self._period * self._gains.Gamma, self._terms.Eval(context))
+        terms = self._terms.Eval(context)
+        if self._composite is None:
+            increment = object_adaptation_rate(self._period * self._gains.Gamma, terms)
+        else:
+            ts = self._task_space
+            increment, filters = composite_increment(
+                self._composite, ts, self._object_motion.Eval(context), [p.Eval(context) for p in self._wrenches],
+                split_filter_state(ts, context.get_discrete_state().get_value(self._filters)), terms.Y_o,
+                terms.s_o, sigma, Gamma=self._gains.Gamma, period=self._period, gravity=self._gravity)
+            discrete_state.set_value(self._filters, filter_state_vector(filters))
         if self._robust is None:
             sigma_next = sigma + increment
         else:

@@ -33,6 +33,27 @@ class RobustAdaptationConfig:
     arm_bound: float = 0.1
 
 
+# R of the composite law when ``composite.weight`` is empty, per task space:
+# the rows of W F weighed so that force and moment errors count alike for the
+# object's size (docs/identification.md: the planar block's moments are
+# 1e-5 N m, the spatial box's 0.1 N m).
+COMPOSITE_WEIGHTS = {"planar": (1.0, 1.0, 1e5), "spatial": (0.5, 0.5, 0.5, 200.0, 200.0, 200.0)}
+
+
+@dc.dataclass
+class CompositeAdaptationConfig:
+    # Slotine & Li's composite law for sigma_o (docs/identification.md): K 15
+    # plus the prediction error Y_f^T R (Y_f sigma_o^ - F_f) of the filtered
+    # Newton-Euler regressor and the filtered measured object wrench W F.
+    # Off by default (the paper's K 15). On, the object layer reads every
+    # arm's wrist wrench, which the paper's object layer does not.
+    enabled: bool = False
+    # Cutoff lambda (1/s) of the first-order filter of Y_f and W F.
+    cutoff: float = 20.0
+    # Diagonal of R, one entry per row of W F (m); empty: COMPOSITE_WEIGHTS.
+    weight: list[float] = dc.field(default_factory=list)
+
+
 @dc.dataclass(frozen=True)
 class KawasakiVariant:
     """What a variant of the Kawasaki et al. scheme adapts and uses."""
@@ -110,3 +131,5 @@ class KawasakiConfig:
     # grasp no change of the contact wrench) or "moore_penrose" (N = I - J^+ J:
     # no static task-space wrench only).
     null_space_projector: str = "dynamically_consistent"
+    # Composite adaptation of sigma_o (off by default, as in the paper).
+    composite: CompositeAdaptationConfig = dc.field(default_factory=CompositeAdaptationConfig)

@@ -26,6 +26,8 @@ from coopmanip.diagrams.controllers.kawasaki.self_motion_report import (
 )
 from coopmanip.diagrams.results.log_metrics import external_and_internal_forces, per_cycle, rms
 from coopmanip.diagrams.station.desired_motion import make_reference
+from coopmanip.diagrams.station.hardware import MEASURED_PREFIX
+from coopmanip.systems.kawasaki.composite_adaptation import filter_transient_energy, filtered_samples
 from coopmanip.systems.kawasaki.lyapunov import kawasaki_lyapunov
 
 
@@ -101,6 +103,45 @@ def lyapunov_from_log(log, scenario, built):
     )
 
 
+def measured(log, port):
+    """What the controllers read of a station output: the sensor layer's
+    ``measured.{port}`` where it has one, else the station's own."""
+    return log.get(f"{MEASURED_PREFIX}{port}", log[port])
+
+
+def composite_transient(log, scenario, built):
+    """ε = F_f − Y_f σ_o at every sample (the composite filter's transient,
+    docs/identification.md) of the readings the object layer took, the
+    filters run over the log as the law ran them; and the law (cutoff, R)."""
+    law = built.controllers["object.reference_model"].composite()
+    task_space = task_space_of(scenario)
+    gravity = -built.model.plant.gravity_field().gravity_vector()[2]
+    Y_f, F_f = filtered_samples(
+        task_space, measured(log, "object.state_estimated"),
+        [measured(log, f"{arm}.wrench_measured") for arm in law.arm_names], law.grasp_points,
+        cutoff=law.cutoff, period=scenario.controller.control_period, gravity=gravity)
+    return F_f - Y_f @ true_object_parameters(scenario), law
+
+
+def composite_lyapunov(log, scenario, built, V):
+    """V_c = V + εᵀ R ε / (4 λ) and its summary entries, or None without the
+    law or with a log coarser than the ticks (the filters need every tick's
+    reading to be rerun)."""
+    t, h = log["time"], scenario.controller.control_period
+    if built.controllers["object.reference_model"].composite() is None or (
+            len(t) > 1 and abs((t[1] - t[0]) - h) > 1e-9 * h):
+        return None
+    epsilon, law = composite_transient(log, scenario, built)
+    V_c = V + filter_transient_energy(np.nan_to_num(epsilon), law.weight, law.cutoff)
+    increases = np.diff(V_c)
+    return V_c, {
+        "V_c_start": float(V_c[0]), "V_c_end": float(V_c[-1]), "V_c_max": float(V_c.max()),
+        "V_c_largest_increase": float(max(0.0, increases.max())) if len(increases) else 0.0,
+        "V_c_largest_increase_time_s": float(t[1:][np.argmax(increases)]) if len(increases) else 0.0,
+        "max_filter_transient_N": float(np.nanmax(np.abs(epsilon))),
+    }
+
+
 def cycle_count(scenario, t):
     """How many revolutions the per-revolution entries cover at most."""
     traj = scenario.trajectory
@@ -125,6 +166,17 @@ def kawasaki_metrics(log, scenario, built):
     log["object.position_desired"] = r_d
     sigma_hat_o = log["object.reference_model.parameter_estimate"][-1]
     increases = np.diff(V)
+    lyapunov = {
+        "V_start": float(V[0]),
+        "V_end": float(V[-1]),
+        "V_max": float(V.max()),
+        "largest_increase": float(max(0.0, increases.max())) if len(increases) else 0.0,
+        "largest_increase_time_s": float(t[1:][np.argmax(increases)]) if len(increases) else 0.0,
+    }
+    composite = composite_lyapunov(log, scenario, built, V)
+    if composite is not None:
+        log["lyapunov.V_c"] = composite[0]
+        lyapunov.update(composite[1])
     redundant = {}
     null_parts = null_space_lyapunov(log, scenario, built)
     if null_parts:
@@ -149,11 +201,5 @@ def kawasaki_metrics(log, scenario, built):
         "arm_parameter_estimates": {
             arm: log[f"{arm}.controller.parameter_estimate"][-1].tolist() for arm in scenario.arm_names()
         },
-        "lyapunov": {
-            "V_start": float(V[0]),
-            "V_end": float(V[-1]),
-            "V_max": float(V.max()),
-            "largest_increase": float(max(0.0, increases.max())) if len(increases) else 0.0,
-            "largest_increase_time_s": float(t[1:][np.argmax(increases)]) if len(increases) else 0.0,
-        },
+        "lyapunov": lyapunov,
     }

@@ -74,3 +74,16 @@ def validate_kawasaki(scenario, k):
     finite_positive(f"{FIELD}.posture_margin", k.posture_margin)
     finite_nonnegative(f"{FIELD}.posture_barrier", k.posture_barrier)
     one_of(f"{FIELD}.null_space_projector", k.null_space_projector, NULL_SPACE_PROJECTORS)
+    c = k.composite
+    if c.enabled:
+        require(KAWASAKI_VARIANTS[k.variant].adapt_object, f"{FIELD}.composite.enabled", c.enabled,
+                f"needs a variant that adapts sigma_o, not '{k.variant}'")
+        finite_positive(f"{FIELD}.composite.cutoff", c.cutoff)
+        require(c.cutoff * scenario.controller.control_period <= 1.0, f"{FIELD}.composite.cutoff", c.cutoff,
+                "times controller.control_period must be at most 1 (the discrete filter's step)")
+        # The pose check gives every arm its own object layer on its own
+        # checked pose; the composite law would make each read every arm's wrench.
+        require(not scenario.faults.detection.pose_check, f"{FIELD}.composite.enabled", c.enabled,
+                "cannot run with faults.detection.pose_check (each arm's own object layer reads no other arm)")
+    if c.weight:
+        vector(f"{FIELD}.composite.weight", c.weight, task_space.m, nonnegative=True, why=what)

@@ -33,7 +33,11 @@ from coopmanip.diagrams.config.checks import EVERY_ARM
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.config.scenario import per_arm, stacked_per_arm, task_space_of
 from coopmanip.diagrams.controllers.base import Controller
-from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS, KawasakiConfig
+from coopmanip.diagrams.controllers.kawasaki.config import (
+    COMPOSITE_WEIGHTS,
+    KAWASAKI_VARIANTS,
+    KawasakiConfig,
+)
 from coopmanip.diagrams.controllers.kawasaki.fault_report import fault_report
 from coopmanip.diagrams.controllers.kawasaki.figure import write_kawasaki_figure
 from coopmanip.diagrams.controllers.kawasaki.report import kawasaki_metrics, true_object_parameters
@@ -45,6 +49,7 @@ from coopmanip.diagrams.station.station import OBJECT_NAME, SCENES
 from coopmanip.systems.common.desired_trajectory import DesiredObjectTrajectory
 from coopmanip.systems.hardware.sensor_monitor import WristSensorMonitor
 from coopmanip.systems.kawasaki.arm_controller import AdaptiveArmController, AdaptiveArmGains
+from coopmanip.systems.kawasaki.composite_adaptation import CompositeLaw
 from coopmanip.systems.kawasaki.force_distributor import ForceDistributor
 from coopmanip.systems.kawasaki.object_reference_model import ObjectGains, ObjectReferenceModel
 from coopmanip.systems.kawasaki.redundancy import SelfMotionGains
@@ -73,6 +78,17 @@ def object_gains(scenario):
     """The ObjectGains (rho, K_o, Gamma_o) of ``controller.kawasaki``."""
     k = scenario.controller.kawasaki
     return ObjectGains(rho=k.rho, K=k.object_gain, Gamma=k.object_adaptation_gain)
+
+
+def composite_law(scenario):
+    """The CompositeLaw of ``controller.kawasaki.composite`` (every arm's
+    reading, in the scenario's order), or None when it is off."""
+    c = scenario.controller.kawasaki.composite
+    if not c.enabled:
+        return None
+    weight = c.weight or COMPOSITE_WEIGHTS[task_space_of(scenario).name]
+    return CompositeLaw(cutoff=c.cutoff, weight=weight, arm_names=scenario.arm_names(),
+                        grasp_points=[a.grasp.position for a in scenario.arms])
 
 
 def arm_gains(scenario):
@@ -153,6 +169,57 @@ def wrist_monitor(scenario, size):
         raise ScenarioError("faults.detection.max_wrench", [list(max_wrench), list(max_jump)], str(e)) from None
 
 
+def _add_object_layer(builder, scenario, station, model, *, prefix, object_state, trajectory, internal_force, rule,
+                      gains, variant, gravity):
+    """One object layer (K 13-18): the reference model and the force
+    distributor on ``object_state``, named with ``prefix``, the internal
+    force from the ``internal_force`` source or, with a friction grasp's
+    squeeze ``rule``, from its own SqueezeSource; returns the three (the
+    squeeze source or None)."""
+    c = scenario.controller
+    task_space = model.task_space
+    sigma_o_0 = object_initial_estimate(scenario)
+    robust = c.kawasaki.robust
+    law = composite_law(scenario)
+    reference_model = builder.AddNamedSystem(
+        f"{prefix}{OBJECT_NAME}.reference_model",
+        ObjectReferenceModel(
+            period=c.control_period, gains=gains, initial_estimate=sigma_o_0,
+            adapt=variant.adapt_object, feedback=variant.object_feedback, gravity=gravity,
+            robust=robust_from_config(robust, sigma_0=sigma_o_0, sigma_gain=robust.object_sigma_gain,
+                                      lower=robust.object_lower, upper=robust.object_upper),
+            task_space=task_space, composite=law,
+        ),
+    )
+    if law is not None:
+        # The composite law's information: every arm's wrist reading.
+        for name in law.arm_names:
+            builder.Connect(station.GetOutputPort(f"{name}.wrench_measured"),
+                            reference_model.GetInputPort(f"{name}.wrench_measured"))
+    builder.Connect(trajectory.GetOutputPort("desired_state"), reference_model.GetInputPort("desired_state"))
+    builder.Connect(trajectory.GetOutputPort("desired_acceleration"),
+                    reference_model.GetInputPort("desired_acceleration"))
+    builder.Connect(object_state, reference_model.GetInputPort("object.estimated_state"))
+    distributor = builder.AddNamedSystem(
+        f"{prefix}force_distributor",
+        ForceDistributor(arm_names=scenario.arm_names(), grasp_points=[a.grasp.position for a in scenario.arms],
+                         task_space=task_space),
+    )
+    squeeze = None
+    if rule is None:
+        builder.Connect(internal_force.get_output_port(), distributor.GetInputPort("internal_force"))
+    else:
+        # A friction grasp: f_int^d = lambda e beside F^d, from F_o^d and the object state alone.
+        squeeze = builder.AddNamedSystem(f"{prefix}{SQUEEZE_NAME}", SqueezeSource(
+            rule, value=c.squeeze.value if c.squeeze.mode == "fixed" else None, task_space=task_space))
+        builder.Connect(reference_model.GetOutputPort("wrench_desired"), squeeze.GetInputPort("wrench_desired"))
+        builder.Connect(object_state, squeeze.GetInputPort("object.estimated_state"))
+        builder.Connect(squeeze.GetOutputPort("internal_force"), distributor.GetInputPort("internal_force"))
+    builder.Connect(reference_model.GetOutputPort("wrench_desired"), distributor.GetInputPort("wrench_desired"))
+    builder.Connect(object_state, distributor.GetInputPort("object.estimated_state"))
+    return reference_model, distributor, squeeze
+
+
 def AddKawasakiControllers(builder, scenario, station, model, *, object_gains, arm_gains):
     """Adds the K §3-§5 controllers with the given gains (``object_gains``,
     ``arm_gains`` of the scenario, or explicitly others: the Theorem 1 test's
@@ -167,49 +234,18 @@ def AddKawasakiControllers(builder, scenario, station, model, *, object_gains, a
 
     trajectory = builder.AddNamedSystem("trajectory",
                                         DesiredObjectTrajectory(make_reference(scenario), task_space))
-    sigma_o_0 = object_initial_estimate(scenario)
-    robust = gains.robust
-    reference_model = builder.AddNamedSystem(
-        f"{OBJECT_NAME}.reference_model",
-        ObjectReferenceModel(
-            period=h, gains=object_gains, initial_estimate=sigma_o_0,
-            adapt=variant.adapt_object, feedback=variant.object_feedback, gravity=gravity,
-            robust=robust_from_config(robust, sigma_0=sigma_o_0, sigma_gain=robust.object_sigma_gain,
-                                      lower=robust.object_lower, upper=robust.object_upper),
-            task_space=task_space,
-        ),
-    )
-    builder.Connect(trajectory.GetOutputPort("desired_state"), reference_model.GetInputPort("desired_state"))
-    builder.Connect(trajectory.GetOutputPort("desired_acceleration"),
-                    reference_model.GetInputPort("desired_acceleration"))
-    builder.Connect(object_state, reference_model.GetInputPort("object.estimated_state"))
-
     names = scenario.arm_names()
-    distributor = builder.AddNamedSystem(
-        "force_distributor",
-        ForceDistributor(arm_names=names, grasp_points=[a.grasp.position for a in scenario.arms],
-                         task_space=task_space),
-    )
-    added = {
-        "trajectory": trajectory,
-        f"{OBJECT_NAME}.reference_model": reference_model,
-        "force_distributor": distributor,
-    }
     rule = squeeze_rule(scenario, model)
-    if rule is None:
-        internal_force = builder.AddNamedSystem(
-            "internal_force", ConstantVectorSource(stacked_per_arm(c.internal_force, names, task_space.m)))
-        builder.Connect(internal_force.get_output_port(), distributor.GetInputPort("internal_force"))
-    else:
-        # A friction grasp: f_int^d = lambda e beside F^d, from F_o^d and the object state alone.
-        squeeze = builder.AddNamedSystem(SQUEEZE_NAME, SqueezeSource(
-            rule, value=c.squeeze.value if c.squeeze.mode == "fixed" else None, task_space=task_space))
-        builder.Connect(reference_model.GetOutputPort("wrench_desired"), squeeze.GetInputPort("wrench_desired"))
-        builder.Connect(object_state, squeeze.GetInputPort("object.estimated_state"))
-        builder.Connect(squeeze.GetOutputPort("internal_force"), distributor.GetInputPort("internal_force"))
+    internal_force = None if rule is not None else builder.AddNamedSystem(
+        "internal_force", ConstantVectorSource(stacked_per_arm(c.internal_force, names, task_space.m)))
+    added = {"trajectory": trajectory}
+    robust = gains.robust
+    reference_model, distributor, squeeze = _add_object_layer(
+        builder, scenario, station, model, prefix="", object_state=object_state, trajectory=trajectory,
+        internal_force=internal_force, rule=rule, gains=object_gains, variant=variant, gravity=gravity)
+    added.update({f"{OBJECT_NAME}.reference_model": reference_model, "force_distributor": distributor})
+    if squeeze is not None:
         added[SQUEEZE_NAME] = squeeze
-    builder.Connect(reference_model.GetOutputPort("wrench_desired"), distributor.GetInputPort("wrench_desired"))
-    builder.Connect(object_state, distributor.GetInputPort("object.estimated_state"))
     limits = per_arm(scenario.actuators.torque_limit, names)
     self_motion = self_motion_gains(scenario, model)
     for arm in scenario.arms:
