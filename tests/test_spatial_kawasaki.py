@@ -20,6 +20,7 @@ from coopmanip.diagrams.controllers.kawasaki.report import (
     task_space_inertia,
     true_object_parameters,
 )
+from coopmanip.diagrams.controllers.kawasaki.wiring import object_initial_estimate
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run, run_built
@@ -322,6 +323,37 @@ def test_the_motion_alone_makes_little_internal_force(spatial_runs):
     t = log["time"]
     assert np.abs(squeeze_force(log)[t > AFTER_STARTUP_S]).max() < 0.1
     assert max(summary["internal_force_rms_per_cycle_N"]) < 0.2
+
+
+# Slotine & Li's composite law on sigma_o (controller.kawasaki.composite,
+# docs/identification.md). sigma_o = (m, Ixx, Iyy, Izz, Ixy, Ixz, Iyz): the
+# yaw excites m, Izz, Ixz, Iyz; Ixx, Iyy, Ixy only through micro-radians.
+COMPOSITE = "{controller: {kawasaki: {composite: {enabled: true}}}}"
+EXCITED, UNEXCITED = [0, 3], [1, 2, 4]
+
+
+@pytest.mark.slow
+def test_composite_adaptation_identifies_the_excited_parameters_and_leaves_the_rest_at_their_prior(spatial_runs):
+    scenario, log, summary, _ = spatial_runs.get(COMPOSITE)
+    truth = true_object_parameters(scenario)
+    sigma = log["object.reference_model.parameter_estimate"][-1]
+    # Measured m +0.009 %, Izz +0.32 % at 12 s.
+    np.testing.assert_allclose(sigma[EXCITED], truth[EXCITED], rtol=0.05)
+    # Ixz, Iyz (truth 0): measured -2e-7 and 6e-7 kg m^2, against Izz's 0.0217.
+    assert np.abs(sigma[[5, 6]]).max() < 0.01 * truth[3]
+    # At their prior (the paper's sigma_o^(0) = 0; truth Ixx 0.0217, Iyy 0.0133):
+    # measured 1e-8 and below.
+    assert np.abs(sigma[UNEXCITED] - object_initial_estimate(scenario)[UNEXCITED]).max() < 1e-6
+    # V_c (the run's monitor) never grows by more than sampling explains
+    # after the start-up (measured 2.3e-6 against 4.1e-4).
+    t = log["time"]
+    growth, explained = lyapunov_growth(t, log["lyapunov.V_c"])
+    assert growth <= explained, (growth, explained)
+    assert summary["lyapunov"]["V_c_end"] < 2e-3 * summary["lyapunov"]["V_c_start"]  # measured 8.7e-4
+    # Without the law, today's numbers: K 15 leaves Izz negative (-0.0031 at 12 s).
+    _, base, base_summary, _ = spatial_runs.get()
+    assert base["object.reference_model.parameter_estimate"][-1, 3] < 0.0
+    assert "V_c_end" not in base_summary["lyapunov"]
 
 
 def squeeze_force(log):
