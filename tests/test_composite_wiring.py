@@ -85,3 +85,23 @@ def test_the_composite_estimate_moves_towards_the_truth_and_v_c_does_not_grow(sh
     assert V_c[-1] < V_c[np.searchsorted(t, AFTER_STARTUP_S)]
     # Without the law there is no V_c.
     assert "lyapunov.V_c" not in log_k and "V_c_end" not in summary_k["lyapunov"]
+
+
+# The planar turn that excites the block's inertia (docs/identification.md):
+# theta^d = theta_0 + 0.1 sin(phi), |theta''| up to 1.5 rad/s^2.
+TURN = "{trajectory: {turn_amplitude: [0.1]}}"
+
+
+@pytest.mark.slow
+def test_on_a_turning_path_the_composite_law_identifies_the_blocks_inertia():
+    """15 s of the paper's experiment on the turning path with the composite
+    law: measured m = 49.9725 g (-0.055 %), I = 7.5238e-6 kg m^2 (+0.32 %),
+    swinging by up to 10 % within the last revolution (K 15's pull)."""
+    scenario = load_scenario(text=[COMPOSITE, TURN])
+    log, summary, _ = run(scenario)
+    truth = true_object_parameters(scenario)
+    np.testing.assert_allclose(log["object.reference_model.parameter_estimate"][-1], truth, rtol=0.05)
+    t, V_c = log["time"], log["lyapunov.V_c"]
+    after = t >= AFTER_STARTUP_S
+    assert np.max(np.diff(V_c[after])) <= 0.5 * np.max(np.abs(np.diff(V_c[after], 2)))
+    assert summary["max_grasp_violation_m"] < 1e-5  # measured 1.6 um
