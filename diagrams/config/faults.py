@@ -85,6 +85,28 @@ class FaultDetectionConfig:
     fallback_checks: list[str] = dc.field(default_factory=lambda: ["range", "frozen"])
     # The sensor is healthy again once every check has passed for this long (s).
     hold_off: float = 0.1
+    # Each Kawasaki arm checks the object-pose measurement against its own
+    # kinematics through its grasp and, while they disagree, uses its own
+    # kinematic object state (systems/hardware/pose_check.py); every arm then
+    # runs its own copy of the object layer on its checked pose (K A2). Off
+    # by default.
+    pose_check: bool = False
+    # Its thresholds (m, rad): 0 sizes them from `sensors` and the path
+    # (systems/hardware/pose_check.py ``pose_thresholds``, docs/identification.md).
+    pose_max_distance: float = 0.0
+    pose_max_angle: float = 0.0
+    # The measurement is used again once it has agreed for this long (s).
+    pose_hold_off: float = 0.05
+    # Each Kawasaki arm checks its wrist sensor against its own dynamics by a
+    # momentum observer (systems/hardware/momentum_observer.py) and reports a
+    # drift of the reading (no fallback). Off by default.
+    bias_check: bool = False
+    # The observer's gain K_I (1/s), the threshold in filtered noise sigmas
+    # (of `sensors.wrench_noise_std`, at least the model floor of the task
+    # space), and the tare window [start, end) (s).
+    bias_observer_gain: float = 50.0
+    bias_sigmas: float = 8.0
+    bias_tare: list[float] = dc.field(default_factory=lambda: [0.2, 0.5])
 
 
 @dc.dataclass

@@ -196,6 +196,15 @@ def _validate_faults(s, fault_kinds):
     _finite_positive("faults.detection.frozen_time", d.frozen_time)
     _finite_nonnegative("faults.detection.frozen_tolerance", d.frozen_tolerance)
     _finite_nonnegative("faults.detection.hold_off", d.hold_off)
+    for name in ("pose_max_distance", "pose_max_angle", "pose_hold_off"):
+        _finite_nonnegative(f"faults.detection.{name}", getattr(d, name))
+    _finite_positive("faults.detection.bias_observer_gain", d.bias_observer_gain)
+    _require(d.bias_observer_gain * s.controller.control_period < 1.0, "faults.detection.bias_observer_gain",
+             d.bias_observer_gain, "times controller.control_period must be below 1 (the discrete observer)")
+    _finite_positive("faults.detection.bias_sigmas", d.bias_sigmas)
+    _require(len(d.bias_tare) == 2 and 0 <= d.bias_tare[0] < d.bias_tare[1] and (
+        not d.bias_check or d.bias_tare[1] < s.duration),
+             "faults.detection.bias_tare", d.bias_tare, "must be [start, end) within the run, 0 <= start < end")
 
 
 def validate(scenario, *, fault_kinds=None):

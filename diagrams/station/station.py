@@ -26,6 +26,8 @@ Exported ports, for every arm name ``{arm}``, with m = 3 (planar) or 6
 - ``{arm}.wrench_measured`` (F_i, m entries, applied by the arm to the
   object at its grasp point, world frame, force first: planar
   (f_x, f_z, n), spatial (f, n); docs/conventions.md),
+- ``{arm}.net_actuation`` (n joint torques the plant applied over its last
+  step: the drives' torque, after any saturation or motor fault),
 
 per friction grasp ``{arm}.pad_slip``, ``{arm}.contact_wrench`` and
 ``{arm}.friction_utilization`` (systems/hardware/pad_monitor.py),
@@ -250,6 +252,9 @@ def MakeStation(scenario):
         instance = model.arm_instances[arm.name]
         builder.ExportInput(plant.get_actuation_input_port(instance), f"{arm.name}.actuation")
         builder.ExportOutput(plant.get_state_output_port(instance), f"{arm.name}.state_estimated")
+        # The torque the plant applied over the step that just ended (what a
+        # momentum observer needs: systems/hardware/momentum_observer.py).
+        builder.ExportOutput(plant.get_net_actuation_output_port(instance), f"{arm.name}.net_actuation")
         sensor = builder.AddNamedSystem(
             f"{arm.name}.wrist_sensor",
             WristWrenchSensor(

@@ -18,10 +18,10 @@ sample), a frozen pose and a late sample (jitter) all disagree by the
 object's motion since the sample: v Δt, which a check of the reading alone
 cannot see.
 
-The thresholds follow from the noise of both (docs/identification.md):
-the measurement's pose noise and delay, and the kinematic pose's encoder
-quantization and grasp compliance; the largest healthy disagreement of a
-noisy run sets the floor.
+The thresholds follow from the noise of both (``pose_thresholds``,
+docs/identification.md): the measurement's pose noise and delay times the
+path's speed, the kinematic pose's encoder quantization, and a floor above
+the grasp's compliance.
 
 The check is a pure function on a state vector (``PoseCheck.evaluate``);
 ``PoseCrossCheck`` wraps it with the kinematics.
@@ -58,6 +58,34 @@ def pose_disagreement(task_space, measured_pose, kinematic_pose):
     e = task_space.pose_error(measured_pose, kinematic_pose)
     p = task_space.position_size
     return float(np.linalg.norm(e[:p])), float(np.linalg.norm(e[p:]))
+
+
+# The thresholds' floors (m, rad): ten times and more the disagreement of the
+# fault-free ideal runs (the welds' compliance: 1 um planar, 0.25 um spatial;
+# docs/identification.md), so a run with ideal sensors has thresholds too.
+DISTANCE_FLOOR = 2e-5
+ANGLE_FLOOR = 2e-4
+# Standard deviations of the pose noise the thresholds cover.
+NOISE_SIGMAS = 6.0
+
+
+def pose_thresholds(*, speed, angular_speed, delay, encoder_resolution, position_sensitivity, angle_sensitivity,
+                    position_noise_std, angle_noise_std, position_size, angle_size):
+    """(max_distance, max_angle) of one arm's check from the sensors:
+
+        d_max = v_max τ + Σ_j |∂p/∂q_j| δ/2 + 6 √n_p σ_p + d_0
+        α_max = ω_max τ + Σ_j |∂θ/∂q_j| δ/2 + 6 √n_θ σ_θ + α_0
+
+    the path's fastest motion over the measurement's delay τ, the encoder
+    quantization δ through the arm (its column norms of J at the start), and
+    six standard deviations of the pose noise over the n_p position (n_θ
+    angle) entries; d_0, α_0 the floors (``DISTANCE_FLOOR``, ``ANGLE_FLOOR``).
+    """
+    distance = (speed * delay + position_sensitivity * encoder_resolution / 2.0
+                + NOISE_SIGMAS * math.sqrt(position_size) * position_noise_std + DISTANCE_FLOOR)
+    angle = (angular_speed * delay + angle_sensitivity * encoder_resolution / 2.0
+             + NOISE_SIGMAS * math.sqrt(angle_size) * angle_noise_std + ANGLE_FLOOR)
+    return float(distance), float(angle)
 
 
 class PoseVerdict(NamedTuple):

@@ -15,11 +15,15 @@ the largest internal force |(I - W^+ W) F| (K 18) of the true wrist wrenches
 largest grasp violation, with the same numbers over the ``AFTER_S / 2``
 before the fault (``_before``) and the last ``AFTER_S / 2`` of that span
 (``_after``: has it recovered?). Per arm, the monitor's false alarms: ticks
-flagged outside every wrench fault's window (and its hold-off).
+flagged outside every wrench fault's window (and its hold-off). With the
+arms' cross-checks (pose, wrist bias) also what they flagged, per fault
+(``pose_check_flagged_by``, ``bias_check_flagged_by``: a fault they flag is
+``detected``) and per arm (cross_check_report.py).
 """
 
 import numpy as np
 
+from coopmanip.diagrams.controllers.kawasaki.cross_check_report import bias_entries, pose_entries
 from coopmanip.diagrams.controllers.kawasaki.report import tracking_errors
 from coopmanip.diagrams.results.log_metrics import external_and_internal_forces, grasp_violation
 from coopmanip.diagrams.station.desired_motion import make_reference
@@ -136,6 +140,18 @@ def fault_report(log, scenario, built=None):
         false_alarms[arm] = {"count": len(_intervals(t, stray)), "intervals_s": _intervals(t, stray)[:10],
                              "checks": [CHECK_NAMES[bit] for bit, hit in zip(CHECK_NAMES, failed) if hit]}
     d = scenario.faults.detection
-    return {"faults": faults, "false_alarms": false_alarms,
-            "detection": {"enabled": d.enabled, "fallback": d.fallback,
-                          "monitored_arms": [arm for arm, flag in healthy.items() if flag is not None]}}
+    report = {"faults": faults, "false_alarms": false_alarms,
+              "detection": {"enabled": d.enabled, "fallback": d.fallback,
+                            "monitored_arms": [arm for arm, flag in healthy.items() if flag is not None]}}
+    # Each arm's cross-checks (pose, wrist bias), where the scenario has them:
+    # who flagged which fault when (diagrams/controllers/kawasaki/cross_check_report.py).
+    for key, entries in (("pose_check", pose_entries), ("bias_check", bias_entries)):
+        found = entries(log, scenario, built.model, scenario.faults.inject) if built is not None else None
+        if found is None:
+            continue
+        report[key] = found[0]
+        for entry, flagged in zip(faults, found[1]):
+            entry[f"{key}_flagged_by"] = flagged
+            if flagged and (entry["signal"] != "wrench" or entry["arm"] in flagged):
+                entry["detected"] = True
+    return report

@@ -38,6 +38,7 @@ from coopmanip.diagrams.controllers.kawasaki.config import (
     KAWASAKI_VARIANTS,
     KawasakiConfig,
 )
+from coopmanip.diagrams.controllers.kawasaki.cross_checks import AddBiasChecks, AddPoseChecks
 from coopmanip.diagrams.controllers.kawasaki.fault_report import fault_report
 from coopmanip.diagrams.controllers.kawasaki.figure import write_kawasaki_figure
 from coopmanip.diagrams.controllers.kawasaki.report import kawasaki_metrics, true_object_parameters
@@ -240,12 +241,28 @@ def AddKawasakiControllers(builder, scenario, station, model, *, object_gains, a
         "internal_force", ConstantVectorSource(stacked_per_arm(c.internal_force, names, task_space.m)))
     added = {"trajectory": trajectory}
     robust = gains.robust
-    reference_model, distributor, squeeze = _add_object_layer(
-        builder, scenario, station, model, prefix="", object_state=object_state, trajectory=trajectory,
-        internal_force=internal_force, rule=rule, gains=object_gains, variant=variant, gravity=gravity)
-    added.update({f"{OBJECT_NAME}.reference_model": reference_model, "force_distributor": distributor})
-    if squeeze is not None:
-        added[SQUEEZE_NAME] = squeeze
+    # With the pose check every arm reads its own checked object state, and
+    # runs its own copy of the object layer on it (K A2: each arm computes
+    # F_o^d and its F_i^d): the first arm's is logged as the object layer.
+    checks = AddPoseChecks(builder, scenario, station, model) if scenario.faults.detection.pose_check else {}
+    states, layers = {}, {}
+    for i, name in enumerate(names):
+        states[name] = checks[name].GetOutputPort("object_state") if checks else object_state
+        if i == 0 or checks:
+            prefix = "" if i == 0 else f"{name}."
+            layers[name] = _add_object_layer(builder, scenario, station, model, prefix=prefix, object_state=states[name],
+                                             trajectory=trajectory, internal_force=internal_force, rule=rule,
+                                             gains=object_gains, variant=variant, gravity=gravity)
+            added.update({f"{prefix}{OBJECT_NAME}.reference_model": layers[name][0],
+                          f"{prefix}force_distributor": layers[name][1]})
+            if layers[name][2] is not None:
+                added[f"{prefix}{SQUEEZE_NAME}"] = layers[name][2]
+        else:
+            layers[name] = layers[names[0]]
+    added.update({f"{name}.pose_check": check for name, check in checks.items()})
+    if scenario.faults.detection.bias_check:
+        added.update({f"{name}.momentum_observer": observer
+                      for name, observer in AddBiasChecks(builder, scenario, station, model).items()})
     limits = per_arm(scenario.actuators.torque_limit, names)
     self_motion = self_motion_gains(scenario, model)
     for arm in scenario.arms:
@@ -271,10 +288,10 @@ def AddKawasakiControllers(builder, scenario, station, model, *, object_gains, a
         connect = builder.Connect
         connect(station.GetOutputPort(f"{arm.name}.state_estimated"), controller.GetInputPort("estimated_state"))
         connect(station.GetOutputPort(f"{arm.name}.wrench_measured"), controller.GetInputPort("wrench_measured"))
-        connect(object_state, controller.GetInputPort("object.estimated_state"))
+        connect(states[arm.name], controller.GetInputPort("object.estimated_state"))
         connect(trajectory.GetOutputPort("desired_state"), controller.GetInputPort("desired_state"))
         connect(trajectory.GetOutputPort("desired_acceleration"), controller.GetInputPort("desired_acceleration"))
-        connect(distributor.GetOutputPort(f"{arm.name}.wrench_desired"), controller.GetInputPort("wrench_desired"))
+        connect(layers[arm.name][1].GetOutputPort(f"{arm.name}.wrench_desired"), controller.GetInputPort("wrench_desired"))
         connect(controller.GetOutputPort("actuation"), station.GetInputPort(f"{arm.name}.actuation"))
         added[f"{arm.name}.controller"] = controller
     return added
@@ -308,7 +325,9 @@ class Kawasaki(Controller):
 
     def metrics(self, scenario, built, log):
         metrics = kawasaki_metrics(log, scenario, built)
-        if scenario.faults.inject or wrist_monitor(scenario, task_space_of(scenario).m) is not None:
+        d = scenario.faults.detection
+        if (scenario.faults.inject or wrist_monitor(scenario, task_space_of(scenario).m) is not None
+                or d.pose_check or d.bias_check):
             metrics["faults"] = fault_report(log, scenario, built)
         return metrics
 
