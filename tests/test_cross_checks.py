@@ -30,8 +30,10 @@ CASES = {
     "dropout": ("{signal: object_pose, kind: dropout, start: 1.0, duration: 0.1}", 1.6),
     "frozen": ("{signal: object_pose, kind: dropout, start: 1.0, duration: 0.5}", 2.0),
     "jitter": ("{signal: object_pose, kind: jitter, start: 1.0, duration: 0.5, size: [0.005]}", 2.0),
-    "drift": ("{signal: wrench, kind: drift, arm: arm_a, start: 1.0, duration: 0.5, size: [1, 0, 0]}", 1.3),
+    "drift": ("{signal: wrench, kind: drift, arm: arm_a, start: 1.0, duration: 0.5, size: SIZE}", 1.3),
 }
+# The drift: 1 N/s on f_x.
+DRIFT_SIZE = {PLANAR: "[1, 0, 0]", SPATIAL: "[1, 0, 0, 0, 0, 0]"}
 
 
 def scenario_of(name, text=""):
@@ -106,6 +108,7 @@ class Cases:
     def get(self, name, case):
         if (name, case) not in self._runs:
             record, duration = CASES[case]
+            record = record.replace("SIZE", DRIFT_SIZE[name])
             scenario = scenario_of(name, f"{{duration: {duration}, faults: {{inject: [{record}]}}}}")
             log, summary, built = run(scenario)
             self._runs[name, case] = scenario, log, summary, built
