@@ -150,18 +150,9 @@ class TrajectoryConfig:
     period: float = 3.0
     # Number of revolutions; after the last the reference rests at p_0.
     revolutions: int = 5
-    # Turn of the object along the circle, A of theta^d = theta_0 + A sin(phi)
-    # (rad; planar) or of the yaw psi = A sin(phi) about the world z axis
-    # (spatial). Empty: the task space's own (planar 0, the paper's path;
-    # spatial 0.2). A planar turn excites the block's inertia
-    # (docs/identification.md).
+    # [A]: the object turns by A sin(phi) along the circle (rad; planar theta, spatial
+    # yaw). Empty: the scene's (planar 0, the paper's path; spatial 0.2).
     turn_amplitude: list[float] = dc.field(default_factory=list)
-
-
-def turn_amplitude(trajectory, default):
-    """A of the object's turn along the circle: ``trajectory.turn_amplitude``,
-    else the scene's ``default``."""
-    return float(trajectory.turn_amplitude[0]) if trajectory.turn_amplitude else default
 
 
 @dc.dataclass

@@ -19,7 +19,6 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import FixedOffsetFrame, PlanarJoint
 
-from coopmanip.diagrams.config.scenario import turn_amplitude
 from coopmanip.systems.common.desired_trajectory import CircleReference
 
 OBJECT_JOINT = "object_planar"
@@ -36,6 +35,15 @@ OBJECT_STATE_PERMUTATION = None
 # max_jump (diagrams/config/faults.py says how they were chosen).
 WRIST_FULL_SCALE = (20.0, 20.0, 2.0)
 WRIST_MAX_JUMP = (1.0, 1.0, 1.0)
+# The wrist-bias check's smallest thresholds (N, N, N m: faults.detection.bias_check),
+# fifty times the largest |b^ - tare| of the fault-free reference experiment
+# (0.19 mN, 0.019 mN m; docs/identification.md), half reliability_noise's
+# noise thresholds (18 mN, 0.18 mN m).
+WRIST_BIAS_FLOOR = (0.01, 0.01, 1e-4)
+# R of the composite law (controller.kawasaki.composite.weight empty): the
+# rows of W F weighed so that force and moment errors count alike for the
+# block, whose moments are 1e-5 N m (docs/identification.md).
+COMPOSITE_WEIGHT = (1.0, 1.0, 1e5)
 
 
 def X_planar(x, z, theta):
@@ -62,5 +70,6 @@ def circle_reference(scenario, radius, turning):
     block turns by theta^d = theta_0 + A sin(phi), A of
     ``trajectory.turn_amplitude`` (0 by default: the paper's path)."""
     t = scenario.trajectory
+    turn = t.turn_amplitude[0] if t.turn_amplitude and turning else 0.0
     return CircleReference(start=tuple(scenario.object.initial_pose), radius=radius, period=t.period,
-                           revolutions=t.revolutions, turn_amplitude=turn_amplitude(t, 0.0) if turning else 0.0)
+                           revolutions=t.revolutions, turn_amplitude=turn)

@@ -23,7 +23,6 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import RpyFloatingJoint
 
-from coopmanip.diagrams.config.scenario import turn_amplitude
 from coopmanip.systems.common.desired_trajectory import SpatialCircleReference
 
 OBJECT_JOINT = "object_free"
@@ -55,6 +54,15 @@ OBJECT_STATE_PERMUTATION = _permutation()
 # frozen_time later.
 WRIST_FULL_SCALE = (200.0, 200.0, 200.0, 20.0, 20.0, 20.0)
 WRIST_MAX_JUMP = (20.0, 20.0, 20.0, 2.0, 2.0, 2.0)
+# The wrist-bias check's smallest thresholds (N x 3, N m x 3:
+# faults.detection.bias_check): twice the largest |b^ - tare| of the
+# fault-free spatial_kawasaki run with ideal sensors (1.8 mN, 0.53 mN m), the
+# discrete observer's model error against the plant's own step
+# (docs/identification.md).
+WRIST_BIAS_FLOOR = (3.6e-3, 3.6e-3, 3.6e-3, 1.05e-3, 1.05e-3, 1.05e-3)
+# R of the composite law (controller.kawasaki.composite.weight empty): force
+# and moment rows weighed for the box, whose moments are 0.1 N m.
+COMPOSITE_WEIGHT = (0.5, 0.5, 0.5, 200.0, 200.0, 200.0)
 
 
 def grasp_frame(arm):
@@ -83,5 +91,5 @@ def circle_reference(scenario, radius, turning):
     pose = np.asarray(scenario.object.initial_pose, dtype=float)
     return SpatialCircleReference(start_position=tuple(pose[:3]), radius=radius, period=t.period,
                                   revolutions=t.revolutions,
-                                  yaw_amplitude=turn_amplitude(t, SPATIAL_YAW_AMPLITUDE) if turning else 0.0,
+                                  yaw_amplitude=(t.turn_amplitude or [SPATIAL_YAW_AMPLITUDE])[0] if turning else 0.0,
                                   start_rpy=tuple(pose[3:6]))

@@ -33,13 +33,6 @@ class RobustAdaptationConfig:
     arm_bound: float = 0.1
 
 
-# R of the composite law when ``composite.weight`` is empty, per task space:
-# the rows of W F weighed so that force and moment errors count alike for the
-# object's size (docs/identification.md: the planar block's moments are
-# 1e-5 N m, the spatial box's 0.1 N m).
-COMPOSITE_WEIGHTS = {"planar": (1.0, 1.0, 1e5), "spatial": (0.5, 0.5, 0.5, 200.0, 200.0, 200.0)}
-
-
 @dc.dataclass
 class CompositeAdaptationConfig:
     # Slotine & Li's composite law for sigma_o (docs/identification.md): K 15
@@ -50,7 +43,8 @@ class CompositeAdaptationConfig:
     enabled: bool = False
     # Cutoff lambda (1/s) of the first-order filter of Y_f and W F.
     cutoff: float = 20.0
-    # Diagonal of R, one entry per row of W F (m); empty: COMPOSITE_WEIGHTS.
+    # Diagonal of R, one entry per row of W F (m); empty: the scene's
+    # COMPOSITE_WEIGHT (diagrams/station/{planar,spatial}_scene.py).
     weight: list[float] = dc.field(default_factory=list)
 
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from coopmanip.diagrams.config.scenario import per_arm
 from coopmanip.diagrams.station.desired_motion import make_reference, sample_times
-from coopmanip.diagrams.station.station import OBJECT_NAME
+from coopmanip.diagrams.station.station import OBJECT_NAME, SCENES
 from coopmanip.systems.hardware.momentum_observer import (
     BiasCheck,
     MomentumObserver,
@@ -30,11 +30,6 @@ from coopmanip.systems.hardware.pose_check import PoseCheck, PoseCrossCheck, pos
 
 # Spacing (s) of the desired path's samples for its fastest motion.
 PATH_SPEED_STEP_S = 0.005
-# The bias check's thresholds at least these (force N, moment N m), per task
-# space: twice the largest |b^ - tare| of the fault-free runs with ideal
-# sensors, the model error of the discrete observer against the plant's own
-# step (docs/identification.md: spatial_kawasaki 1.8 mN, 0.53 mN m).
-BIAS_FLOOR = {"planar": (0.01, 1e-4), "spatial": (3.6e-3, 1.05e-3)}
 
 
 def path_speeds(scenario, task_space):
@@ -92,14 +87,14 @@ def AddPoseChecks(builder, scenario, station, model):
 
 def bias_check(scenario, task_space, arm_name):
     """The BiasCheck of one arm: ``bias_sigmas`` filtered sigmas of its
-    sensor's noise (``sensors.wrench_noise_std``), at least ``BIAS_FLOOR``."""
+    sensor's noise (``sensors.wrench_noise_std``), at least the scene's
+    ``WRIST_BIAS_FLOOR`` (diagrams/station/{planar,spatial}_scene.py)."""
     d = scenario.faults.detection
     h = scenario.controller.control_period
     std = per_arm(scenario.sensors.wrench_noise_std, [arm_name])[arm_name]
-    m, p = task_space.m, task_space.position_size
+    m = task_space.m
     std = np.zeros(m) if std is None else np.broadcast_to(std, (m,))
-    force, moment = BIAS_FLOOR[task_space.name]
-    floor = np.array([force] * p + [moment] * (m - p))
+    floor = np.asarray(SCENES[scenario.task_space].WRIST_BIAS_FLOOR, dtype=float)
     threshold = np.maximum(d.bias_sigmas * filtered_noise_std(std, d.bias_observer_gain, h), floor)
     return BiasCheck(threshold=tuple(threshold), tare_start_ticks=round(d.bias_tare[0] / h),
                      tare_end_ticks=round(d.bias_tare[1] / h))

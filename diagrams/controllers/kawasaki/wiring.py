@@ -33,11 +33,7 @@ from coopmanip.diagrams.config.checks import EVERY_ARM
 from coopmanip.diagrams.config.errors import ScenarioError
 from coopmanip.diagrams.config.scenario import per_arm, stacked_per_arm, task_space_of
 from coopmanip.diagrams.controllers.base import Controller
-from coopmanip.diagrams.controllers.kawasaki.config import (
-    COMPOSITE_WEIGHTS,
-    KAWASAKI_VARIANTS,
-    KawasakiConfig,
-)
+from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS, KawasakiConfig
 from coopmanip.diagrams.controllers.kawasaki.cross_checks import AddBiasChecks, AddPoseChecks
 from coopmanip.diagrams.controllers.kawasaki.fault_report import fault_report
 from coopmanip.diagrams.controllers.kawasaki.figure import write_kawasaki_figure
@@ -87,7 +83,7 @@ def composite_law(scenario):
     c = scenario.controller.kawasaki.composite
     if not c.enabled:
         return None
-    weight = c.weight or COMPOSITE_WEIGHTS[task_space_of(scenario).name]
+    weight = c.weight or SCENES[scenario.task_space].COMPOSITE_WEIGHT
     return CompositeLaw(cutoff=c.cutoff, weight=weight, arm_names=scenario.arm_names(),
                         grasp_points=[a.grasp.position for a in scenario.arms])
 
