@@ -85,6 +85,11 @@ class FaultDetectionConfig:
     fallback_checks: list[str] = dc.field(default_factory=lambda: ["range", "frozen"])
     # The sensor is healthy again once every check has passed for this long (s).
     hold_off: float = 0.1
+    # Bumpless return: the force terms the fallback dropped come back over
+    # this long (s), blended in linearly (systems/hardware/fault_handling.py).
+    # 0 (the default, the fault table's runs) takes them back at once: a
+    # torque step at the release (tests/test_bumpless_return.py).
+    return_time: float = 0.0
     # Each Kawasaki arm checks the object-pose measurement against its own
     # kinematics through its grasp and, while they disagree, uses its own
     # kinematic object state (systems/hardware/pose_check.py); every arm then

@@ -196,7 +196,7 @@ def _validate_faults(s, fault_kinds):
     _finite_positive("faults.detection.frozen_time", d.frozen_time)
     _finite_nonnegative("faults.detection.frozen_tolerance", d.frozen_tolerance)
     _finite_nonnegative("faults.detection.hold_off", d.hold_off)
-    for name in ("pose_max_distance", "pose_max_angle", "pose_hold_off"):
+    for name in ("pose_max_distance", "pose_max_angle", "pose_hold_off", "return_time"):
         _finite_nonnegative(f"faults.detection.{name}", getattr(d, name))
     _finite_positive("faults.detection.bias_observer_gain", d.bias_observer_gain)
     _require(d.bias_observer_gain * s.controller.control_period < 1.0, "faults.detection.bias_observer_gain",

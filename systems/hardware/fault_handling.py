@@ -32,6 +32,17 @@ and came back as a NaN torque the tick the monitor released the sensor.
 The monitor itself judges the tick after it afresh
 (systems/hardware/sensor_monitor.py).
 
+Bumpless return (``ReturnRamp``). When the fallback ends, the terms it
+dropped come back (Omega_i dF_i for "hold_integral", Omega_i dF_i + Psi_i
+eta_i for "sensorless"), and taken back at once they step r'_ir by Omega_i
+dF_i and u_i by K_i times that: 5 mN m in one tick on the reference
+experiment's wrist dropout, fifty times a healthy tick's change. They come
+back instead through a blend beta rising from 0 to 1 over the ramp's ticks
+(``faults.detection.return_time``) as a smoothstep, its rate beta' in
+r''_ir, and the force integral eta_i takes beta dF_i, so that neither r'_ir
+nor r''_ir steps at the return (``blended_force_terms``); beta is 0 on every
+tick of the fallback (or of a reading that is not a number).
+
 Saturation without windup (back-calculation of the adaptation). With the
 arm's own actuator limits, when tau_i is clipped the arm receives
 u_a = u_i - w_i, w_i = J^-T (tau_i - sat(tau_i)) the task-space wrench not
@@ -65,3 +76,41 @@ HOLD_INTEGRAL = "hold_integral"
 SENSORLESS = "sensorless"
 NO_FALLBACK = "none"
 FALLBACKS = (HOLD_INTEGRAL, SENSORLESS, NO_FALLBACK)
+
+
+class ReturnRamp:
+    """The blend beta of the dropped force terms after a fallback, on the
+    ramp's progress s (the state): s = 0 while the fallback acts, then rising
+    by 1 / ``ticks`` a tick to 1, and beta = s^2 (3 - 2 s), whose rate
+    beta' = 6 s (1 - s) / (ticks h) is zero at both ends, so that neither the
+    force term nor its rate (in r''_ir) steps (``ticks`` 0: at once, the old
+    step)."""
+
+    def __init__(self, ticks, period):
+        self.ticks = int(ticks)
+        self.period = float(period)
+        if self.ticks < 0 or self.period <= 0:
+            raise ValueError(f"a return ramp needs ticks >= 0 and a period > 0, not {ticks}, {period}")
+
+    def step(self, previous, force_terms):
+        """(s, beta, beta' (1/s)) of this tick from the last tick's progress s
+        and whether the force terms act this tick."""
+        if not force_terms:
+            return 0.0, 0.0, 0.0
+        if previous >= 1.0 or self.ticks == 0:
+            return 1.0, 1.0, 0.0
+        progress = min(1.0, previous + 1.0 / self.ticks)
+        beta = progress * progress * (3.0 - 2.0 * progress)
+        return progress, beta, 6.0 * progress * (1.0 - progress) / (self.ticks * self.period)
+
+
+def blended_force_terms(fallback, *, Omega, Psi, dF, dF_rate, eta, beta, beta_rate):
+    """(force term, its rate) of K 23 with the terms the fallback drops
+    blended in by beta: "hold_integral" Psi eta + beta Omega dF, "sensorless"
+    beta (Omega dF + Psi eta), with eta' = beta dF over the ramp (K 24 comes
+    back blended too: its rate Psi dF would step otherwise); the rate adds
+    beta' times the blended term."""
+    if fallback == SENSORLESS:
+        term = Omega * dF + Psi * eta
+        return beta * term, beta * (Omega * dF_rate + Psi * beta * dF) + beta_rate * term
+    return Psi * eta + beta * Omega * dF, Psi * beta * dF + beta * Omega * dF_rate + beta_rate * Omega * dF

@@ -53,7 +53,13 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from coopmanip.systems.common.task_space import PLANAR
-from coopmanip.systems.hardware.fault_handling import FALLBACKS, HOLD_INTEGRAL, NO_FALLBACK
+from coopmanip.systems.hardware.fault_handling import (
+    FALLBACKS,
+    HOLD_INTEGRAL,
+    NO_FALLBACK,
+    ReturnRamp,
+    blended_force_terms,
+)
 from coopmanip.systems.kawasaki.terms import (
     adaptive_law_terms,
     arm_jacobians,
@@ -75,6 +81,8 @@ class ArmControlTerms(NamedTuple):
     saturated: bool = False  # a joint of tau beyond its limit
     reading_finite: bool = True  # every entry of F_i a number (else no state takes it)
     s_q: np.ndarray = None  # q' - q'_r of a redundant arm's law (None: the square law)
+    return_progress: float = 1.0  # the progress s of the return ramp after a fallback (ReturnRamp)
+    beta: float = 1.0  # its blend of the dropped force terms (eta_i takes beta dF_i)
 
 
 @dc.dataclass(frozen=True)
@@ -184,6 +192,8 @@ class AdaptiveArmController(LeafSystem):
             tick) and ``sensor_check_counts`` (ticks each has failed).
         fallback: with a monitor, what the arm does while its sensor is
             faulty: "hold_integral", "sensorless" or "none" (FALLBACKS).
+        return_ticks: with a monitor, the ticks over which the terms the fallback
+            dropped come back (fault_handling.py ``ReturnRamp``; 0: at once).
         torque_limit: the arm's joint torque limits (N m; 0 or inf: none),
             or None: K 28 adapts on the error of the delivered torque
             (back-calculation; K 24 integrates the measured dF_i). Adds the
@@ -203,7 +213,7 @@ class AdaptiveArmController(LeafSystem):
 
     def __init__(self, *, kinematics, regressor, grasp_point, gains, period, initial_estimate,
                  adapt=True, use_force=True, robust=None, monitor=None, fallback="hold_integral",
-                 torque_limit=None, task_space=PLANAR, self_motion=None):
+                 torque_limit=None, task_space=PLANAR, self_motion=None, return_ticks=0):
         super().__init__()
         m = task_space.m
         n = getattr(kinematics, "num_joints", None) or kinematics.num_velocities
@@ -252,6 +262,10 @@ class AdaptiveArmController(LeafSystem):
             if monitor.size != m:
                 raise ValueError(f"the monitor checks {monitor.size} wrench entries; the wrench has {m}")
             self._monitor_state = self.DeclareDiscreteState(monitor.initial_state())
+        self._ramp = None
+        if monitor is not None and return_ticks > 0 and fallback != NO_FALLBACK:
+            self._ramp = ReturnRamp(return_ticks, period)
+            self._return_progress = self.DeclareDiscreteState([1.0])
         self._limit = None
         if torque_limit is not None:
             limit = np.asarray(torque_limit, dtype=float)
@@ -364,7 +378,13 @@ class AdaptiveArmController(LeafSystem):
         force_terms = force_terms and reading_finite
         hold = self._fallback == HOLD_INTEGRAL or (
             not reading_finite and (self._monitor is None or self._fallback == NO_FALLBACK))
-        if force_terms:
+        progress, beta, beta_rate = (1.0, 1.0, 0.0) if self._ramp is None else self._ramp.step(
+            state.get_value(self._return_progress)[0], force_terms)
+        if force_terms and beta < 1.0:
+            force_term, force_term_rate = blended_force_terms(
+                self._fallback, Omega=g.Omega, Psi=g.Psi, dF=dF, dF_rate=dF_rate, eta=state.get_value(self._eta),
+                beta=beta, beta_rate=beta_rate)
+        elif force_terms:
             eta = state.get_value(self._eta)
             force_term = g.Omega * dF + g.Psi * eta
             force_term_rate = g.Omega * dF_rate + g.Psi * dF
@@ -393,8 +413,8 @@ class AdaptiveArmController(LeafSystem):
         value.set_value(ArmControlTerms(s=law.s, dF=dF, dF_rate=dF_rate, tau=law.tau,
                                         adaptation_rate=law.adaptation_rate, monitor=monitor,
                                         force_terms=force_terms, saturated=saturated,
-                                        reading_finite=reading_finite,
-                                        s_q=getattr(law, "s_q", None)))
+                                        reading_finite=reading_finite, s_q=getattr(law, "s_q", None),
+                                        return_progress=progress, beta=beta))
 
     def _output(self, field):
         def calc(context, output):
@@ -413,6 +433,8 @@ class AdaptiveArmController(LeafSystem):
                   or not terms.reading_finite)
         if terms.monitor is not None:
             discrete_state.set_value(self._monitor_state, terms.monitor.next_state)
+        if self._ramp is not None:
+            discrete_state.set_value(self._return_progress, [terms.return_progress])
         if self._adapt and not paused:
             sigma = state.get_value(self._sigma)
             if self._robust is None:
@@ -421,6 +443,7 @@ class AdaptiveArmController(LeafSystem):
                 sigma_next = self._robust.step(sigma, h * terms.adaptation_rate, h, Gamma=self._gains.Gamma)
             discrete_state.set_value(self._sigma, sigma_next)
         if self._use_force and not paused:
-            discrete_state.set_value(self._eta, state.get_value(self._eta) + h * terms.dF)
+            rate = terms.dF if self._ramp is None else terms.beta * terms.dF
+            discrete_state.set_value(self._eta, state.get_value(self._eta) + h * rate)
         if terms.reading_finite:
             discrete_state.set_value(self._filter, state.get_value(self._filter) + h * terms.dF_rate)

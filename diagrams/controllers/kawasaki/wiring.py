@@ -276,6 +276,7 @@ def AddKawasakiControllers(builder, scenario, station, model, *, object_gains, a
                                           lower=sigma_i_0 - robust.arm_bound, upper=sigma_i_0 + robust.arm_bound),
                 monitor=wrist_monitor(scenario, station.GetOutputPort(f"{arm.name}.wrench_measured").size()),
                 fallback=scenario.faults.detection.fallback,
+                return_ticks=round(scenario.faults.detection.return_time / h),
                 torque_limit=limits[arm.name],
                 task_space=task_space,
                 self_motion=self_motion[arm.name],
