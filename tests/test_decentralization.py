@@ -157,3 +157,22 @@ def test_the_walk_catches_a_foreign_signal_several_systems_upstream():
     assert len(violations) == 2 and all(v.startswith("arm_a.controller.") for v in violations), violations
     assert any("object.estimated_state" in v and "object.pose_delay" in v and v.endswith("station.arm_b.state_estimated")
                for v in violations), violations
+
+
+@pytest.mark.parametrize("scenario_name", ["kawasaki_experiment", "reliability_noise", "spatial_kawasaki"])
+def test_each_arms_cross_checks_and_object_layer_read_no_other_arm(scenario_name):
+    """With the pose and wrist-bias checks (docs/identification.md) every arm
+    has its own pose check, momentum observer and copy of the object layer:
+    the walk goes through them and finds no other arm's signal."""
+    scenario = load_scenario(name=scenario_name, text="{faults: {detection: {pose_check: true, bias_check: true}}}")
+    built = MakeCooperativeDiagram(scenario)
+    assert foreign_reads(built.diagram, scenario.arm_names()) == []
+    for arm in scenario.arm_names():
+        own = {OBJECT_STATE, f"{arm}.state_estimated", f"{arm}.wrench_measured", f"{arm}.net_actuation"}
+        for name in (f"{arm}.pose_check", f"{arm}.momentum_observer"):
+            reads = station_reads(built.diagram, built.diagram.GetSubsystemByName(name))
+            assert set().union(*reads.values()) <= own, (name, reads)
+        reads = station_reads(built.diagram, built.controllers[f"{arm}.controller"])
+        for port in ("object.estimated_state", "wrench_desired"):
+            assert all(f"{arm}.pose_check" in path for path in reads[port].values()
+                       if path.endswith(OBJECT_STATE)), reads[port]
