@@ -168,3 +168,37 @@ def test_a_wrist_drift_is_flagged_by_its_own_arm_alone(cases, name):
     checks = summary["faults"]
     assert checks["bias_check"]["arm_b"]["alarm_ticks"] == 0
     assert all(entry["failed_ticks"] == 0 for entry in checks["pose_check"].values()), checks["pose_check"]
+
+
+def healthy_checks(name, duration):
+    """The fault report's pose_check and bias_check entries of a fault-free run with both checks."""
+    summary = run(scenario_of(name, f"{{duration: {duration}}}"))[1]
+    assert summary["complete"]
+    return summary["faults"]["pose_check"], summary["faults"]["bias_check"]
+
+
+@pytest.mark.slow
+def test_noisy_biased_sensors_raise_no_cross_check_alarm():
+    """reliability_noise's sensors (wrench bias and noise, encoder
+    quantization, object-pose noise and 1 ms delay), 6 s: measured 0.124 mm
+    and 0.40 mrad of pose disagreement against 0.183 mm and 0.95 mrad, |b^ -
+    tare| 9.0 mN and 0.100 mN m against 18.0 mN and 0.180 mN m."""
+    pose, bias = healthy_checks("reliability_noise", 6.0)
+    for arm in pose:
+        assert pose[arm]["failed_ticks"] == 0 and bias[arm]["alarm_ticks"] == 0, (pose[arm], bias[arm])
+        assert pose[arm]["largest_distance_m"] < 0.8 * pose[arm]["max_distance_m"]
+        assert max(d / c for d, c in zip(bias[arm]["largest_deviation"], bias[arm]["threshold"])) < 0.7
+
+
+@pytest.mark.slow
+def test_unmodelled_joint_friction_reads_as_a_wrist_disagreement():
+    """reliability_friction's Coulomb friction is an external torque to each
+    arm's observer: b^ = J^-T tau_friction swings with the joints' motion, far
+    beyond the thresholds (measured |b^ - tare| up to 0.88 N and 0.08 N m,
+    both arms in alarm on every tick from the tare's end at 0.5 s), while the
+    pose check stays quiet."""
+    pose, bias = healthy_checks("reliability_friction", 2.0)
+    for arm in pose:
+        assert pose[arm]["failed_ticks"] == 0
+        assert bias[arm]["first_alarm_s"] == pytest.approx(0.5, abs=0.01)
+        assert max(bias[arm]["largest_deviation"][:2]) > 10 * bias[arm]["threshold"][0]
