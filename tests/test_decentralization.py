@@ -159,7 +159,8 @@ def test_the_walk_catches_a_foreign_signal_several_systems_upstream():
                for v in violations), violations
 
 
-@pytest.mark.parametrize("scenario_name", ["kawasaki_experiment", "reliability_noise", "spatial_kawasaki"])
+@pytest.mark.parametrize("scenario_name", ["kawasaki_experiment", "reliability_noise", "spatial_kawasaki",
+                                           "spatial_kawasaki_friction"])
 def test_each_arms_cross_checks_and_object_layer_read_no_other_arm(scenario_name):
     """With the pose and wrist-bias checks (docs/identification.md) every arm
     has its own pose check, momentum observer and copy of the object layer:
