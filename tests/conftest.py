@@ -70,8 +70,8 @@ SHARED_RUNS = {"test_compare": "kawasaki_experiment_runs", "test_kawasaki_closed
 # The groups whose long runs dominate the suite (measured with --durations),
 # started first so that none of them is what the other process waits for
 # at the end.
-LONGEST_FIRST = ("test_reliability", "kawasaki_experiment_runs", "test_spatial_kawasaki", "test_long_runs",
-                 "test_faults", "test_bench", "test_cluster", "test_figures", "test_spatial_faults",
+LONGEST_FIRST = ("test_reliability", "kawasaki_experiment_runs", "test_spatial_kawasaki", "test_cross_checks",
+                 "test_long_runs", "test_faults", "test_composite_wiring", "test_bumpless_return", "test_bench", "test_cluster", "test_figures", "test_spatial_faults",
                  "test_examples", "test_sweep", "test_guard", "test_stability", "test_spatial_choi")
 
 
