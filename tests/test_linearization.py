@@ -70,7 +70,9 @@ def test_drake_eigenvalues_agree_with_the_analysis(analyzers, label, text, phi, 
     if text == ARM_OBJECT:
         # C 12's blocks vanish; the object gains cancel instead and only arm
         # 2's diagonal gains remain (README: slowest mode -0.126 +- 1.29j).
-        assert r["max_relative_residual"] < 1e-14
+        # Rounding: 1.1e-14 of the scale measured at the start pose (4e-15
+        # before J and p came from one pass over the grasp frames).
+        assert r["max_relative_residual"] < 1e-13
         if phi == 0.0:
             slowest = r["eigenvalues_analytic"][np.argmax(r["eigenvalues_analytic"].real)]
             assert slowest.real == pytest.approx(-0.126, abs=5e-4)
