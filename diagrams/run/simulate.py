@@ -113,31 +113,43 @@ def run_built(scenario, built, *, meshcat=None, record=False, progress=None, spo
                     in_memory=spool_dir is None)
 
 
-def _run(scenario, built, simulator, guard, spool, *, meshcat, record, progress, in_memory):
+def advance(scenario, built, simulator, spool, *, progress=None, wall_start=None):
+    """Advances ``simulator`` (initialized) of ``built`` to
+    ``scenario.duration`` as every run does: in ``_PROGRESS_CHUNK_S``
+    chunks, the run's events applied at their times, ``spool`` drained
+    after every chunk, a progress line on ``progress`` every 2 s of wall
+    time (the real-time factor counted from ``wall_start``, default now).
+    ``coop bench`` times this loop."""
     root = simulator.get_mutable_context()
     events = sorted(built.events, key=lambda event: event[0])
-    wall_start = time.perf_counter()
+    wall_start = time.perf_counter() if wall_start is None else wall_start
     last_report = wall_start
     t = 0.0
+    while t < scenario.duration - 1e-12:
+        t = min(scenario.duration, t + _PROGRESS_CHUNK_S)
+        while events and events[0][0] <= t:
+            event_time, change = events.pop(0)
+            simulator.AdvanceTo(event_time)
+            change(root)
+        simulator.AdvanceTo(t)
+        spool.drain(root)
+        now = time.perf_counter()
+        if progress is not None and now - last_report > 2.0:
+            rtf = t / (now - wall_start)
+            left = (scenario.duration - t) / rtf
+            print(f"  t = {t:6.2f} / {scenario.duration:g} s   real-time factor {rtf:5.2f}   "
+                  f"{left:5.1f} s left", file=progress, flush=True)
+            last_report = now
+
+
+def _run(scenario, built, simulator, guard, spool, *, meshcat, record, progress, in_memory):
+    root = simulator.get_mutable_context()
+    wall_start = time.perf_counter()
     try:
         simulator.Initialize()
         if record and built.visualizer is not None:
             built.visualizer.StartRecording(set_transforms_while_recording=False)
-        while t < scenario.duration - 1e-12:
-            t = min(scenario.duration, t + _PROGRESS_CHUNK_S)
-            while events and events[0][0] <= t:
-                event_time, change = events.pop(0)
-                simulator.AdvanceTo(event_time)
-                change(root)
-            simulator.AdvanceTo(t)
-            spool.drain(root)
-            now = time.perf_counter()
-            if progress is not None and now - last_report > 2.0:
-                rtf = t / (now - wall_start)
-                left = (scenario.duration - t) / rtf
-                print(f"  t = {t:6.2f} / {scenario.duration:g} s   real-time factor {rtf:5.2f}   "
-                      f"{left:5.1f} s left", file=progress, flush=True)
-                last_report = now
+        advance(scenario, built, simulator, spool, progress=progress, wall_start=wall_start)
         if guard is not None and guard.monitor(root) is not None:
             raise RuntimeError("divergence guard")
     except ScenarioError:
