@@ -6,6 +6,7 @@ from pathlib import Path
 
 from coopmanip.diagrams.analysis.bench import suite
 from coopmanip.diagrams.analysis.bench.report import format_report
+from coopmanip.diagrams.analysis.bench.run_length import DEFAULT_DURATIONS
 from coopmanip.diagrams.analysis.bench.suite import DEFAULT_OUT, BenchOptions, run_bench
 from coopmanip.diagrams.cli.arguments import positive_float, positive_int
 
@@ -32,8 +33,11 @@ def register(subparsers):
                         help="simulated seconds of each timed spatial run (default 2)")
     parser.add_argument("--spatial-run-duration", metavar="S", type=positive_float,
                         help="simulated seconds of the whole spatial_kawasaki run (default: its 12 s)")
+    parser.add_argument("--long-run-durations", metavar="S", type=positive_float, nargs=2,
+                        default=list(DEFAULT_DURATIONS),
+                        help="simulated seconds of the long-run case's short and long run (default 15 120)")
     parser.add_argument("--quick", action="store_true",
-                        help="a fast look: 2 s main runs, 1 s scaling runs, one run each")
+                        help="a fast look: 2 s main runs, 1 s scaling runs, one run each, no long-run case")
     parser.set_defaults(run=_cmd_bench)
     return parser
 
@@ -42,13 +46,14 @@ def _cmd_bench(args):
     options = BenchOptions(duration=args.duration, repeats=args.repeats,
                            scaling_duration=args.scaling_duration, scaling_repeats=args.repeats,
                            study_samples=args.study_samples, study_duration=args.study_duration,
-                           spatial_duration=args.spatial_duration, spatial_run_duration=args.spatial_run_duration)
+                           spatial_duration=args.spatial_duration, spatial_run_duration=args.spatial_run_duration,
+                           long_run_durations=tuple(args.long_run_durations), spool_dir=str(args.out.parent))
     if args.quick:
         options = BenchOptions(duration=args.duration or 2.0, repeats=1, scaling_duration=1.0,
                                scaling_repeats=1, profile_duration=0.25, study_samples=2, study_duration=0.5,
-                               spatial_duration=0.5, spatial_run_duration=1.0)
-    result = run_bench(options)
+                               spatial_duration=0.5, spatial_run_duration=1.0, long_run_durations=None)
     args.out.parent.mkdir(parents=True, exist_ok=True)
+    result = run_bench(options)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(format_report(result))
     print(f"\nwrote {args.out}")

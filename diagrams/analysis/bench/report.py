@@ -19,6 +19,7 @@ TARGETS = (
     ("spatial_kawasaki_ratio", "spatial adaptive pipeline / spatial plant alone", "<=", 3.0),
     ("spatial_choi_ratio", "spatial Choi (closed chain) / spatial plant alone", "<=", 3.0),
     ("spatial_run_wall_s", "spatial_kawasaki (12 s) wall time, s", "<=", 120.0),
+    ("run_length_cpu_ratio", "120 s / 15 s runs, real-time factor per CPU second", ">=", 0.97),
 )
 
 
@@ -37,6 +38,7 @@ def evaluate_targets(result):
         "spatial_choi_ratio": result.get("spatial", {}).get("runs", {}).get("spatial_choi", {})
         .get("ratio_to_plant"),
         "spatial_run_wall_s": _full_spatial_wall(result),
+        "run_length_cpu_ratio": result.get("run_length", {}).get("cpu_real_time_factor_ratio"),
     }
     targets = []
     for key, what, relation, bound in TARGETS:
@@ -197,6 +199,21 @@ def format_report(result):
             for key, label in (("direct", "direct, one process"), ("workers_1", "coop sweep, 1 worker"),
                                ("workers_2", "coop sweep, 2 workers"))
         ], align="lrr")
+    long_run = result.get("run_length")
+    if long_run:
+        short, long, again = long_run["short"], long_run["long"], long_run["short_again"]
+        lines += ["", (f"## Long run: {short['simulated_s']:g} s and {long['simulated_s']:g} s of kawasaki_experiment, "
+                       "back to back: short, long, short (the run loop, log streamed)"), ""]
+        lines += _table(["run", "logged every", "wall (s)", "real-time factor", "CPU (s)", "per CPU second"], [
+            [f"{r['simulated_s']:g} s", f"{1e3 * r['log_period_s']:g} ms", f"{r['wall_s']:.1f}",
+             f"{r['real_time_factor']:.3f}", f"{r['cpu_s']:.1f}", f"{r['cpu_real_time_factor']:.3f}"]
+            for r in (short, long, again)], align="lrrrrr")
+        lines += ["", (f"long / mean of the short runs, real-time factor: {long_run['real_time_factor_ratio']:.3f} "
+                       f"(wall), {long_run['cpu_real_time_factor_ratio']:.3f} (CPU); the second short run / the "
+                       f"first (the control): {long_run['real_time_factor_short_control']:.3f} (wall), "
+                       f"{long_run['cpu_real_time_factor_short_control']:.3f} (CPU); load average "
+                       f"{short['load_average']:.1f}, {long['load_average']:.1f}, {again['load_average']:.1f} "
+                       "after each run")]
     lines += ["", "## Targets", ""]
     lines += _table(["target", "bound", "measured", "met"], [
         [t["what"], t["target"], "n/a" if t["value"] is None else f"{t['value']:.4g}",

@@ -32,8 +32,10 @@ at 1, 2, 4 kHz with the plant stepping at the control period), the
 throughput of Choi's stability analysis (analytic check and Drake
 ``Linearize`` check), the spatial tables (two UR5s, and two 7-joint
 Pandas on the redundant laws: the plant alone against each scheme,
-``--spatial-duration`` each), and the targets, each a ratio measured in
-this run.
+``--spatial-duration`` each), the long-run case (a 15 s and a 120 s run
+back to back through the run loop, ``run_length.py``: does a simulated
+second cost the same late in a run?; not with ``--quick``), and the
+targets, each a ratio measured in this run.
 
 Writes everything to ``--out`` (default ``out/bench.json``) and prints the
 tables. The numbers are the machine's and its load's: nothing here is a test.
@@ -46,6 +48,7 @@ import sys
 from pathlib import Path
 
 from coopmanip.diagrams.analysis.bench.cases import (
+    BENCH_SCENARIO,
     Case,
     bench_scenario,
     build_bare_plant,
@@ -55,6 +58,7 @@ from coopmanip.diagrams.analysis.bench.cases import (
 )
 from coopmanip.diagrams.analysis.bench.profile import function_profile, profile_case
 from coopmanip.diagrams.analysis.bench.report import evaluate_targets, machine
+from coopmanip.diagrams.analysis.bench.run_length import DEFAULT_DURATIONS, run_length
 from coopmanip.diagrams.analysis.bench.spatial import (
     grasp_cases,
     panda_cases,
@@ -88,6 +92,11 @@ class BenchOptions:
     # spatial_kawasaki run timed through simulate() (None: its 12 s).
     spatial_duration: float = 2.0
     spatial_run_duration: float = None
+    # (short, long) simulated seconds of the long-run case; None: not run.
+    long_run_durations: tuple = DEFAULT_DURATIONS
+    # Where the long-run case streams its logs (a folder on disk; None: the
+    # temporary folder).
+    spool_dir: str = None
 
 
 def main_cases():
@@ -201,6 +210,11 @@ def run_bench(options, progress=sys.stderr):
     _say(progress, f"study throughput: {options.study_samples} samples of {options.study_duration:g} s, "
          "direct, on 1 and on 2 workers")
     result["studies"] = study_throughput(samples=options.study_samples, duration=options.study_duration)
+    if options.long_run_durations:
+        short_s, long_s = options.long_run_durations
+        _say(progress, f"long-run case: {short_s:g} s and {long_s:g} s of {BENCH_SCENARIO}, back to back")
+        result["run_length"] = run_length(options.long_run_durations, spool_dir=options.spool_dir,
+                                          progress=progress)
     result["targets"] = evaluate_targets(result)
     result["machine"]["load_average_end"] = os.getloadavg()
     return result
