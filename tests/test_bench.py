@@ -11,7 +11,7 @@ def test_bench_reports_every_case(tmp_path):
     result = subprocess.run(
         [sys.executable, "-m", "coopmanip.diagrams.cli.main", "bench", "--duration", "0.02", "--repeats", "1",
          "--scaling-duration", "0.01", "--study-samples", "2", "--study-duration", "0.05", "--spatial-duration", "0.01",
-         "--spatial-run-duration", "0.02", "--long-run-durations", "0.02", "0.05", "--out", str(out)],
+         "--spatial-run-duration", "0.02", "--long-run-durations", "0.5", "1.0", "--out", str(out)],
         cwd=tmp_path, capture_output=True, text=True, timeout=600, check=False,
     )
     assert result.returncode == 0, result.stderr[-2000:]
@@ -37,10 +37,25 @@ def test_bench_reports_every_case(tmp_path):
     assert set(report["grasp"]["runs"]) == {"plant_weld", "plant_friction"}
     assert report["grasp"]["runs"]["plant_weld"]["ratio_to_plant"] == 1.0
     assert "held by two 80 mm hydroelastic pads" in result.stdout
-    # The long-run case: short, long, short through the run loop, logs streamed
-    # (every tick of the 0.5 ms control period: 41, 101 and 41 samples).
+    # The long-run case: the long run through the run loop, a fresh short
+    # run beside its first and its last window, every log streamed (every
+    # tick of the 0.5 ms control period: 1001, 2001 and 1001 samples).
     long_run = report["run_length"]
-    assert [long_run[k]["samples"] for k in ("short", "long", "short_again")] == [41, 101, 41]
-    assert long_run["cpu_real_time_factor_ratio"] > 0
-    assert "run_length_cpu_ratio" in {t["key"] for t in report["targets"]}
+    assert [long_run[k]["samples"] for k in ("short", "long", "short_again")] == [1001, 2001, 1001]
+    assert long_run["late_over_early"] > 0
+    assert "run_length_late_over_early" in {t["key"] for t in report["targets"]}
     assert "Long run" in result.stdout
+
+
+def test_bench_refuses_long_run_durations_it_cannot_pair():
+    """The long-run case pairs the long run's first and last window with a
+    short run chunk by chunk: durations that are not whole chunks, or a long
+    run shorter than two windows, are bad input (exit 2, one line)."""
+    for durations, words in ((["15", "20"], "at least twice"), (["15.1", "40"], "whole number of 0.25 s chunks")):
+        result = subprocess.run(
+            [sys.executable, "-m", "coopmanip.diagrams.cli.main", "bench", "--long-run-durations", *durations],
+            capture_output=True, text=True, timeout=120, check=False,
+        )
+        assert result.returncode == 2, result.stderr
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1 and "--long-run-durations" in lines[0] and words in lines[0], lines

@@ -23,7 +23,7 @@ from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import make_simulator, run_built, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
-# The run loop's chunk (simulate._PROGRESS_CHUNK_S): the loggers are drained
+# The run loop's chunk (simulate.CHUNK_S): the loggers are drained
 # after each.
 CHUNK_S = 0.25
 # The keys kawasaki_metrics adds to the log after the run (computed, not logged).

@@ -2,13 +2,15 @@
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from coopmanip.diagrams.analysis.bench import suite
 from coopmanip.diagrams.analysis.bench.report import format_report
-from coopmanip.diagrams.analysis.bench.run_length import DEFAULT_DURATIONS
+from coopmanip.diagrams.analysis.bench.run_length import DEFAULT_DURATIONS, check_durations
 from coopmanip.diagrams.analysis.bench.suite import DEFAULT_OUT, BenchOptions, run_bench
 from coopmanip.diagrams.cli.arguments import positive_float, positive_int
+from coopmanip.diagrams.config.errors import EXIT_BAD_INPUT
 
 
 def register(subparsers):
@@ -35,7 +37,8 @@ def register(subparsers):
                         help="simulated seconds of the whole spatial_kawasaki run (default: its 12 s)")
     parser.add_argument("--long-run-durations", metavar="S", type=positive_float, nargs=2,
                         default=list(DEFAULT_DURATIONS),
-                        help="simulated seconds of the long-run case's short and long run (default 15 120)")
+                        help="simulated seconds of the long-run case's short and long run, whole numbers of "
+                             "0.25 s chunks, the long at least twice the short (default 15 120)")
     parser.add_argument("--quick", action="store_true",
                         help="a fast look: 2 s main runs, 1 s scaling runs, one run each, no long-run case")
     parser.set_defaults(run=_cmd_bench)
@@ -48,6 +51,12 @@ def _cmd_bench(args):
                            study_samples=args.study_samples, study_duration=args.study_duration,
                            spatial_duration=args.spatial_duration, spatial_run_duration=args.spatial_run_duration,
                            long_run_durations=tuple(args.long_run_durations), spool_dir=str(args.out.parent))
+    try:
+        check_durations(*args.long_run_durations)
+    except ValueError as e:
+        short_s, long_s = args.long_run_durations
+        print(f"coop: error: --long-run-durations {short_s:g} {long_s:g}: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     if args.quick:
         options = BenchOptions(duration=args.duration or 2.0, repeats=1, scaling_duration=1.0,
                                scaling_repeats=1, profile_duration=0.25, study_samples=2, study_duration=0.5,

@@ -8,7 +8,8 @@
                  [--extent DX DZ] [--drake | --no-drake] [--finite-difference]
   coop bench [--out FILE] [--duration S] [--repeats N] [--scaling-duration S]
              [--study-samples N] [--study-duration S]
-             [--spatial-duration S] [--spatial-run-duration S] [--quick]
+             [--spatial-duration S] [--spatial-run-duration S]
+             [--long-run-durations SHORT LONG] [--quick]
 
 Exit codes: 0 done; 2 bad input (one line, nothing written); 1 a run stopped
 by the divergence guard or a failing simulation; 3 a programming error inside

@@ -48,8 +48,8 @@ from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.guard import DivergenceGuard
 from coopmanip.diagrams.station.viewer import StartMeshcat
 
-# Simulated time advanced between progress checks.
-_PROGRESS_CHUNK_S = 0.25
+# Simulated time advanced between progress checks (and log drains).
+CHUNK_S = 0.25
 # Exceptions from Python code inside a run that are programming errors, not a
 # diverging physical loop (the simulator's own failures are RuntimeErrors;
 # numpy's on a diverged state are LinAlgError, FloatingPointError).
@@ -115,7 +115,7 @@ def run_built(scenario, built, *, meshcat=None, record=False, progress=None, spo
 
 def advance(scenario, built, simulator, spool, *, progress=None, wall_start=None):
     """Advances ``simulator`` (initialized) of ``built`` to
-    ``scenario.duration`` as every run does: in ``_PROGRESS_CHUNK_S``
+    ``scenario.duration`` as every run does: in ``CHUNK_S``
     chunks, the run's events applied at their times, ``spool`` drained
     after every chunk, a progress line on ``progress`` every 2 s of wall
     time (the real-time factor counted from ``wall_start``, default now).
@@ -126,7 +126,7 @@ def advance(scenario, built, simulator, spool, *, progress=None, wall_start=None
     last_report = wall_start
     t = 0.0
     while t < scenario.duration - 1e-12:
-        t = min(scenario.duration, t + _PROGRESS_CHUNK_S)
+        t = min(scenario.duration, t + CHUNK_S)
         while events and events[0][0] <= t:
             event_time, change = events.pop(0)
             simulator.AdvanceTo(event_time)

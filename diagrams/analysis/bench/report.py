@@ -19,7 +19,7 @@ TARGETS = (
     ("spatial_kawasaki_ratio", "spatial adaptive pipeline / spatial plant alone", "<=", 3.0),
     ("spatial_choi_ratio", "spatial Choi (closed chain) / spatial plant alone", "<=", 3.0),
     ("spatial_run_wall_s", "spatial_kawasaki (12 s) wall time, s", "<=", 120.0),
-    ("run_length_cpu_ratio", "120 s / 15 s runs, real-time factor per CPU second", ">=", 0.97),
+    ("run_length_late_over_early", "120 s run, last 15 s / first 15 s real-time factor (paired)", ">=", 0.97),
 )
 
 
@@ -38,7 +38,7 @@ def evaluate_targets(result):
         "spatial_choi_ratio": result.get("spatial", {}).get("runs", {}).get("spatial_choi", {})
         .get("ratio_to_plant"),
         "spatial_run_wall_s": _full_spatial_wall(result),
-        "run_length_cpu_ratio": result.get("run_length", {}).get("cpu_real_time_factor_ratio"),
+        "run_length_late_over_early": result.get("run_length", {}).get("late_over_early"),
     }
     targets = []
     for key, what, relation, bound in TARGETS:
@@ -202,18 +202,22 @@ def format_report(result):
     long_run = result.get("run_length")
     if long_run:
         short, long, again = long_run["short"], long_run["long"], long_run["short_again"]
-        lines += ["", (f"## Long run: {short['simulated_s']:g} s and {long['simulated_s']:g} s of kawasaki_experiment, "
-                       "back to back: short, long, short (the run loop, log streamed)"), ""]
+        lines += ["", (f"## Long run: {long['simulated_s']:g} s of kawasaki_experiment, a fresh "
+                       f"{short['simulated_s']:g} s run beside its first and its last {short['simulated_s']:g} s "
+                       "(the run loop, log streamed)"), ""]
         lines += _table(["run", "logged every", "wall (s)", "real-time factor", "CPU (s)", "per CPU second"], [
-            [f"{r['simulated_s']:g} s", f"{1e3 * r['log_period_s']:g} ms", f"{r['wall_s']:.1f}",
-             f"{r['real_time_factor']:.3f}", f"{r['cpu_s']:.1f}", f"{r['cpu_real_time_factor']:.3f}"]
-            for r in (short, long, again)], align="lrrrrr")
-        lines += ["", (f"long / mean of the short runs, real-time factor: {long_run['real_time_factor_ratio']:.3f} "
-                       f"(wall), {long_run['cpu_real_time_factor_ratio']:.3f} (CPU); the second short run / the "
-                       f"first (the control): {long_run['real_time_factor_short_control']:.3f} (wall), "
-                       f"{long_run['cpu_real_time_factor_short_control']:.3f} (CPU); load average "
-                       f"{short['load_average']:.1f}, {long['load_average']:.1f}, {again['load_average']:.1f} "
-                       "after each run")]
+            [label, f"{1e3 * r['log_period_s']:g} ms", f"{r['wall_s']:.1f}", f"{r['real_time_factor']:.3f}",
+             f"{r['cpu_s']:.1f}", f"{r['cpu_real_time_factor']:.3f}"]
+            for label, r in ((f"{short['simulated_s']:g} s, beside the first window", short),
+                             (f"{long['simulated_s']:g} s", long),
+                             (f"{again['simulated_s']:g} s, beside the last window", again))], align="lrrrrr")
+        lines += ["", (f"long run's CPU time over the fresh run's beside it: {long_run['paired_start']:.3f} "
+                       f"(first window), {long_run['paired_end']:.3f} (last window); real-time factor of its last "
+                       f"window over its first, so measured: {long_run['late_over_early']:.3f}. Whole runs, "
+                       f"long / mean of the short: {long_run['real_time_factor_ratio']:.3f} (wall), "
+                       f"{long_run['cpu_real_time_factor_ratio']:.3f} (CPU). Load average "
+                       f"{short['load_average']:.1f}, {again['load_average']:.1f}, {long['load_average']:.1f} "
+                       "at the windows' and the long run's ends")]
     lines += ["", "## Targets", ""]
     lines += _table(["target", "bound", "measured", "met"], [
         [t["what"], t["target"], "n/a" if t["value"] is None else f"{t['value']:.4g}",

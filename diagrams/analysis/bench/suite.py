@@ -1,7 +1,7 @@
 """coop bench: the reference runs side by side, and where a control tick goes.
 
   coop bench [--out FILE] [--duration S] [--repeats N] [--scaling-duration S]
-             [--quick]
+             [--long-run-durations SHORT LONG] [--quick]
 
 One run of the command measures, on ``kawasaki_experiment`` (two arms, the
 plant and the controllers at 0.5 ms):
@@ -32,8 +32,9 @@ at 1, 2, 4 kHz with the plant stepping at the control period), the
 throughput of Choi's stability analysis (analytic check and Drake
 ``Linearize`` check), the spatial tables (two UR5s, and two 7-joint
 Pandas on the redundant laws: the plant alone against each scheme,
-``--spatial-duration`` each), the long-run case (a 15 s and a 120 s run
-back to back through the run loop, ``run_length.py``: does a simulated
+``--spatial-duration`` each), the long-run case (``run_length.py``: a 120 s
+run through the run loop with a fresh 15 s run beside its first and its
+last 15 s: does a simulated
 second cost the same late in a run?; not with ``--quick``), and the
 targets, each a ratio measured in this run.
 
@@ -212,7 +213,8 @@ def run_bench(options, progress=sys.stderr):
     result["studies"] = study_throughput(samples=options.study_samples, duration=options.study_duration)
     if options.long_run_durations:
         short_s, long_s = options.long_run_durations
-        _say(progress, f"long-run case: {short_s:g} s and {long_s:g} s of {BENCH_SCENARIO}, back to back")
+        _say(progress, f"long-run case: {long_s:g} s of {BENCH_SCENARIO}, a fresh {short_s:g} s run beside "
+             "its first and its last window")
         result["run_length"] = run_length(options.long_run_durations, spool_dir=options.spool_dir,
                                           progress=progress)
     result["targets"] = evaluate_targets(result)
