@@ -24,7 +24,10 @@ the long run's first and last window over the short run's beside it; and
 ``late_over_early`` = ``paired_start / paired_end``: the real-time factor
 of the long run's last window over its first, each measured against a fresh
 run at the same moment (1: a late second costs what an early one does; the
-two logging periods cancel in it). The target is on that ratio.
+two logging periods cancel in it). The target is on that ratio. Its floor:
+the two windows' fresh runs are two diagrams, and two diagrams built one
+after the other and advanced side by side differed by 1.6-3.8 % of CPU time
+(benchmarks/README.md, issue 23), as much as the 3 % the target allows.
 """
 
 import os
