@@ -361,10 +361,11 @@ def test_the_compare_figure_reads_every_position_axis_in_3d():
     desired = np.zeros((t.size, 6))
     state = np.zeros((t.size, 12))
     state[:, 1] = 2e-3  # 2 mm in y, nothing else
-    zeros = np.zeros((t.size, 6))
+    # The force panels are on log axes: some force, so that they have a scale.
+    zeros, ones = np.zeros((t.size, 6)), np.ones((t.size, 6))
     log = {"time": t, "object.position_desired": desired, "object.state_estimated": state,
-           "object.wrench_external": zeros, "object.reference_model.wrench_desired": zeros,
-           "object.wrench_internal": zeros, "object.reference_model.parameter_estimate": np.zeros((t.size, 10))}
+           "object.wrench_external": ones, "object.reference_model.wrench_desired": zeros,
+           "object.wrench_internal": ones, "object.reference_model.parameter_estimate": np.zeros((t.size, 10))}
     fig = comparison_figure({"adaptive": log}, spatial, bands=False)
     np.testing.assert_allclose(panel(fig, "a").get_lines()[0].get_ydata(), 2.0, rtol=1e-12)
 
