@@ -10,7 +10,6 @@ import numpy as np
 import pinocchio
 from pydrake.math import RigidTransform, RotationMatrix
 
-from coopmanip.systems.arms import null_space as ns
 from coopmanip.systems.arms.arm_kind import ArmKind
 from coopmanip.systems.arms.arm_model import ArmModel
 from coopmanip.systems.common.rotations import pose_vector
@@ -89,19 +88,3 @@ def box_inertia():
     """I_b about the centre (uniform box), box frame."""
     a, b, c = BOX_SIZE
     return BOX_MASS / 12 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
-
-
-def redundant_ik(kinematics, X_WG, guess, objective, *, iterations=200):
-    """q with X_WG(q) = X_WG and the posture objective stationary along null(J):
-    a Gauss-Newton step on the pose plus a Newton step of Φ in the null space."""
-    q = np.array(guess, dtype=float)
-    for _ in range(iterations):
-        e = SPATIAL.pose_error(X_WG, kinematics.pose(q))
-        J = kinematics.jacobian(q)
-        Z = ns.null_space_basis(J)
-        g, h = objective.gradient(q), objective.hessian_diagonal(q)
-        if np.linalg.norm(e) < 1e-12 and np.linalg.norm(Z.T @ g) < 1e-10:
-            return q
-        step = ns.pseudo_inverse(J) @ e - Z @ np.linalg.solve(Z.T @ (h[:, None] * Z), Z.T @ g)
-        q = q + step * min(1.0, 0.3 / np.linalg.norm(step))
-    raise AssertionError(f"redundant IK did not converge: |e| = {np.linalg.norm(e):.2e}")

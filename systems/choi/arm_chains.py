@@ -34,21 +34,7 @@ import numpy as np
 from coopmanip.systems.arms.pinocchio_kinematics import PinocchioArmKinematics
 from coopmanip.systems.arms.planar_arm import PlanarArm
 from coopmanip.systems.choi.product_of_exponentials import ProductOfExponentials
-
-
-def _dtype(*arrays):
-    """object if any of the arrays holds AutoDiffXd, else float."""
-    for a in arrays:
-        if getattr(a, "dtype", None) == object:
-            return object
-    return float
-
-
-def _last_axis(parts):
-    """np.stack(parts, axis=-1), faster for scalars (the per-tick case)."""
-    out = np.array(parts)
-    return out if out.ndim == 1 else np.moveaxis(out, 0, -1)
-
+from coopmanip.systems.common.arrays import element_type, stack_last
 
 # tail.T for n joints: tail[j, k] = 1 for k >= j, so that column j of J
 # sums the links j..n-1 (made once per n: this runs every control tick).
@@ -89,10 +75,10 @@ class PlanarArmChain:
         L = np.asarray(self.lengths, dtype=float)
         lx, lz = L * np.cos(phi), L * np.sin(phi)
         tail_T = _tail_transpose(len(L))
-        dtype = _dtype(q) if v is None else _dtype(q, v)
+        dtype = element_type(q) if v is None else element_type(q, v)
         J = np.empty(np.shape(q)[:-1] + (3, len(L)), dtype=dtype)
         J[..., 0, :], J[..., 1, :], J[..., 2, :] = -(lz @ tail_T), lx @ tail_T, 1.0
-        position = _last_axis([self.base[0] + np.cos(phi) @ L, self.base[1] + np.sin(phi) @ L])
+        position = stack_last([self.base[0] + np.cos(phi) @ L, self.base[1] + np.sin(phi) @ L])
         if v is None:
             return phi[..., -1], position, J
         w = np.asarray(v).cumsum(axis=-1)
@@ -119,7 +105,7 @@ class SpatialArmChain:
 
     def grasp_pose_and_jacobian(self, q, v=None):
         """(R_WG, p_WG, J) and J' with ``v``."""
-        if _dtype(q, v) is object:
+        if element_type(q, v) is object:
             R, p, J = self._poe.pose_and_jacobian(q)
             return (R, p, J) if v is None else (R, p, *self._poe.jacobian_and_dot(q, v))
         q = np.asarray(q, dtype=float)

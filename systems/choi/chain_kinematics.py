@@ -30,15 +30,7 @@ import numpy as np
 import pydrake.math as drake_math
 
 from coopmanip.systems.arms import null_space as ns
-
-
-def _dtype(*arrays):
-    """object if any of the arrays holds AutoDiffXd, else float (a loop,
-    not ``np.asarray`` on each: this runs a dozen times a control tick)."""
-    for a in arrays:
-        if getattr(a, "dtype", None) == object:
-            return object
-    return float
+from coopmanip.systems.common.arrays import element_type
 
 
 def matrix_transpose(A):
@@ -157,7 +149,7 @@ def constraint_jacobian(layout, x, *, J=None, p=None):
     J = arm_jacobians(layout, x) if J is None else J
     p = grasp_vectors(layout, x) if p is None else p
     blocks = [constraint_block(layout, J[i], p[i]) for i in range(2)]
-    return _assemble_alpha_x(blocks, layout.offsets(), layout.m, _dtype(x, *J), True)
+    return _assemble_alpha_x(blocks, layout.offsets(), layout.m, element_type(x, *J), True)
 
 
 def constraint_jacobian_dot(layout, x, xdot, *, Jdot=None, p=None, J=None):
@@ -171,7 +163,7 @@ def constraint_jacobian_dot(layout, x, xdot, *, Jdot=None, p=None, J=None):
     p = grasp_vectors(layout, x) if p is None else p
     vs = split_arms(layout, xdot)
     blocks = [layout.task_space.constraint_block_dot(J[i], Jdot[i], p[i], vs[i]) for i in range(2)]
-    return _assemble_alpha_x(blocks, layout.offsets(), layout.m, _dtype(x, xdot, *Jdot), False)
+    return _assemble_alpha_x(blocks, layout.offsets(), layout.m, element_type(x, xdot, *Jdot), False)
 
 
 def grasp_map(layout, x, *, J=None, p=None):
@@ -179,7 +171,7 @@ def grasp_map(layout, x, *, J=None, p=None):
     o, m = layout.offsets(), layout.m
     J = arm_jacobians(layout, x) if J is None else J
     p = grasp_vectors(layout, x) if p is None else p
-    out = np.zeros(J[0].shape[:-2] + (o[3], 2 * m), dtype=_dtype(x, *J))
+    out = np.zeros(J[0].shape[:-2] + (o[3], 2 * m), dtype=element_type(x, *J))
     for i in range(2):
         out[..., o[i] : o[i + 1], i * m : (i + 1) * m] = matrix_transpose(J[i])
         out[..., o[2] :, i * m : (i + 1) * m] = -grasp_block(layout, p[i])

@@ -11,6 +11,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
 from coopmanip.systems.common import grasp
+from coopmanip.systems.common.arrays import element_type, stack_last
 from coopmanip.systems.common.object_model import STANDARD_GRAVITY
 from coopmanip.systems.common.rotations import wrap_angle
 from coopmanip.systems.common.task_space_base import ObjectMotion, TaskSpace
@@ -219,7 +220,7 @@ class PlanarTaskSpace(TaskSpace):
             return np.array([c * x - s * z, s * x + c * z])
         c, s = np.cos(R), np.sin(R)
         p = np.asarray(p)
-        return _last_axis([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]])
+        return stack_last([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]])
 
     def grasp_blocks(self, p):
         """W_i (K 4) of grasp vectors p (…, 2): [[1, 0, 0], [0, 1, 0], [−p_z, p_x, 1]]."""
@@ -242,7 +243,7 @@ class PlanarTaskSpace(TaskSpace):
     def constraint_block_dot(self, J, Jdot, p, v):
         """Ȧ_i = (W_i⁻ᵀ)˙ J_i + W_i⁻ᵀ J̇_i along the joint rates v, with ṗ = ω (−p_z, p_x),
         ω = J_θ v the grasp frame's (and the object's) angular velocity."""
-        if J.ndim == 2 and _dtype(J, Jdot, p, v) is float:  # one float state: fewer numpy calls
+        if J.ndim == 2 and element_type(J, Jdot, p, v) is float:  # one float state: fewer numpy calls
             w, p_x, p_z = float(J[2] @ v), float(p[0]), float(p[1])
             return Jdot + np.array([[w * p_x, p_z], [w * p_z, -p_x], [0.0, 0.0]]) @ np.array((J[2], Jdot[2]))
         w = np.asarray((J[..., 2, :] * v).sum(axis=-1))[..., None]
@@ -284,15 +285,3 @@ def _diagonal(gain):
     return D
 
 
-def _dtype(*arrays):
-    """object if any of the arrays holds AutoDiffXd, else float."""
-    for a in arrays:
-        if getattr(a, "dtype", None) == object:
-            return object
-    return float
-
-
-def _last_axis(parts):
-    """np.stack(parts, axis=-1), faster for scalars (a control tick's case)."""
-    out = np.array(parts)
-    return out if out.ndim == 1 else np.moveaxis(out, 0, -1)

@@ -39,6 +39,18 @@ WRENCH_SIZE = 6
 UTILIZATION_SIZE = 5
 
 
+
+def _sign(pad_id, object_ids, first, second):
+    """The sign of the reported contact force (between geometries ``first``
+    and ``second``: M and N, or A and B) as the pad's force on the object
+    (module docstring): −1 if ``first`` is the pad and ``second`` the object,
+    +1 the other way round, None if the contact is not between them."""
+    if first == pad_id and second in object_ids:
+        return -1.0
+    if second == pad_id and first in object_ids:
+        return 1.0
+    return None
+
 def pad_contact_wrench(results, pad_id, object_ids, p_WP):
     """(f, τ about p_WP) the pad (geometry ``pad_id``) applies to the object
     (geometries ``object_ids``) in ``results`` (a ContactResults), world frame
@@ -47,12 +59,8 @@ def pad_contact_wrench(results, pad_id, object_ids, p_WP):
     for i in range(results.num_hydroelastic_contacts()):
         info = results.hydroelastic_contact_info(i)
         surface = info.contact_surface()
-        M, N = surface.id_M(), surface.id_N()
-        if M == pad_id and N in object_ids:
-            sign = -1.0
-        elif N == pad_id and M in object_ids:
-            sign = 1.0
-        else:
+        sign = _sign(pad_id, object_ids, surface.id_M(), surface.id_N())
+        if sign is None:
             continue
         F = info.F_Ac_W()
         f = sign * F.translational()
@@ -61,12 +69,8 @@ def pad_contact_wrench(results, pad_id, object_ids, p_WP):
     for i in range(results.num_point_pair_contacts()):
         info = results.point_pair_contact_info(i)
         pair = info.point_pair()
-        A, B = pair.id_A, pair.id_B
-        if A == pad_id and B in object_ids:
-            sign = -1.0
-        elif B == pad_id and A in object_ids:
-            sign = 1.0
-        else:
+        sign = _sign(pad_id, object_ids, pair.id_A, pair.id_B)
+        if sign is None:
             continue
         f = sign * info.contact_force()
         f_total += f

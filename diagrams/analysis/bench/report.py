@@ -23,6 +23,18 @@ TARGETS = (
 )
 
 
+
+def _spatial_runs(what, runs):
+    """The heading and table of one spatial pair's runs ({key: row})."""
+    some = next(iter(runs.values()))
+    lines = ["", (f"## Spatial: {what}, {1e3 / some['control_rate_hz']:g} ms, "
+                  f"{some['simulated_s']:g} s simulated (median of {len(some['wall_s_runs'])})"), ""]
+    return lines + _table(["run", "wall (s)", "real-time factor", "µs per tick", "× plant alone", "CPU (s)",
+                           "× plant, CPU"], [
+        [row["label"], f"{row['wall_s']:.2f}", f"{row['real_time_factor']:.2f}", f"{row['us_per_tick']:.0f}",
+         f"{row['ratio_to_plant']:.2f}", f"{row['cpu_s']:.2f}", f"{row['cpu_ratio_to_plant']:.2f}"]
+        for row in runs.values()])
+
 def evaluate_targets(result):
     runs, stability = result["runs"], result["stability"]
     values = {
@@ -155,24 +167,10 @@ def format_report(result):
         lines.append(f"not available: {s['reason']}")
     spatial = result.get("spatial")
     if spatial:
-        some = next(iter(spatial["runs"].values()))
-        lines += ["", (f"## Spatial: two UR5s and the box, {1e3 / some['control_rate_hz']:g} ms, "
-                       f"{some['simulated_s']:g} s simulated (median of {len(some['wall_s_runs'])})"), ""]
-        lines += _table(["run", "wall (s)", "real-time factor", "µs per tick", "× plant alone", "CPU (s)",
-                         "× plant, CPU"], [
-            [row["label"], f"{row['wall_s']:.2f}", f"{row['real_time_factor']:.2f}", f"{row['us_per_tick']:.0f}",
-             f"{row['ratio_to_plant']:.2f}", f"{row['cpu_s']:.2f}", f"{row['cpu_ratio_to_plant']:.2f}"]
-            for row in spatial["runs"].values()])
+        lines += _spatial_runs("two UR5s and the box", spatial["runs"])
         panda = spatial.get("panda_runs")
         if panda:
-            some = next(iter(panda.values()))
-            lines += ["", (f"## Spatial: two Pandas (7 joints) and the box, {1e3 / some['control_rate_hz']:g} ms, "
-                           f"{some['simulated_s']:g} s simulated (median of {len(some['wall_s_runs'])})"), ""]
-            lines += _table(["run", "wall (s)", "real-time factor", "µs per tick", "× plant alone", "CPU (s)",
-                             "× plant, CPU"], [
-                [row["label"], f"{row['wall_s']:.2f}", f"{row['real_time_factor']:.2f}", f"{row['us_per_tick']:.0f}",
-                 f"{row['ratio_to_plant']:.2f}", f"{row['cpu_s']:.2f}", f"{row['cpu_ratio_to_plant']:.2f}"]
-                for row in panda.values()])
+            lines += _spatial_runs("two Pandas (7 joints) and the box", panda)
         lines += ["", "Regressor Y_q(q, v, v_r, a_r), one call:", ""]
         lines += _table(["arm model", "joints", "parameters", "µs per call"], [
             [f"`{model}`", r["joints"], r["parameters"], f"{r['us_per_call']:.1f}"]
