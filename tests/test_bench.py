@@ -5,7 +5,10 @@ import json
 import subprocess
 import sys
 
+import pytest
 
+
+@pytest.mark.slow
 def test_bench_reports_every_case(tmp_path):
     out = tmp_path / "bench.json"
     result = subprocess.run(

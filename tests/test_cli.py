@@ -51,6 +51,7 @@ def test_simulate_writes_replay_log_and_summary(tmp_path):
 WALL_TIMES = ("wall_time_s", "real_time_factor")
 
 
+@pytest.mark.slow
 def test_the_resolved_scenario_in_the_folder_reruns_the_same_result(tmp_path):
     """scenario.yaml holds the scenario after the file and every overlay
     and option; run from it, the same summary and log come out (apart from

@@ -66,6 +66,7 @@ def short_runs():
             for name, text in (("k15", ""), ("composite", COMPOSITE))}
 
 
+@pytest.mark.slow
 def test_the_composite_estimate_moves_towards_the_truth_and_v_c_does_not_grow(short_runs):
     log_k, summary_k, _ = short_runs["k15"]
     log_c, summary_c, _ = short_runs["composite"]

@@ -75,6 +75,7 @@ def notebook_text(nb):
     return "\n".join(parts)
 
 
+@pytest.mark.slow
 def test_kawasaki_by_hand_tracks_the_circle_and_holds_the_grasp(kawasaki_output):
     text, out = kawasaki_output
     rms = number(r"rms position error per revolution \(mm\):", text)
@@ -93,6 +94,7 @@ def test_kawasaki_by_hand_tracks_the_circle_and_holds_the_grasp(kawasaki_output)
     assert "meshcat" in (out / "recording.html").read_text().lower()
 
 
+@pytest.mark.slow
 def test_choi_by_hand_carries_the_block_and_is_stable_at_the_start(choi_output):
     text, out = choi_output
     # The reduced closed loop at the start pose (C 9 on the manifold): every
@@ -110,6 +112,7 @@ def test_choi_by_hand_carries_the_block_and_is_stable_at_the_start(choi_output):
     assert (out / "recording.html").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_custom_controller_runs_through_the_registry_and_simulate(tmp_path):
     out = tmp_path / "out"
     text = run_script("custom_controller.py", tmp_path, "--duration", "2", "--out", str(out))
@@ -141,6 +144,7 @@ def test_tutorial_matches_its_generator(tmp_path):
         "examples/tutorial.ipynb is stale: run examples/make_tutorial.py")
 
 
+@pytest.mark.slow
 def test_tutorial_runs_and_agrees_with_the_scripts(notebook, kawasaki_output, choi_output):
     nb, tmp = notebook
     text = notebook_text(nb)
@@ -187,6 +191,7 @@ def test_check_arms_on_the_worked_example_of_adding_an_arm():
     assert bad.stderr.strip().splitlines()[-1].startswith("check_arms: error: scenario field 'arms[0].model'")
 
 
+@pytest.mark.slow
 def test_redundant_arms_prints_every_run_s_numbers(tmp_path):
     """examples/redundant_arms.py, 0.2 s of each of its three runs (the README's numbers
     are its 12 s runs): every run completes, the grasp holds to micrometres, the V line

@@ -314,6 +314,7 @@ def assert_grasp_and_tracking_recover(scenario, log, report, healthy_run, *, int
     # A stuck one repeats the tick before: one tick sooner.
     pytest.param("stuck", 19, marks=pytest.mark.slow),
 ])
+@pytest.mark.slow
 def test_a_wrist_sensor_that_dies_is_seen_by_its_own_arm_alone_and_the_fallback_releases(kind, delay_ticks,
                                                                                           healthy_run):
     scenario, log, summary, report = one_fault(
@@ -343,6 +344,7 @@ def test_a_wrist_sensor_that_dies_is_seen_by_its_own_arm_alone_and_the_fallback_
     assert_grasp_and_tracking_recover(scenario, log, report, healthy_run, internal_force_N=0.5)
 
 
+@pytest.mark.slow
 def test_a_spike_is_seen_on_its_tick(healthy_run):
     scenario, log, _summary, report = one_fault(
         f"{{signal: wrench, kind: spike, arm: arm_a, start: {START}, duration: {LENGTH}, "

@@ -248,6 +248,7 @@ arms:
     return load_scenario(name="kawasaki_experiment", text=text)
 
 
+@pytest.mark.slow
 def test_planar_pads_hold_above_the_cone_and_let_go_below_it():
     planar_star = PLANAR_MASS * G / (2 * MU)
     log, summary, built = run(planar_friction_hold(1.25 * planar_star))

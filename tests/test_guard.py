@@ -115,6 +115,7 @@ def test_cli_refuses_a_singular_path_before_simulating(tmp_path):
 # --- divergence --------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_diverging_run_stops_with_exit_1_and_an_incomplete_log(tmp_path):
     out = tmp_path / "run"
     result = coop("simulate", "--scenario-text", DIVERGING_GRASP_CHECK_ONLY, "--duration", "1.0", "--out", str(out))
@@ -338,6 +339,7 @@ def _interrupt(out, in_loop):
     return process.returncode, stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("in_loop", [False, True], ids=["at-start", "mid-run"])
 def test_sigint_leaves_no_half_written_file(tmp_path, in_loop):
     out = tmp_path / "run"

@@ -114,6 +114,7 @@ def test_reused_diagram_gives_what_linearize_gives(analyzers):
         assert lin.controller.is_closed(lin.controller.GetMyContextFromRoot(lin.context)) == closed
 
 
+@pytest.mark.slow
 def test_fixed_point_against_simulated_settling(analyzers):
     """The fixed point of the discrete update (a Newton step or two) is the
     limit of the earlier settling by simulation: after 0.2 s (as before) the

@@ -71,6 +71,7 @@ def assert_same_log(log, reference, samples=None):
         assert np.array_equal(got, expected), name  # bit for bit: nothing is recomputed
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("where", ["beside the results", "temporary, in memory"])
 def test_streamed_log_is_bit_identical(reference, tmp_path, where):
     scenario, expected = reference
@@ -109,6 +110,7 @@ def test_stopped_run_writes_the_log_so_far(reference, tmp_path):
         assert_same_log({k: data[k] for k in data.files}, expected, samples)
 
 
+@pytest.mark.slow
 def test_a_killed_run_leaves_no_spool(tmp_path):
     """SIGKILL in the middle of the run loop (after its first progress line,
     some chunks streamed): nothing is left beside the results, neither the

@@ -491,6 +491,7 @@ def _summary_without_wall_times(path):
     return summary
 
 
+@pytest.mark.slow
 def test_same_scenario_and_seed_repeat_bit_for_bit(tmp_path):
     text = ["{duration: 0.3, visualization: {record: false}}"]
     for name in ("first", "second"):

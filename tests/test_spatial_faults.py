@@ -69,6 +69,7 @@ def test_the_spatial_monitor_has_the_six_axis_sensor_s_limits_and_the_planar_one
     assert planar.max_jump == (1.0, 1.0, 1.0)
 
 
+@pytest.mark.slow
 def test_a_healthy_spatial_run_raises_no_alarm_and_stays_in_range(healthy):
     log, summary, _ = healthy
     assert summary["faults"]["false_alarms"] == {arm: {"count": 0, "intervals_s": [], "checks": []}
@@ -81,6 +82,7 @@ def test_a_healthy_spatial_run_raises_no_alarm_and_stays_in_range(healthy):
         assert np.all(log[f"{arm}.controller.sensor_healthy"][:, 0] == 1.0)
 
 
+@pytest.mark.slow
 def test_a_spatial_wrist_sensor_dropout_is_seen_by_its_own_arm_alone_and_ridden_out(dropout, healthy):
     scenario, log, summary, report = dropout
     healthy_log, _, (healthy_position, _) = healthy

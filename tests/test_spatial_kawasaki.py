@@ -178,6 +178,7 @@ def short_run():
     return scenario, log, summary, built
 
 
+@pytest.mark.slow
 def test_a_short_spatial_run_keeps_the_grasp_and_its_lyapunov_function_falls(short_run):
     scenario, log, summary, built = short_run
     assert summary["complete"]

@@ -300,6 +300,7 @@ def _coop(*args):
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_cli(tmp_path):
     out = tmp_path / "st"
     p = _coop("stability", "--scenario", "choi_closed", "--trajectory", "3", "--out", str(out))
@@ -321,6 +322,7 @@ def test_cli(tmp_path):
 PERTURBATION = [0.004, -0.003, 0.05]
 
 
+@pytest.mark.slow
 def test_simulation_agrees_with_the_verdict():
     """Item 5: from a perturbed start (object 5 mm and 0.05 rad off, arms by
     inverse kinematics) the error decays where the verdict is stable and
@@ -336,6 +338,7 @@ def test_simulation_agrees_with_the_verdict():
     assert unstable["ratio"] > 1.2
 
 
+@pytest.mark.slow
 def test_mode_switch_run():
     """Item 4, shortened: free arms to the grasp with the block in its fixture,
     grasp, carry to the goal."""

@@ -238,6 +238,7 @@ def test_bad_studies_name_the_field(tmp_path, text, field):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_table_matches_direct_simulate_calls_and_reruns_reproduce_it(tmp_path, scheduler):
     study = load_study(STUDIES / "hold_mass_damping.yaml")
     assert num_samples(study) == 8
@@ -386,6 +387,7 @@ def coop(*args, **kwargs):
                           text=True, timeout=120, **kwargs)
 
 
+@pytest.mark.slow
 def test_a_killed_study_resumes_without_redoing_rows(tmp_path):
     study = tmp_path / "s.yaml"
     study.write_text(f"""
