@@ -12,12 +12,16 @@ from coopmanip.diagrams.controllers.kawasaki.wiring import SQUEEZE_NAME
 from coopmanip.diagrams.run.build import MakeCooperativeDiagram
 from coopmanip.diagrams.run.scenarios import load_scenario
 from coopmanip.diagrams.run.simulate import run
+from coopmanip.systems.common.object_model import STANDARD_GRAVITY
 
 SCENARIO = "spatial_kawasaki_friction"
 # The force loop settles the pads in the first ticks (the wrist readings are
-# zero until the plant's first step): the combined utilization reaches 0.809
-# at 17 ms, then stays under the margin (0.7995 over 12 s, measured).
+# zero until the plant's first step), when the normal force overshoots the
+# squeeze by up to 2.6 N; 1.1 N at most after 50 ms.
 AFTER_STARTUP_S = 0.05
+# lambda* = m g / (2 c mu): the static hold's squeeze at the margin c, for
+# the 2 kg box, c = 0.8 and mu = 0.5 (24.525 N).
+STATIC_HOLD_SQUEEZE = 2.0 * STANDARD_GRAVITY / (2 * 0.8 * 0.5)
 
 
 def _sources(diagram, system):
@@ -51,17 +55,21 @@ def test_the_box_rides_the_spatial_path_on_friction_within_the_margin():
     t = log["time"]
     q = log[f"{SQUEEZE_NAME}.squeeze"]
     floor, margin = scenario.controller.squeeze.floor, scenario.controller.squeeze.margin
-    # lambda = max(floor, the cones' lambda); the path's loads lift it above
-    # the floor (26.0 N by 2 s, measured).
+    # lambda = max(floor, the cones' lambda); the path's loads ask for more
+    # than the static hold (the cones' combined lambda 26.0 N by 2 s, measured;
+    # the floor, 26 N, covers it until then).
     np.testing.assert_array_equal(q[:, 0], np.maximum(floor, q[:, 1]))
-    assert q[:, 1].max() > floor + 0.5
+    assert q[:, 4].max() > STATIC_HOLD_SQUEEZE + 1.0
     after = t >= AFTER_STARTUP_S
     for arm in ("arm_a", "arm_b"):
         slip = log[f"{arm}.pad_slip"]
         # Measured 0.86 um at 1 s, creeping about 3 um/s after.
         assert np.max(np.hypot(slip[:, 0], slip[:, 1])) < 10e-6
         use = log[f"{arm}.friction_utilization"]
-        assert use[after, 3].max() < margin
+        # Under the margin from the plant's first step on (the log's first
+        # sample precedes it: no normal force yet): 0.778 at 17 ms (the
+        # start's largest), 0.762 after 50 ms, measured.
+        assert use[t > 0, 3].max() < margin
         # N = lambda + the W+ share's normal part (1.5 N at most here).
         assert np.max(np.abs(use[after, 0] - q[after, 0])) < 2.0
     # The welded run's first revolution: 0.951 mm; 2 s is half of it.
@@ -71,8 +79,8 @@ def test_the_box_rides_the_spatial_path_on_friction_within_the_margin():
 @pytest.mark.slow
 def test_a_stuck_wrist_sensor_loses_the_squeeze_and_the_guard_stops_the_run_naming_the_pad():
     # Arm A's wrist reading frozen from 0.5 s, no detection: its force loop
-    # works on the frozen reading and its pad slides (measured: 41 um at
-    # 1.5 s, the guard at 2.071 s). The box is not lost silently.
+    # works on the frozen reading and its pad slides (measured: 22 um at
+    # 1.5 s, the guard at 2.051 s). The box is not lost silently.
     from coopmanip.diagrams.config.errors import DivergenceError
 
     text = ("{duration: 3.0, faults: {inject: [{signal: wrench, kind: stuck, arm: arm_a, start: 0.5, duration: 2.5}],"

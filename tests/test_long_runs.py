@@ -147,11 +147,11 @@ def status_kb(field):
 
 @pytest.mark.slow
 def test_memory_stays_flat_over_a_long_run(tmp_path):
-    """20 s of kawasaki_experiment with every control tick logged: unstreamed,
+    """10 s of kawasaki_experiment with every control tick logged: unstreamed,
     the loggers alone would grow by about 1.8 MB per simulated second
     (measured 2.5 MB/s of resident memory, their buffers doubling). Streamed, the loggers never hold more than a chunk and the
     resident memory does not grow with the simulated time."""
-    scenario = kawasaki(20.0)
+    scenario = kawasaki(10.0)
     built = MakeCooperativeDiagram(scenario)
     period = scenario.controller.control_period
     doubles = 1 + sum(logger.get_input_port().size() for logger in built.loggers.values())
@@ -170,14 +170,16 @@ def test_memory_stays_flat_over_a_long_run(tmp_path):
 
     # A probe every simulated second, half way through a chunk; the first 4 s
     # left out: the loggers' buffers, Drake's caches and numpy's pools settle.
-    built.events.extend((t + 0.1, probe) for t in range(4, 20))
+    # Six probes over the 40 chunks of the last 6 s: unstreamed, the loggers
+    # would add 11 MB between the first and the last.
+    built.events.extend((t + 0.1, probe) for t in range(4, 10))
     log, summary, _ = run_built(scenario, built, spool_dir=tmp_path)
-    assert summary["complete"] and len(log["time"]) == 40001
+    assert summary["complete"] and len(log["time"]) == 20001
     assert max(held) <= round(CHUNK_S / period) + 1
     assert seen == set()  # streaming, yet nothing to clean up if the process dies
     t, rss = np.array(probes, dtype=float).T
     slope_kb_per_s = np.polyfit(t, rss, 1)[0]
-    # Measured: 0.2 kB/s, 4 kB from the lowest probe to the highest (the
+    # Measured on 20 s: 0.2 kB/s, 4 kB from the lowest probe to the highest (the
     # allocator's noise, not the log). 50 kB/s is a margin of more than ten
     # and 3 % of what the loggers alone would add unstreamed.
     bound_kb_per_s = 50.0

@@ -11,16 +11,18 @@
 # (systems/kawasaki/squeeze.py, beside the force distributor, from F_o^d and
 # the object state alone): the least lambda that keeps every pad within
 # c = 0.8 of its combined (ellipse) limit for the desired wrench, at least
-# the floor 25 N (the static hold's 24.5 N, and the loads the mass estimate,
-# starting at zero, does not know yet).
+# the floor 26 N (the static hold's 24.5 N plus 6 %: the force loop's first
+# 50 ms, with the wrist readings zero until the plant's first step, and the
+# loads the mass estimate, starting at zero, does not know yet; at 25 N the
+# start took the utilization to 0.809).
 #
-# Measured (12 s, pydrake 1.51.1, load average 11): largest slip 35.9 um
-# (arm_a, a creep of 3 um/s, SAP's regularized friction), twist 12 urad;
-# combined utilization 0.809 in the first 50 ms (the force loop settling),
-# 0.7995 after; squeeze 25 to 28.8 N (the rule above the floor 44 % of the
-# time); the cone's fixed-squeeze bound along the path 20.36 N. Tracking
-# per revolution 0.951, 0.229, 0.050 mm and mass estimate 1.992 kg, as
-# welded; 170 s CPU (14 ms a tick: the pads' contact surfaces and SAP).
+# Measured (12 s, pydrake 1.51.1): largest slip 35.9 um (arm_a, a creep of
+# 3 um/s, SAP's regularized friction), twist 13 urad; combined utilization
+# at most 0.781 (0.778 in the first 50 ms); squeeze 26 to 28.8 N (the rule
+# above the floor 37 % of the time); the cone's fixed-squeeze bound along
+# the path 20.36 N. Tracking per revolution 0.951, 0.229, 0.050 mm and mass
+# estimate 1.992 kg, as welded; 146 s CPU (12 ms a tick: the pads' contact
+# surfaces and SAP).
 name: spatial_kawasaki_friction
 task_space: spatial
 duration: 12.0
@@ -36,7 +38,7 @@ trajectory:
 controller:
   type: kawasaki
   control_period: 0.001
-  squeeze: {mode: rule, margin: 0.8, floor: 25.0, limit: ellipse}
+  squeeze: {mode: rule, margin: 0.8, floor: 26.0, limit: ellipse}
   kawasaki:
     variant: adaptive_object
     arm_gain: [500.0, 500.0, 500.0, 5.0, 5.0, 5.0]
