@@ -107,3 +107,47 @@ def test_a_fixed_squeeze_below_the_paths_bound_lets_the_moving_box_slip():
         run(load_scenario(name=SCENARIO, text=text))
     assert stopped.value.time < 1.0
     assert stopped.value.summary["friction_grasp"]["squeeze_predicted_n"] == pytest.approx(19.820, abs=1e-3)
+
+
+# --- the planar experiment on pads (kawasaki_friction) ---------------------------
+
+
+@pytest.mark.slow
+def test_the_planar_experiment_rides_on_pads_as_it_does_welded():
+    # Half a revolution of kawasaki_friction beside the same half welded
+    # (kawasaki_experiment, adaptive_object): the same code path as the
+    # spatial pads. Measured over the whole revolution (3 s): 1.029 mm RMS
+    # either way, slip 7.0 um, utilization 0.796 at the first step and
+    # 0.760 after 50 ms, lambda 0.66 to 0.688 N.
+    scenario = load_scenario(name="kawasaki_friction", text="duration: 1.5")
+    log, summary, built = run(scenario)
+    assert summary["complete"] and set(built.model.pads) == {"arm_a", "arm_b"}
+    assert not built.model.weld_constraints
+    welded = run(load_scenario(name="kawasaki_experiment",
+                               text="{duration: 1.5, controller: {kawasaki: {variant: adaptive_object}}}"))[1]
+    # The pads' compliance (micrometres) against the block's millimetre path.
+    assert summary["object_position_error_rms_m"] == pytest.approx(welded["object_position_error_rms_m"], rel=1e-3)
+    assert summary["friction_grasp"]["max_slip_m"] < 10e-6
+    t = log["time"]
+    margin = scenario.controller.squeeze.margin
+    for arm in ("arm_a", "arm_b"):
+        assert log[f"{arm}.friction_utilization"][t > 0, 3].max() < margin
+    # The cones' lambda follows the path's loads above the static hold's
+    # m g / (2 c mu) = 0.613 N (0.620 N by 1.5 s; over the floor, 0.66 N,
+    # from 1.83 s, up to 0.688 N at 3 s, measured).
+    q = log[f"{SQUEEZE_NAME}.squeeze"]
+    np.testing.assert_array_equal(q[:, 0], np.maximum(scenario.controller.squeeze.floor, q[:, 1]))
+    assert q[:, 4].max() > 0.05 * STANDARD_GRAVITY / (2 * margin * 0.5) + 0.005
+
+
+def test_the_papers_variant_adapting_the_arms_too_is_stopped_on_the_pads():
+    # An honest negative result (not analysed): with the arms adapted
+    # (variant adaptive) the planar loop on pads diverges, the guard stops it
+    # at 80 ms on a commanded torque of 2.2e3 N m; welded, the same gains run
+    # the paper's experiment.
+    from coopmanip.diagrams.config.errors import DivergenceError
+
+    text = "{duration: 0.2, controller: {kawasaki: {variant: adaptive}}}"
+    with pytest.raises(DivergenceError, match=r"commanded torque") as stopped:
+        run(load_scenario(name="kawasaki_friction", text=text))
+    assert stopped.value.time < 0.15
