@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 from test_kawasaki_spatial_systems import random_spatial_motion
-from test_spatial_kawasaki import lyapunov_growth
+from test_spatial_kawasaki import FLOOR_FRACTION, FLOOR_S, lyapunov_growth
 
 from coopmanip.diagrams.config.errors import DivergenceError, ScenarioError
 from coopmanip.diagrams.controllers.kawasaki.config import KAWASAKI_VARIANTS
@@ -306,10 +306,9 @@ def panda_runs():
     return PandaRuns()
 
 
-# One revolution of panda_kawasaki (4 s): the claims below are about V's growth, the
-# self-motion and the grasp, which the first revolution already shows.
-ONE_REVOLUTION = "{duration: 4.0, trajectory: {revolutions: 1}}"
-# The same without the null-space term: K_n = 0 and nu = 0 (the plain pseudo-inverse);
+# The whole of panda_kawasaki (12 s, 3 revolutions), as shipped.
+WHOLE_RUN = ""
+# One revolution without the null-space term: K_n = 0 and nu = 0 (the plain pseudo-inverse);
 # the zeros spelled out, as an overlay merges into the scenario's map ({} keeps "all").
 WITHOUT_NULL_SPACE = ("{duration: 4.0, trajectory: {revolutions: 1}, "
                       "controller: {kawasaki: {null_space_damping: {all: [0, 0, 0, 0, 0, 0, 0]}, posture_gain: 0.0}}}")
@@ -341,18 +340,23 @@ def scenario_lyapunov(log, scenario, built):
 
 @pytest.mark.slow
 def test_the_lyapunov_function_does_not_grow_along_a_panda_run(panda_runs):
-    """V of K 39 with the arms' 1/2 s_q^T H s_q (docs/redundant_arms.md) never grows after the
-    start-up by more than sampling a non-increasing function explains (the bound of the
-    UR5 pair's test), and falls; the run's monitor is the same V; its null-space part
-    (1/2 s_n^T H s_n, reported apart) is a sliver of it."""
-    scenario, log, summary, built = panda_runs.get(PANDAS, ONE_REVOLUTION)
-    assert summary["complete"]
+    """V of K 39 with the arms' 1/2 s_q^T H s_q (docs/redundant_arms.md), over the whole
+    12 s, judged as the UR5 pair's (test_spatial_kawasaki): after the start-up it never
+    grows while it is far above its floor, by more than sampling a non-increasing function
+    explains (measured: it does not grow at all until 6.157 s); past that it sits at the
+    floor, swinging with the circle (up to 12 times the sampling bound a sample), below a
+    hundredth of V(0) (measured 0.44 %, the UR5 pair's 0.43 %). The run's monitor is the
+    same V; its null-space part (1/2 s_n^T H s_n, reported apart) is a sliver of it."""
+    scenario, log, summary, built = panda_runs.get(PANDAS, WHOLE_RUN)
+    assert summary["complete"] and summary["duration_s"] == 12.0
     t = log["time"]
     V = scenario_lyapunov(log, scenario, built)
     np.testing.assert_allclose(log["lyapunov.V"], V, rtol=1e-12, atol=1e-15)
-    growth, explained = lyapunov_growth(t, V, after=AFTER_STARTUP_S)
+    above_floor = t <= FLOOR_S
+    growth, explained = lyapunov_growth(t[above_floor], V[above_floor], after=AFTER_STARTUP_S)
     assert growth <= explained, (growth, explained)
-    assert V[-1] < 0.5 * V[np.searchsorted(t, AFTER_STARTUP_S)]
+    assert V[~above_floor].max() < FLOOR_FRACTION * V[0]
+    assert V[-1] < 0.01 * V[np.searchsorted(t, AFTER_STARTUP_S)]  # 3.99 to 0.0065
     # The null-space part, recomputed from H, J and s_q of the log.
     kind = built.model.arm_kinds["arm_a"]
     q, s_q = log["arm_a.state_estimated"][:, :7], log["arm_a.controller.joint_residual"]
@@ -366,7 +370,7 @@ def test_the_lyapunov_function_does_not_grow_along_a_panda_run(panda_runs):
 
 @pytest.mark.slow
 def test_two_pandas_carry_the_box_with_their_joints_inside_the_limits(panda_runs):
-    _, log, summary, built = panda_runs.get(PANDAS, ONE_REVOLUTION)
+    _, log, summary, built = panda_runs.get(PANDAS, WHOLE_RUN)
     assert summary["max_grasp_violation_m"] < 0.5e-3
     assert summary["object_position_error_rms_per_cycle_m"][0] < 2e-3
     for arm in ("arm_a", "arm_b"):
@@ -379,23 +383,27 @@ def test_two_pandas_carry_the_box_with_their_joints_inside_the_limits(panda_runs
 
 @pytest.mark.slow
 def test_the_null_space_term_bounds_the_self_motion_drift(panda_runs):
-    """One revolution with and without the null-space term (K_n = 0, nu = 0: the plain
+    """The first revolution with and without the null-space term (K_n = 0, nu = 0: the plain
     pseudo-inverse). With it both joint paths return to within 0.04 rad of their start
-    (measured 0.013 and 0.035 rad); without it arm A's does not (0.109 rad: Klein and
+    (measured 0.013 and 0.035 rad; 0.017 and 0.035 at most over the 12 s); without it arm
+    A's does not (0.109 rad: Klein and
     Huang's non-cyclicity, 0.11 rad more each revolution over 12 s, examples/
     redundant_arms.py; arm B drifts 0.06 rad per revolution, which its first return,
     0.028 rad, does not yet show). Undamped, the self-motion residual keeps its energy:
     in this revolution V's null-space part reaches 5.9e-5 of V, against 2.5e-6 with
     K_n = 5 N m s/rad (1.1 % and 5.5e-5 over the 12 s run). The task does not notice:
     the same grasp and tracking."""
-    _, _, with_term, _ = panda_runs.get(PANDAS, ONE_REVOLUTION)
+    _, log, with_term, _ = panda_runs.get(PANDAS, WHOLE_RUN)
     _, _, without, _ = panda_runs.get(PANDAS, WITHOUT_NULL_SPACE)
     assert without["complete"] and without["max_grasp_violation_m"] < 0.5e-3
     returns = {arm: (with_term["self_motion"][arm]["return_per_cycle_rad"][0],
                      without["self_motion"][arm]["return_per_cycle_rad"][0]) for arm in ("arm_a", "arm_b")}
     assert all(back < 0.04 for back, _ in returns.values()), returns
+    assert all(back < 0.04 for arm in returns for back in with_term["self_motion"][arm]["return_per_cycle_rad"])
     assert returns["arm_a"][1] > 0.08 and returns["arm_a"][1] > 4 * returns["arm_a"][0], returns
-    share = with_term["lyapunov_null_space"]["max_share_of_V"], without["lyapunov_null_space"]["max_share_of_V"]
+    first = log["time"] <= 4.0
+    share = ((log["lyapunov.V_null_space"][first] / log["lyapunov.V"][first]).max(),
+             without["lyapunov_null_space"]["max_share_of_V"])
     assert share[1] > 2e-5 and share[1] > 10 * share[0], share
     assert without["object_position_error_rms_per_cycle_m"][0] == pytest.approx(
         with_term["object_position_error_rms_per_cycle_m"][0], rel=0.05)
