@@ -71,8 +71,10 @@ SHARED_RUNS = {"test_compare": "kawasaki_experiment_runs", "test_kawasaki_closed
 # started first so that none of them is what the other process waits for
 # at the end.
 LONGEST_FIRST = ("test_reliability", "kawasaki_experiment_runs", "test_spatial_kawasaki", "test_cross_checks",
-                 "test_long_runs", "test_faults", "test_composite_wiring", "test_bumpless_return", "test_bench", "test_cluster", "test_figures", "test_spatial_faults",
-                 "test_examples", "test_sweep", "test_guard", "test_stability", "test_spatial_choi")
+                 "test_faults", "test_redundant_kawasaki_wired", "test_long_runs", "test_composite_wiring",
+                 "test_friction_kawasaki", "test_bench", "test_cluster", "test_spatial_mixed", "test_examples",
+                 "test_figures", "test_bumpless_return", "test_spatial_faults", "test_sweep", "test_guard",
+                 "test_stability", "test_spatial_choi")
 
 
 def _group(item):
