@@ -106,3 +106,18 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, args):
     assert "Traceback" not in result.stderr
     assert not out.exists()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_repeated_scenario_texts_apply_in_order():
+    """Every --scenario-text counts, each on top of the ones before (not the last alone)."""
+    import argparse
+
+    from coopmanip.diagrams.cli.arguments import add_scenario_options, scenario_from_args
+
+    parser = argparse.ArgumentParser()
+    add_scenario_options(parser, duration=True)
+    args = parser.parse_args(["--scenario-text", "{object: {mass: 0.1}, log_period: 0.005}",
+                              "--scenario-text", "{object: {mass: 0.2}}"])
+    scenario = scenario_from_args(args)
+    assert scenario.object.mass == 0.2 and scenario.log_period == 0.005
+    assert scenario_from_args(parser.parse_args([])).log_period == 0.0

@@ -38,8 +38,9 @@ def add_scenario_options(parser, *, out_default="out/<scenario name>", duration=
     source.add_argument("--scenario", metavar="NAME",
                         help=f"a named scenario ({', '.join(named_scenarios())}; default: {DEFAULT_SCENARIO})")
     source.add_argument("--scenario-file", metavar="FILE", type=Path, help="a scenario YAML file")
-    parser.add_argument("--scenario-text", metavar="YAML",
-                        help="YAML applied on top, e.g. '{object: {mass: 0.1}}'")
+    parser.add_argument("--scenario-text", metavar="YAML", action="append",
+                        help="YAML applied on top, e.g. '{object: {mass: 0.1}}'; repeated, "
+                             "each on top of the ones before")
     parser.add_argument("--out", metavar="DIR", type=Path,
                         help=f"output folder (default: {out_default}; an existing one is replaced)")
     if duration:
