@@ -13,6 +13,7 @@ flagged what and when; a wrist drift flagged by its own arm alone."""
 import math
 
 import pytest
+from run_cache import RunCache
 from test_decentralization import OBJECT_STATE, foreign_reads, station_reads
 
 from coopmanip.diagrams.config.errors import ScenarioError
@@ -99,25 +100,17 @@ def test_bad_cross_check_fields_are_one_line(text, field):
     assert e.value.field == field
 
 
-class Cases:
-    """One run per (scenario, case), simulated on first use."""
-
-    def __init__(self):
-        self._runs = {}
-
-    def get(self, name, case):
-        if (name, case) not in self._runs:
-            record, duration = CASES[case]
-            record = record.replace("SIZE", DRIFT_SIZE[name])
-            scenario = scenario_of(name, f"{{duration: {duration}, faults: {{inject: [{record}]}}}}")
-            log, summary, built = run(scenario)
-            self._runs[name, case] = scenario, log, summary, built
-        return self._runs[name, case]
+def faulty_scenario(name, case):
+    """``name`` with the fault of CASES[case] injected, for its duration."""
+    record, duration = CASES[case]
+    record = record.replace("SIZE", DRIFT_SIZE[name])
+    return scenario_of(name, f"{{duration: {duration}, faults: {{inject: [{record}]}}}}")
 
 
 @pytest.fixture(scope="module")
 def cases():
-    return Cases()
+    """One run per (scenario, case), simulated on first use."""
+    return RunCache(faulty_scenario)
 
 
 def one_fault(cases, name, case):

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from run_cache import RunCache
 from test_kawasaki_spatial_systems import random_spatial_motion
 from test_spatial_kawasaki import FLOOR_FRACTION, FLOOR_S, lyapunov_growth
 
@@ -287,23 +288,10 @@ def test_a_run_that_crosses_a_joint_limit_is_stopped_there_with_its_log():
 # --- closed-loop runs (slow, shared) ------------------------------------------------------------
 
 
-class PandaRuns:
-    """Runs of the shipped redundant scenarios, each simulated once per module."""
-
-    def __init__(self):
-        self._runs = {}
-
-    def get(self, name, text=""):
-        if (name, text) not in self._runs:
-            scenario = load(name, text)
-            log, summary, built = run(scenario)
-            self._runs[name, text] = scenario, log, summary, built
-        return self._runs[name, text]
-
-
 @pytest.fixture(scope="module")
 def panda_runs():
-    return PandaRuns()
+    """Runs of the shipped redundant scenarios, each simulated once per module."""
+    return RunCache(load)
 
 
 # The whole of panda_kawasaki (12 s, 3 revolutions), as shipped.

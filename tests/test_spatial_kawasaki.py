@@ -12,6 +12,7 @@ import re
 
 import numpy as np
 import pytest
+from run_cache import RunCache
 from test_decentralization import OBJECT_STATE, foreign_reads, station_reads
 
 from coopmanip.diagrams.config.errors import ScenarioError
@@ -222,23 +223,15 @@ def test_three_arms_carry_the_box_through_the_same_wiring():
 # --- the whole scenario (slow) ---------------------------------------------------------
 
 
-class SpatialRuns:
-    """The 12 s reference scenario with overlays, each run once per module."""
-
-    def __init__(self):
-        self._runs = {}
-
-    def get(self, text=""):
-        if text not in self._runs:
-            scenario = load(text=text)
-            log, summary, built = run(scenario)
-            self._runs[text] = (scenario, log, summary, built)
-        return self._runs[text]
+def reference_scenario(text=""):
+    """The 12 s reference scenario with ``text`` applied."""
+    return load(text=text)
 
 
 @pytest.fixture(scope="module")
 def spatial_runs():
-    return SpatialRuns()
+    """The reference scenario with overlays, each run once per module."""
+    return RunCache(reference_scenario)
 
 
 @pytest.mark.slow
