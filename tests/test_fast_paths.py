@@ -59,7 +59,7 @@ def adaptive_law_twin(kinematics, regressor, q, v, reference, F_d, sigma, K, Gam
     s = J @ v - reference.rd_r
     qd_r = np.linalg.solve(J, reference.rd_r)
     qdd_r = np.linalg.solve(J, reference.rdd_r - J_dot @ qd_r)
-    Y_i = np.linalg.solve(J.T, regressor.joint_regressor(q, v, qd_r, qdd_r))
+    Y_i = np.linalg.solve(J.T, regressor.numpy_joint_regressor(q, v, qd_r, qdd_r))
     return s, J.T @ (Y_i @ sigma + F_d - K * s), -Gamma * Y_i.T @ s
 
 
@@ -112,6 +112,40 @@ def test_adaptive_law(arm):
         assert_twin(law.s, s)
         assert_twin(law.tau, tau)
         assert_twin(law.adaptation_rate, rate)
+
+
+def test_compiled_regressor(arm):
+    """systems/arms/regressor_kernel.py against the polynomial matrix in numpy,
+    at brisk random states, a joint at rest (sign 0: no Coulomb column) and
+    list inputs (copied into the one compiled layout)."""
+    _, regressor, q0 = arm
+    rng = np.random.default_rng(7)
+    for i in range(SAMPLES):
+        q, v, v_r, a_r = q0 + rng.uniform(-math.pi, math.pi, 3), *rng.normal(0.0, [[3.0], [3.0], [20.0]], (3, 3))
+        v[i % 3] = 0.0
+        args = (q, v, v_r, a_r) if i % 2 else tuple(x.tolist() for x in (q, v, v_r, a_r))
+        compiled = regressor.joint_regressor(*args)
+        assert compiled[i % 3, regressor.num_inertial_parameters + 3 + i % 3] == 0.0
+        assert_twin(compiled, regressor.numpy_joint_regressor(q, v, v_r, a_r))
+
+
+@pytest.mark.parametrize("clipped", [False, True], ids=["free", "clipped"])
+def test_compiled_adaptive_law(arm, clipped):
+    """systems/kawasaki/law_kernel.py against the numpy form of K 25-29
+    (``compiled=False``), with the torque clipped on every sample or never."""
+    kinematics, regressor, q0 = arm
+    rng = np.random.default_rng(8)
+    K = np.array([500.0, 500.0, 5.0])
+    for _ in range(SAMPLES):
+        q, v = q0 + rng.uniform(-0.2, 0.2, 3), rng.normal(size=3)
+        reference = ArmReference(rng.normal(size=3), rng.normal(0, 10, 3))
+        F_d, sigma = rng.normal(size=3), rng.normal(0, 0.05, regressor.num_parameters)
+        common = {"K": K, "Gamma": 1e-3, "torque_limit": np.full(3, 1e-3 if clipped else np.inf)}
+        fast = adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, **common)
+        plain = adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, compiled=False, **common)
+        assert (fast.undelivered is not None) == clipped == (plain.undelivered is not None)
+        for field in ("s", "tau", "adaptation_rate") + (("undelivered",) if clipped else ()):
+            assert_twin(getattr(fast, field), getattr(plain, field))
 
 
 @pytest.mark.parametrize("k", [2, 3])

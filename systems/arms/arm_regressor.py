@@ -79,6 +79,7 @@ from pydrake.symbolic import (
     Polynomial,
 )
 
+from coopmanip.systems.arms import regressor_kernel
 from coopmanip.systems.arms.regressor_derivation import (
     PolynomialMatrix,
     identifiable_basis,
@@ -164,6 +165,7 @@ class ArmRegressor:
         ]
         self._inertial = lumped.select_columns(kept)
         self._num_inertial = len(kept)
+        self._compiled = regressor_kernel.CompiledRegressor(self._inertial.sparse(), self._num_inertial)
         self._default_parameters = self.true_parameters(plant.CreateDefaultContext())
         self._default_parameters.flags.writeable = False
 
@@ -171,6 +173,13 @@ class ArmRegressor:
     def plant(self):
         """The plant the regressor was derived from (do not modify it)."""
         return self._plant
+
+    @property
+    def compiled(self):
+        """The CompiledRegressor of systems/arms/regressor_kernel.py: what the
+        compiled control law (systems/kawasaki/law_kernel.py) evaluates Y_q
+        from."""
+        return self._compiled
 
     @property
     def num_velocities(self):
@@ -194,7 +203,9 @@ class ArmRegressor:
         return self._num_lumped
 
     def joint_regressor(self, q, v, v_r, a_r):
-        """Y_q(q, v, v_r, a_r) (n x p), the joint-space form of K 25.
+        """Y_q(q, v, v_r, a_r) (n x p), the joint-space form of K 25, compiled
+        (systems/arms/regressor_kernel.py; ``numpy_joint_regressor`` is the
+        same in numpy, the form the kernel is tested against).
 
         Args:
             q: joint positions.
@@ -206,6 +217,11 @@ class ArmRegressor:
             Y with Y @ σ = H a_r + C(q, v) v_r − τ_g + D v_r + F_c sign(v).
             sign(0) = 0: a joint at rest gets no Coulomb column.
         """
+        return regressor_kernel.joint_regressor(self._compiled, q, v, v_r, a_r)
+
+    def numpy_joint_regressor(self, q, v, v_r, a_r):
+        """``joint_regressor`` in numpy: the polynomial matrix evaluated as
+        written (regressor_derivation.py ``PolynomialMatrix``)."""
         n = self._num_velocities
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)

@@ -9,6 +9,7 @@ import numpy as np
 from pydrake.multibody.tree import MultibodyForces_, SpatialInertia_, UnitInertia_
 from pydrake.symbolic import Expression, ExpressionKind, MakeVectorVariable, Polynomial, Variable
 
+from coopmanip.systems.arms.regressor_kernel import SparsePolynomial
 from coopmanip.systems.common.errors import RegressorDerivationError
 
 # A coefficient of a reduced regressor entry this much smaller than the entry's
@@ -201,6 +202,11 @@ class PolynomialMatrix:
             (rows, len(columns)), T.reshape(rows * len(columns), *T.shape[2:]),
             self._config_factors, self._rate_factors,
         )
+
+    def sparse(self):
+        """The entries as non-zero coefficients, for the compiled evaluation
+        (systems/arms/regressor_kernel.py)."""
+        return SparsePolynomial(self._T, self._num_config_monomials, self._config_factors, self._rate_factors)
 
     def __call__(self, q, z):
         """The entries (flattened, row-major) at q and rate variables z."""

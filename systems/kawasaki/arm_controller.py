@@ -296,23 +296,17 @@ class AdaptiveArmController(LeafSystem):
             self.DeclareVectorOutputPort("joint_residual", BasicVector(n), self._output("s_q"),
                                          prerequisites_of_calc={self._terms.ticket()})
         if monitor is not None:
-            # The verdicts of the last tick, from the state: what the arm
-            # acted on (systems/hardware/sensor_monitor.py).
-            def verdict(entry):
-                def calc(context, output):
-                    output.SetAtIndex(0, float(self._monitor.last_verdict(
-                        context.get_discrete_state().get_value(self._monitor_state))[entry]))
-                return calc
-
-            self.DeclareVectorOutputPort("sensor_healthy", BasicVector(1), verdict(0),
-                                         prerequisites_of_calc={self.xd_ticket()})
-            self.DeclareVectorOutputPort("sensor_checks", BasicVector(1), verdict(1),
-                                         prerequisites_of_calc={self.xd_ticket()})
-            self.DeclareVectorOutputPort(
-                "sensor_check_counts", BasicVector(3),
-                lambda context, output: output.SetFromVector(self._monitor.counts(
-                    context.get_discrete_state().get_value(self._monitor_state))),
-                prerequisites_of_calc={self.xd_ticket()})
+            # The verdicts of the last tick (what the arm acted on,
+            # systems/hardware/sensor_monitor.py), kept beside the monitor's
+            # state as groups of their own so that these outputs are state
+            # output ports: no Python call a tick for a signal that is logged
+            # every tick (benchmarks/README.md).
+            healthy, checks = monitor.last_verdict(monitor.initial_state())
+            self._verdict_groups = (self.DeclareDiscreteState([float(healthy)]),
+                                    self.DeclareDiscreteState([float(checks)]),
+                                    self.DeclareDiscreteState(monitor.counts(monitor.initial_state())))
+            for name, group in zip(("sensor_healthy", "sensor_checks", "sensor_check_counts"), self._verdict_groups):
+                self.DeclareStateOutputPort(name, group)
         if self._limit is not None:
             self.DeclareVectorOutputPort(
                 "saturated", BasicVector(1),
@@ -360,7 +354,7 @@ class AdaptiveArmController(LeafSystem):
         q, v, jacobians = self._kinematics.Eval(context)
         F_d = self._wrench_desired.Eval(context)
         F = self._wrench.Eval(context)
-        reading_finite = bool(np.all(np.isfinite(F)))
+        reading_finite = all(map(math.isfinite, F.tolist()))
         dF = F_d - F
         state = context.get_discrete_state()
         z = state.get_value(self._filter)
@@ -432,7 +426,12 @@ class AdaptiveArmController(LeafSystem):
         paused = ((terms.monitor is not None and self._fallback != NO_FALLBACK and not terms.monitor.healthy)
                   or not terms.reading_finite)
         if terms.monitor is not None:
-            discrete_state.set_value(self._monitor_state, terms.monitor.next_state)
+            next_state = terms.monitor.next_state
+            discrete_state.set_value(self._monitor_state, next_state)
+            healthy_group, checks_group, counts_group = self._verdict_groups
+            discrete_state.set_value(healthy_group, [float(terms.monitor.healthy)])
+            discrete_state.set_value(checks_group, [float(terms.monitor.failed)])
+            discrete_state.set_value(counts_group, self._monitor.counts(next_state))
         if self._ramp is not None:
             discrete_state.set_value(self._return_progress, [terms.return_progress])
         if self._adapt and not paused:

@@ -115,24 +115,19 @@ class ForceDistributor(LeafSystem):
         self._F_o = self.DeclareVectorInputPort("wrench_desired", m)
         self._object_state = self.DeclareVectorInputPort("object.estimated_state", task_space.object_state_size)
         self._f_int = self.DeclareVectorInputPort("internal_force", m * k)
-        # The object's orientation once per plant sample.
-        self._orientation = self.DeclareCacheEntry(
-            "object orientation", ValueProducer(allocate=Value[object]().Clone, calc=self._calc_orientation),
-            {self._object_state.ticket()})
         self._distribution = self.DeclareCacheEntry(
             "F^d", ValueProducer(allocate=Value[object]().Clone, calc=self._calc_distribution),
-            {self.all_input_ports_ticket(), self._orientation.ticket()},
+            {self.all_input_ports_ticket()},
         )
         for i, name in enumerate(self._arm_names):
             self.DeclareVectorOutputPort(f"{name}.wrench_desired", BasicVector(m), self._output(i),
                                          prerequisites_of_calc={self._distribution.ticket()})
 
-    def _calc_orientation(self, context, value):
-        value.set_value(self._task_space.split_object_state(np.array(self._object_state.Eval(context))).R)
-
     def _calc_distribution(self, context, value):
-        value.set_value(self._distribute(self._orientation.Eval(context), self._F_o.Eval(context),
-                                         self._f_int.Eval(context)))
+        # The orientation from the pose part of the state, read where it is
+        # used: a cache entry of its own costs more than the read.
+        R = self._task_space.orientation(self._object_state.Eval(context)[: self._task_space.pose_size])
+        value.set_value(self._distribute(R, self._F_o.Eval(context), self._f_int.Eval(context)))
 
     def _output(self, i):
         def calc(context, output):

@@ -55,6 +55,7 @@ from typing import NamedTuple
 import numpy as np
 
 from coopmanip.systems.common.object_model import STANDARD_GRAVITY
+from coopmanip.systems.kawasaki import law_kernel
 
 
 class ObjectReferenceTerms(NamedTuple):
@@ -159,7 +160,7 @@ def arm_jacobians(kinematics, q, v):
 
 
 def adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, *, K, Gamma, torque_limit=None,
-                       jacobians=None):
+                       jacobians=None, compiled=True):
     """K 25–29 in joint space for one arm at one instant, any square J (module docstring).
 
     Args:
@@ -178,15 +179,25 @@ def adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, *, K,
             systems/kawasaki/arm_controller.py).
         jacobians: (J, J̇, J⁻¹) at (q, v) when the caller has them (the
             controller keeps them once per plant sample), or None.
+        compiled: with a regressor that has a compiled form (``compiled``,
+            systems/arms/regressor_kernel.py), take the compiled law of
+            law_kernel.py; False: this numpy form (what the kernel is tested
+            against).
     """
     if jacobians is None:
         jacobians = arm_jacobians(kinematics, q, v)
     J, J_dot, J_inv = jacobians
-    s = J @ v - reference.rd_r
-    qd_r = J_inv @ reference.rd_r
-    qdd_r = J_inv @ (reference.rdd_r - J_dot @ qd_r)
-    Y_q = regressor.joint_regressor(q, v, qd_r, qdd_r)
-    tau = Y_q @ sigma + J.T @ (F_d - K * s)
+    kernel = getattr(regressor, "compiled", None) if compiled else None
+    if kernel is not None:
+        s, tau, rate, Y_q = law_kernel.square_law(kernel, q, v, jacobians, reference.rd_r, reference.rdd_r, F_d,
+                                                  sigma, K, Gamma)
+    else:
+        s = J @ v - reference.rd_r
+        qd_r = J_inv @ reference.rd_r
+        qdd_r = J_inv @ (reference.rdd_r - J_dot @ qd_r)
+        Y_q = regressor.joint_regressor(q, v, qd_r, qdd_r)
+        tau = Y_q @ sigma + J.T @ (F_d - K * s)
+        rate = None
     if torque_limit is not None:
         excess = tau - np.clip(tau, -np.asarray(torque_limit), np.asarray(torque_limit))
         if excess.any():
@@ -194,5 +205,7 @@ def adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, *, K,
             s_delivered = s + undelivered / K
             return AdaptiveLaw(s=s, tau=tau, adaptation_rate=-Gamma * (Y_q.T @ (J_inv @ s_delivered)),
                                undelivered=undelivered)
-    return AdaptiveLaw(s=s, tau=tau, adaptation_rate=-Gamma * (Y_q.T @ (J_inv @ s)))
+    if rate is None:
+        rate = -Gamma * (Y_q.T @ (J_inv @ s))
+    return AdaptiveLaw(s=s, tau=tau, adaptation_rate=rate)
 
