@@ -437,3 +437,27 @@ def test_planar_reference_motion_on_floats_is_the_spatial_one_in_the_plane():
         spatial = SPATIAL.object_reference_motion(spatial_state(r, v), spatial_state(r_d, v_d), E @ a_d, 100.0)
         for a, b in zip(planar, spatial):
             np.testing.assert_allclose(E @ a, b, atol=1e-12)
+
+
+@pytest.mark.parametrize("angle", [3e-7, 1e-3, 0.5, 2.0, 3.0], ids=lambda a: f"error {a} rad")
+def test_compiled_spatial_reference_motion_is_the_numpy_one(angle):
+    """systems/common/spatial_reference_kernel.py against the numpy form, with
+    orientation errors in each branch of the logarithm (series below 1e-6,
+    w θ / sin θ, the symmetric part past 3π/4) and of J_l⁻¹ (series below
+    1e-2)."""
+    rng = np.random.default_rng(int(angle * 1e7) % 2**32)
+    for _ in range(20):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        R = RotationMatrix(RollPitchYaw(rng.uniform(-1, 1, 3)))
+        R_d = RotationMatrix(AngleAxis(angle, axis)) @ R
+        measured = SPATIAL.split_object_state(SPATIAL.object_state(RigidTransform(R, rng.normal(size=3)),
+                                                                   rng.normal(size=6)))
+        desired = SPATIAL.split_object_state(SPATIAL.object_state(RigidTransform(R_d, rng.normal(size=3)),
+                                                                  rng.normal(size=6)))
+        a_d = rng.normal(size=6)
+        compiled = SPATIAL.object_reference_motion(measured, desired, a_d, 100.0)
+        plain = SPATIAL.numpy_object_reference_motion(measured, desired, a_d, 100.0)
+        np.testing.assert_allclose(np.linalg.norm(compiled[0][3:]), angle, rtol=1e-6)
+        for a, b in zip(compiled, plain):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())

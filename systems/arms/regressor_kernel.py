@@ -21,6 +21,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from coopmanip.systems.common.arrays import contiguous
+
 
 class SparsePolynomial:
     """A ``PolynomialMatrix``'s entries as non-zero coefficients, with the
@@ -91,12 +93,3 @@ def joint_regressor(compiled, q, v, v_r, a_r):
     p = compiled.polynomial
     return evaluate_regressor(p.entry, p.config, p.rate, p.coefficient, p.config_factors, p.rate_factors,
                             compiled.num_inertial, contiguous(q), contiguous(v), contiguous(v_r), contiguous(a_r))
-
-
-def contiguous(x):
-    """x as a contiguous float64 array, the one layout the kernels are
-    compiled for (a list, a strided view or another dtype would compile
-    another)."""
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.flags.c_contiguous:
-        return x
-    return np.ascontiguousarray(x, dtype=float)

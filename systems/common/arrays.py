@@ -1,5 +1,5 @@
-"""Two array helpers the task-space and chain kinematics share, for float
-or AutoDiffXd (object) arrays alike."""
+"""Array helpers the task-space and chain kinematics share, for float or
+AutoDiffXd (object) arrays alike, and the one layout the compiled kernels take."""
 
 import numpy as np
 
@@ -17,3 +17,12 @@ def stack_last(parts):
     """np.stack(parts, axis=-1), faster for scalars (a control tick's case)."""
     out = np.array(parts)
     return out if out.ndim == 1 else np.moveaxis(out, 0, -1)
+
+
+def contiguous(x):
+    """x as a contiguous float64 array, the one layout the compiled kernels
+    (numba) are compiled for: a list, a strided view or another dtype would
+    compile another signature. An array already so is returned as it is."""
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.flags.c_contiguous:
+        return x
+    return np.ascontiguousarray(x, dtype=float)

@@ -24,14 +24,14 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 # Below this angle the rotation vector uses the series of θ / sin θ: the
 # direct quotient loses digits (and an AutoDiffXd its derivative) as both go
 # to zero.
-_SMALL_ANGLE = 1e-6
+SMALL_ANGLE = 1e-6
 # Past this angle sin θ fixes the axis worse (error ~ eps / sin θ) than the
 # symmetric part R + Rᵀ does (error ~ eps / (1 − cos θ)): the axis is read there.
-_LARGE_ANGLE = 0.75 * np.pi
+LARGE_ANGLE = 0.75 * np.pi
 # Below this angle the coefficient of S(φ)² in J_l⁻¹ is its series
 # 1/12 + θ²/720 + θ⁴/30240 (next term θ⁶/1209600 < 1e-18): the closed form
 # cancels two 1/θ² terms there.
-_SERIES_ANGLE = 1e-2
+SERIES_ANGLE = 1e-2
 
 
 def wrap_angle(angle):
@@ -117,9 +117,9 @@ def rotation_vector(R):
     s = np.linalg.norm(w)
     c = 0.5 * (np.trace(R) - 1.0)
     theta = np.arctan2(s, c)
-    if theta < _SMALL_ANGLE:
+    if theta < SMALL_ANGLE:
         return w * (1.0 + theta * theta / 6.0)
-    if theta < _LARGE_ANGLE:
+    if theta < LARGE_ANGLE:
         return w * (theta / s)
     B = 0.5 * (R + R.T) - c * np.eye(3)  # (1 − cos θ) a aᵀ
     j = int(np.argmax(np.diag(B)))
@@ -148,7 +148,7 @@ def rotation_log(R):
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
     s = np.sqrt(s2) if s2.value() > 0 else 0.0 * s2
     theta = np.arctan2(s, c)
-    if theta.value() < _SMALL_ANGLE:
+    if theta.value() < SMALL_ANGLE:
         return w * (1.0 + s2 / 6.0)
     return w * (theta / s)
 
@@ -170,7 +170,7 @@ def left_jacobian_inverse(phi):
     """J_l⁻¹(φ) of SO(3): φ̇ = J_l⁻¹(φ) w for exp(S(φ))' exp(S(φ))ᵀ = S(w)."""
     phi = np.asarray(phi, dtype=float)
     theta = float(np.linalg.norm(phi))
-    if theta < _SERIES_ANGLE:
+    if theta < SERIES_ANGLE:
         t2 = theta * theta
         c = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
     else:

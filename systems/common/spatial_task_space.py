@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix, matmul
 
-from coopmanip.systems.common import grasp
+from coopmanip.systems.common import grasp, spatial_reference_kernel
 from coopmanip.systems.common.object_model import STANDARD_GRAVITY
 from coopmanip.systems.common.rotations import (
     X_from_vector,
@@ -130,7 +130,16 @@ class SpatialTaskSpace(TaskSpace):
         e_R = log(E), E = R_d R_oᵀ, Ė Eᵀ = S(ω_d − E ω_o), so
         ė_R = J_l⁻¹(e_R) (ω_d − E ω_o), J_l the left Jacobian of SO(3); then
         r̈_or = d/dt ṙ_or along the measured motion and the error equation
-        K 33 (and V̇ of K 36) hold with no extra term, for |e_R| < π."""
+        K 33 (and V̇ of K 36) hold with no extra term, for |e_R| < π.
+
+        Compiled (spatial_reference_kernel.py); ``numpy_object_reference_motion``
+        is the same in numpy, the form the kernel is tested against."""
+        return spatial_reference_kernel.reference_motion(
+            measured.pose[0], measured.R, measured.twist, desired.pose[0], desired.R, desired.twist,
+            desired_acceleration, rho)
+
+    def numpy_object_reference_motion(self, measured, desired, desired_acceleration, rho):
+        """``object_reference_motion`` in numpy (rotations.py's log and J_l⁻¹)."""
         e_o = self.pose_error(desired.pose, measured.pose)
         rate = desired.twist - measured.twist
         E = desired.R @ measured.R.T

@@ -55,7 +55,7 @@ class ObjectFrameDistribution:
         # Row-stacked wrenches w (k x m) turn as w @ Q^T (into the task
         # frame) and w @ Q (into the object frame).
         F_object = self._W_pinv @ (F_o @ Q)
-        if f_int is not None and np.any(f_int):
+        if f_int is not None and np.asarray(f_int).any():
             F_object = F_object + self._internal @ (np.reshape(f_int, (-1, self._m)) @ Q).ravel()
         return np.reshape(F_object, (self._num_arms, self._m)) @ Q.T
 

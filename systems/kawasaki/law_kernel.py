@@ -20,7 +20,8 @@ regressor_kernel.py).
 import numba
 import numpy as np
 
-from coopmanip.systems.arms.regressor_kernel import contiguous, evaluate_regressor
+from coopmanip.systems.arms.regressor_kernel import evaluate_regressor
+from coopmanip.systems.common.arrays import contiguous
 
 
 # Matrix products written as loops: numba's own ``@`` calls BLAS through
