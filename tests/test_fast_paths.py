@@ -114,6 +114,22 @@ def test_adaptive_law(arm):
         assert_twin(law.adaptation_rate, rate)
 
 
+def test_planar_arm_reference_is_the_task_space_composition():
+    """The planar one-pass ``arm_reference_motion`` against the base class's
+    composition of the planar methods (object reference motion, grasp vector,
+    W_iᵀ and its rate), with the angle error wrapped across ±π."""
+    rng = np.random.default_rng(10)
+    for _ in range(SAMPLES):
+        r_o, rd_o, r_d, rd_d, a_d = rng.normal(size=(5, 3))
+        r_o[2], r_d[2] = rng.uniform(-math.pi, math.pi, 2)
+        measured, desired = PLANAR.split_object_state(np.r_[r_o, rd_o]), PLANAR.split_object_state(np.r_[r_d, rd_d])
+        p_O = tuple(rng.uniform(-0.05, 0.05, 2))
+        fast = PLANAR.arm_reference_motion(measured, desired, a_d, p_O, 100.0)
+        composed = TaskSpace.arm_reference_motion(PLANAR, measured, desired, a_d, p_O, 100.0)
+        for a, b in zip(fast, composed):
+            assert_twin(a, b)
+
+
 def test_compiled_regressor(arm):
     """systems/arms/regressor_kernel.py against the polynomial matrix in numpy,
     at brisk random states, a joint at rest (sign 0: no Coulomb column) and

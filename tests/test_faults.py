@@ -238,6 +238,32 @@ def test_a_frozen_reading_is_flagged_after_frozen_time():
     assert first == 29 + 20 and out[first][1] == FROZEN
 
 
+@pytest.mark.parametrize("fallback_checks", [("range", "frozen"), ("range", "jump", "frozen")])
+def test_the_compiled_monitor_is_the_python_one(fallback_checks):
+    """systems/hardware/sensor_monitor_kernel.py against ``python_evaluate``
+    tick by tick, over a reading sequence with every check failing and
+    recovering: a spike, a drop to zero, a NaN gap, a frozen stretch, an
+    overload."""
+    monitor = make_monitor(fallback_checks=fallback_checks)
+    rng = np.random.default_rng(9)
+    readings = [live(k) for k in range(40)]
+    readings += [[live(40)[0] + 1.5, live(40)[1], 0.0], [0.0, 0.0, 0.0]]
+    readings += [[np.nan, live(k)[1], 0.0] for k in range(42, 60)]
+    readings += [live(60)] * 30 + [[25.0, 0.0, -3.0]] + [live(k) for k in range(91, 400)]
+    readings += [list(live(k) + rng.normal(0.0, 0.5, 3)) for k in range(400, 450)]
+    compiled = plain = monitor.initial_state()
+    verdicts = set()
+    for F in readings:
+        a = monitor.evaluate(compiled, np.asarray(F, dtype=float))
+        b = monitor.python_evaluate(plain, np.asarray(F, dtype=float))
+        assert (a.healthy, a.failed) == (b.healthy, b.failed)
+        np.testing.assert_array_equal(a.next_state, b.next_state)
+        compiled, plain = a.next_state, b.next_state
+        verdicts.add((a.healthy, a.failed))
+    assert {failed for _, failed in verdicts} >= {0, RANGE, JUMP, FROZEN, RANGE | JUMP}
+    assert {healthy for healthy, _ in verdicts} == {True, False}
+
+
 # --- closed loop: the reference experiment with one fault ---------------------------------
 
 FAULT_START, FAULT_END = 1.0, 1.5

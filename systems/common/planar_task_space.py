@@ -152,6 +152,28 @@ class PlanarTaskSpace(TaskSpace):
         rdd_or = np.array([a_d[k] + rho * (v_d[k] - v[k]) for k in range(3)])
         return e_o, rd_or, rdd_or
 
+    def arm_reference_motion(self, measured, desired, desired_acceleration, p_object, rho):
+        """The base class's (W_iᵀ ṙ_or, W_iᵀ r̈_or + Ẇ_iᵀ ṙ_or) in one pass on
+        Python floats (it runs four times a control tick with two arms):
+        p = R(θ) p^O, W_iᵀ (v_x, v_z, ω) = (v_x − ω p_z, v_z + ω p_x, ω) and
+        Ẇ_iᵀ (v_x, v_z, ω) = ω θ̇ (−p_x, −p_z, 0)."""
+        r, r_d = measured.pose.tolist(), desired.pose.tolist()
+        v, v_d = measured.twist.tolist(), desired.twist.tolist()
+        a_d = desired_acceleration.tolist() if isinstance(desired_acceleration, np.ndarray) else list(
+            desired_acceleration)
+        e_theta = r_d[2] - r[2]
+        if not -math.pi < e_theta <= math.pi:
+            e_theta = math.pi - (math.pi - e_theta) % (2 * math.pi)
+        e = (r_d[0] - r[0], r_d[1] - r[1], e_theta)
+        x, z, w = (v_d[k] + rho * e[k] for k in range(3))
+        ax, az, aw = (a_d[k] + rho * (v_d[k] - v[k]) for k in range(3))
+        c, s = math.cos(r[2]), math.sin(r[2])
+        p_x, p_z = p_object
+        p_x, p_z = c * p_x - s * p_z, s * p_x + c * p_z
+        turn = w * v[2]
+        return (np.array([x - w * p_z, z + w * p_x, w]),
+                np.array([ax - aw * p_z - turn * p_x, az + aw * p_x - turn * p_z, aw]))
+
     def pose_error(self, r_desired, r):
         """r^d − r with the angle wrapped to (−π, π] (K 13)."""
         e = np.asarray(r_desired, dtype=float) - np.asarray(r, dtype=float)

@@ -100,6 +100,16 @@ class TaskSpace:
 
     # --- grasp ----------------------------------------------------------------
 
+    def arm_reference_motion(self, measured, desired, desired_acceleration, p_object, rho):
+        """(W_iᵀ ṙ_or, W_iᵀ r̈_or + Ẇ_iᵀ ṙ_or): the object part of K 23 and
+        its rate for the grasp point ``p_object`` (object frame), with
+        (ṙ_or, r̈_or) of ``object_reference_motion`` and W_i at the measured
+        orientation, turning at the measured ω."""
+        _, rd_or, rdd_or = self.object_reference_motion(measured, desired, desired_acceleration, rho)
+        p = self.grasp_vector(measured.R, p_object)
+        rd_r = self.grasp_twist(p, rd_or)
+        return rd_r, self.grasp_twist(p, rdd_or) + self.grasp_twist_rate(p, measured.omega, rd_or)
+
     def grasp_block(self, p_oc):
         """W_i (K 4) for the grasp vector p_oc (m × m)."""
         p = np.asarray(p_oc, dtype=float)

@@ -30,10 +30,14 @@ output computation, its next state written by the update).
 """
 
 import dataclasses as dc
+import functools
 import math
 from typing import NamedTuple
 
 import numpy as np
+
+from coopmanip.systems.common.arrays import contiguous
+from coopmanip.systems.hardware import sensor_monitor_kernel
 
 # Bits of ``MonitorResult.failed``.
 RANGE, JUMP, FROZEN = 1, 2, 4
@@ -124,8 +128,22 @@ class WristSensorMonitor:
         """Ticks each check (range, jump, frozen) has failed so far."""
         return np.asarray(state[self.size + 5:], dtype=float)
 
+    @functools.cached_property
+    def _limits(self):
+        return np.array(self.max_wrench), np.array(self.max_jump)
+
     def evaluate(self, state, reading):
-        """The checks of ``reading`` given the monitor's ``state``."""
+        """The checks of ``reading`` given the monitor's ``state``, compiled
+        (sensor_monitor_kernel.py); ``python_evaluate`` is the same in plain
+        Python, the form the kernel is tested against."""
+        max_wrench, max_jump = self._limits
+        healthy, failed, next_state = sensor_monitor_kernel.evaluate(
+            contiguous(state), contiguous(reading), max_wrench, max_jump, self.frozen_ticks, self.frozen_tolerance,
+            self.hold_off_ticks, self.fallback_checks)
+        return MonitorResult(healthy=healthy, failed=failed, next_state=next_state)
+
+    def python_evaluate(self, state, reading):
+        """``evaluate`` in plain Python."""
         n = self.size
         state = state.tolist() if isinstance(state, np.ndarray) else list(state)
         F = reading.tolist() if isinstance(reading, np.ndarray) else list(reading)

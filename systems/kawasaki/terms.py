@@ -137,11 +137,8 @@ def arm_reference_terms(task_space, measured, desired, desired_acceleration, p_o
         force_term: Ω ΔF + Ψ η (None for the force-sensorless variant).
         force_term_rate: its time derivative, Ω ΔḞ + Ψ ΔF.
     """
-    _, rd_or, rdd_or = task_space.object_reference_motion(measured, desired, desired_acceleration, rho)
-    p = task_space.grasp_vector(measured.R, p_oc_object)
-    # W_iᵀ and d/dt(W_iᵀ) applied by the task space (planar on Python floats).
-    rd_r = task_space.grasp_twist(p, rd_or)
-    rdd_r = task_space.grasp_twist(p, rdd_or) + task_space.grasp_twist_rate(p, measured.omega, rd_or)
+    # W_iᵀ and d/dt(W_iᵀ) applied by the task space (planar in one pass on Python floats).
+    rd_r, rdd_r = task_space.arm_reference_motion(measured, desired, desired_acceleration, p_oc_object, rho)
     if force_term is not None:
         rd_r = rd_r + force_term
         rdd_r = rdd_r + force_term_rate
