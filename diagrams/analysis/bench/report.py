@@ -13,13 +13,14 @@ TARGETS = (
     ("choi_ratio", "Choi (closed chain) / plant alone", "<=", 2.0),
     ("analytic_configurations_per_s", "analytic stability check, configurations/s", ">=", 10000.0),
     ("linearize_ms_per_configuration", "Linearize stability check, ms/configuration", "<=", 100.0),
-    ("kawasaki_real_time_factor", "kawasaki_experiment (15 s) real-time factor", ">=", 3.0),
+    ("kawasaki_real_time_factor", "kawasaki_experiment ({main:g} s) real-time factor", ">=", 3.0),
     ("workers_1_over_direct", "study on 1 worker / direct loop, wall", "<=", 1.1),
     ("direct_over_workers_2", "direct loop / study on 2 workers, wall", ">=", 1.8),
     ("spatial_kawasaki_ratio", "spatial adaptive pipeline / spatial plant alone", "<=", 3.0),
     ("spatial_choi_ratio", "spatial Choi (closed chain) / spatial plant alone", "<=", 3.0),
     ("spatial_run_wall_s", "spatial_kawasaki (12 s) wall time, s", "<=", 120.0),
-    ("run_length_late_over_early", "120 s run, last 15 s / first 15 s real-time factor (paired)", ">=", 0.97),
+    ("run_length_late_over_early", "{long:g} s run, last {short:g} s / first {short:g} s real-time factor (paired)",
+     ">=", 0.97),
 )
 
 
@@ -52,8 +53,12 @@ def evaluate_targets(result):
         "spatial_run_wall_s": _full_spatial_wall(result),
         "run_length_late_over_early": result.get("run_length", {}).get("late_over_early"),
     }
+    # The labels name the durations this bench ran.
+    short_s, long_s = result.get("options", {}).get("long_run_durations") or (15.0, 120.0)
+    main_s = runs["kawasaki"].get("simulated_s", 15.0)
     targets = []
     for key, what, relation, bound in TARGETS:
+        what = what.format(short=short_s, long=long_s, main=main_s)
         value = values[key]
         met = None if value is None else (value <= bound if relation == "<=" else value >= bound)
         targets.append({"key": key, "what": what, "target": f"{relation} {bound:g}", "value": value,
