@@ -137,40 +137,19 @@ class PlanarTaskSpace(TaskSpace):
 
         On Python floats: it runs several times a control tick, where a
         numpy call on a 3-vector costs about a microsecond."""
-        r, r_d = measured.pose.tolist(), desired.pose.tolist()
-        v, v_d = measured.twist.tolist(), desired.twist.tolist()
-        a_d = desired_acceleration.tolist() if isinstance(desired_acceleration, np.ndarray) else list(
-            desired_acceleration)
-        # The angle wrapped into (−π, π] as rotations.wrap_angle does, exact
-        # inside (Python's float % takes the divisor's sign, as numpy's mod).
-        e_theta = r_d[2] - r[2]
-        if not -math.pi < e_theta <= math.pi:
-            e_theta = math.pi - (math.pi - e_theta) % (2 * math.pi)
-        e = [r_d[0] - r[0], r_d[1] - r[1], e_theta]
-        e_o = np.array(e)
-        rd_or = np.array([v_d[k] + rho * e[k] for k in range(3)])
-        rdd_or = np.array([a_d[k] + rho * (v_d[k] - v[k]) for k in range(3)])
-        return e_o, rd_or, rdd_or
+        return tuple(np.array(part) for part in _reference_floats(measured, desired, desired_acceleration, rho))
 
     def arm_reference_motion(self, measured, desired, desired_acceleration, p_object, rho):
         """The base class's (W_iᵀ ṙ_or, W_iᵀ r̈_or + Ẇ_iᵀ ṙ_or) in one pass on
         Python floats (it runs four times a control tick with two arms):
         p = R(θ) p^O, W_iᵀ (v_x, v_z, ω) = (v_x − ω p_z, v_z + ω p_x, ω) and
         Ẇ_iᵀ (v_x, v_z, ω) = ω θ̇ (−p_x, −p_z, 0)."""
-        r, r_d = measured.pose.tolist(), desired.pose.tolist()
-        v, v_d = measured.twist.tolist(), desired.twist.tolist()
-        a_d = desired_acceleration.tolist() if isinstance(desired_acceleration, np.ndarray) else list(
-            desired_acceleration)
-        e_theta = r_d[2] - r[2]
-        if not -math.pi < e_theta <= math.pi:
-            e_theta = math.pi - (math.pi - e_theta) % (2 * math.pi)
-        e = (r_d[0] - r[0], r_d[1] - r[1], e_theta)
-        x, z, w = (v_d[k] + rho * e[k] for k in range(3))
-        ax, az, aw = (a_d[k] + rho * (v_d[k] - v[k]) for k in range(3))
-        c, s = math.cos(r[2]), math.sin(r[2])
+        _, (x, z, w), (ax, az, aw) = _reference_floats(measured, desired, desired_acceleration, rho)
+        theta, theta_dot = float(measured.R), float(measured.omega)
+        c, s = math.cos(theta), math.sin(theta)
         p_x, p_z = p_object
         p_x, p_z = c * p_x - s * p_z, s * p_x + c * p_z
-        turn = w * v[2]
+        turn = w * theta_dot
         return (np.array([x - w * p_z, z + w * p_x, w]),
                 np.array([ax - aw * p_z - turn * p_x, az + aw * p_x - turn * p_z, aw]))
 
@@ -298,6 +277,22 @@ class PlanarTaskSpace(TaskSpace):
     def interpolation_twist(self, start, goal):
         """d/ds of ``interpolate_pose`` as a twist (v_x, v_z, omega): goal − start, the same all along."""
         return np.asarray(goal, dtype=float) - np.asarray(start, dtype=float)
+
+
+def _reference_floats(measured, desired, desired_acceleration, rho):
+    """(e_o, ṙ_or, r̈_or) of K 13 as lists of Python floats (the planar
+    ``object_reference_motion``)."""
+    r, r_d = measured.pose.tolist(), desired.pose.tolist()
+    v, v_d = measured.twist.tolist(), desired.twist.tolist()
+    a_d = desired_acceleration.tolist() if isinstance(desired_acceleration, np.ndarray) else list(
+        desired_acceleration)
+    # The angle wrapped into (−π, π] as rotations.wrap_angle does, exact
+    # inside (Python's float % takes the divisor's sign, as numpy's mod).
+    e_theta = r_d[2] - r[2]
+    if not -math.pi < e_theta <= math.pi:
+        e_theta = math.pi - (math.pi - e_theta) % (2 * math.pi)
+    e = [r_d[0] - r[0], r_d[1] - r[1], e_theta]
+    return e, [v_d[k] + rho * e[k] for k in range(3)], [a_d[k] + rho * (v_d[k] - v[k]) for k in range(3)]
 
 
 @functools.lru_cache(maxsize=64)
