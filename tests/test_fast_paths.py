@@ -99,14 +99,22 @@ def arm(request):
     return kinematics, regressor, q0
 
 
-def test_adaptive_law(arm):
-    kinematics, regressor, q0 = arm
-    rng = np.random.default_rng(6)
-    K = np.array([500.0, 500.0, 5.0])
+ARM_GAIN = np.array([500.0, 500.0, 5.0])
+
+
+def law_inputs(seed, regressor, q0):
+    """SAMPLES of (q, v, reference, F_d, sigma) near the start pose q0."""
+    rng = np.random.default_rng(seed)
     for _ in range(SAMPLES):
         q, v = q0 + rng.uniform(-0.2, 0.2, 3), rng.normal(size=3)
         reference = ArmReference(rng.normal(size=3), rng.normal(0, 10, 3))
-        F_d, sigma = rng.normal(size=3), rng.normal(0, 0.05, regressor.num_parameters)
+        yield q, v, reference, rng.normal(size=3), rng.normal(0, 0.05, regressor.num_parameters)
+
+
+def test_adaptive_law(arm):
+    kinematics, regressor, q0 = arm
+    K = ARM_GAIN
+    for q, v, reference, F_d, sigma in law_inputs(6, regressor, q0):
         law = adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, K=K, Gamma=1e-3)
         s, tau, rate = adaptive_law_twin(kinematics, regressor, q, v, reference, F_d, sigma, K, 1e-3)
         assert_twin(law.s, s)
@@ -150,13 +158,8 @@ def test_compiled_adaptive_law(arm, clipped):
     """systems/kawasaki/law_kernel.py against the numpy form of K 25-29
     (``compiled=False``), with the torque clipped on every sample or never."""
     kinematics, regressor, q0 = arm
-    rng = np.random.default_rng(8)
-    K = np.array([500.0, 500.0, 5.0])
-    for _ in range(SAMPLES):
-        q, v = q0 + rng.uniform(-0.2, 0.2, 3), rng.normal(size=3)
-        reference = ArmReference(rng.normal(size=3), rng.normal(0, 10, 3))
-        F_d, sigma = rng.normal(size=3), rng.normal(0, 0.05, regressor.num_parameters)
-        common = {"K": K, "Gamma": 1e-3, "torque_limit": np.full(3, 1e-3 if clipped else np.inf)}
+    for q, v, reference, F_d, sigma in law_inputs(8, regressor, q0):
+        common = {"K": ARM_GAIN, "Gamma": 1e-3, "torque_limit": np.full(3, 1e-3 if clipped else np.inf)}
         fast = adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, **common)
         plain = adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, compiled=False, **common)
         assert (fast.undelivered is not None) == clipped == (plain.undelivered is not None)

@@ -24,23 +24,15 @@ from coopmanip.systems.arms.regressor_kernel import evaluate_regressor
 from coopmanip.systems.common.arrays import contiguous
 
 
-# Matrix products written as loops: numba's own ``@`` calls BLAS through
-# scipy, which the project does not depend on.
+# A x as a loop: numba's own ``@`` calls BLAS through scipy, which the
+# project does not depend on. Aᵀ x is the same loop on the transposed view,
+# summed in the same order as numpy's.
 @numba.njit(cache=True)
 def _product(A, x):
     y = np.zeros(A.shape[0])
     for i in range(A.shape[0]):
         for j in range(A.shape[1]):
             y[i] += A[i, j] * x[j]
-    return y
-
-
-@numba.njit(cache=True)
-def _transposed_product(A, x):
-    y = np.zeros(A.shape[1])
-    for i in range(A.shape[0]):
-        for j in range(A.shape[1]):
-            y[j] += A[i, j] * x[i]
     return y
 
 
@@ -52,8 +44,8 @@ def _square_law(entry, config, rate, coefficient, config_factors, rate_factors, 
     qdd_r = _product(J_inv, rdd_r - _product(J_dot, qd_r))
     Y = evaluate_regressor(entry, config, rate, coefficient, config_factors, rate_factors, num_inertial, q, v, qd_r,
                          qdd_r)
-    tau = _product(Y, sigma) + _transposed_product(J, F_d - K * s)
-    adaptation_rate = -Gamma * _transposed_product(Y, _product(J_inv, s))
+    tau = _product(Y, sigma) + _product(J.T, F_d - K * s)
+    adaptation_rate = -Gamma * _product(Y.T, _product(J_inv, s))
     return s, tau, adaptation_rate, Y
 
 
