@@ -65,8 +65,12 @@ def test_the_resolved_scenario_in_the_folder_reruns_the_same_result(tmp_path):
     # The overlay and --duration are in it, every field is.
     assert written["object"]["mass"] == 0.06 and written["trajectory"]["radius"] == 0.01
     assert written["duration"] == 0.4 and written["controller"]["kawasaki"]["arm_gain"] == [500.0, 500.0, 5.0]
-    result = coop("simulate", "--scenario-file", str(first / "scenario.yaml"), "--out", str(second))
+    # The rerun without its figure (--no-figures): the same folder but the PNG.
+    result = coop("simulate", "--scenario-file", str(first / "scenario.yaml"), "--out", str(second), "--no-figures")
     assert result.returncode == 0, result.stderr
+    assert "kawasaki.png" in {p.name for p in first.iterdir()}
+    assert {p.name for p in first.iterdir()} - {p.name for p in second.iterdir()} == {"kawasaki.png"}
+    assert {p.name for p in second.iterdir()} < {p.name for p in first.iterdir()}
     summaries = [json.loads((out / "summary.json").read_text()) for out in (first, second)]
     for summary in summaries:
         for key in WALL_TIMES:

@@ -56,7 +56,8 @@ RUNS = {
 def _coop_simulate(out, name, text, duration, progress):
     """`coop simulate` of one run as a subprocess, its progress lines shown."""
     args = [sys.executable, "-m", "coopmanip.diagrams.cli.main", "simulate", "--scenario", name,
-            "--scenario-text", "{" + ", ".join(t for t in (text, NO_REPLAY) if t) + "}", "--out", str(out)]
+            "--scenario-text", "{" + ", ".join(t for t in (text, NO_REPLAY) if t) + "}", "--out", str(out),
+            "--no-figures"]  # the tests read the log and the summary
     if duration is not None:
         args += ["--duration", str(duration)]
     progress.line(f"coop simulate --scenario {name} {text} ({duration or 'its duration'} s)")
@@ -495,7 +496,8 @@ def _summary_without_wall_times(path):
 def test_same_scenario_and_seed_repeat_bit_for_bit(tmp_path):
     text = ["{duration: 0.3, visualization: {record: false}}"]
     for name in ("first", "second"):
-        simulate(load_scenario(name="reliability_noise", text=text), out_dir=tmp_path / name, progress=None)
+        simulate(load_scenario(name="reliability_noise", text=text), out_dir=tmp_path / name, progress=None,
+                 figures=False)
     first = _summary_without_wall_times(tmp_path / "first" / "summary.json")
     assert first == _summary_without_wall_times(tmp_path / "second" / "summary.json")
     with np.load(tmp_path / "first" / "log.npz") as a, np.load(tmp_path / "second" / "log.npz") as b:
@@ -505,7 +507,7 @@ def test_same_scenario_and_seed_repeat_bit_for_bit(tmp_path):
     # Another seed draws other noise: the check above could fail. The same
     # truth at the start, other measured wrenches from the first period.
     simulate(load_scenario(name="reliability_noise", text=text + ["{sensors: {random_seed: 2}}"]),
-             out_dir=tmp_path / "other", progress=None)
+             out_dir=tmp_path / "other", progress=None, figures=False)
     assert _summary_without_wall_times(tmp_path / "other" / "summary.json") != first
     with np.load(tmp_path / "first" / "log.npz") as a, np.load(tmp_path / "other" / "log.npz") as b:
         key = "measured.arm_a.wrench_measured"

@@ -1,7 +1,7 @@
 """coop: simulate and analyse cooperative manipulation in Drake.
 
   coop simulate [--scenario NAME | --scenario-file F] [--scenario-text YAML]
-                [--duration S] [--out DIR] [--meshcat]
+                [--duration S] [--out DIR] [--meshcat] [--no-figures]
   coop compare [scenario options] [--variants sensorless adaptive]
   coop sweep --study FILE [--scheduler ADDRESS | --workers N] [--out DIR]
   coop stability [scenario options] [--pose X Z THETA | --trajectory [N] | --grid NX NZ]
@@ -58,7 +58,8 @@ def _cmd_simulate(args):
         meshcat = StartMeshcat(announce=True)
     announcement = (f"simulating '{scenario.name}' ({scenario.controller.type}) for {scenario.duration:g} s "
                     f"into {out}/{_replacing(out)}")
-    summary = simulate(scenario, out_dir=out, meshcat=meshcat, on_built=lambda _: print(announcement, flush=True))
+    summary = simulate(scenario, out_dir=out, meshcat=meshcat, figures=not args.no_figures,
+                       on_built=lambda _: print(announcement, flush=True))
     violation = summary.get("max_grasp_violation_m")  # None with the grasp open (Choi's "open")
     grasp = "grasp open" if violation is None else f"max grasp violation {violation * 1e6:.1f} um"
     print(f"wrote {out}/  (real-time factor {summary['real_time_factor']:.2f}, {grasp})")
@@ -82,6 +83,8 @@ def make_parser():
     simulate_parser = commands.add_parser("simulate", help="run a scenario and write its results")
     add_scenario_options(simulate_parser, duration=True)
     simulate_parser.add_argument("--meshcat", action="store_true", help="serve a live view on localhost")
+    simulate_parser.add_argument("--no-figures", action="store_true",
+                                 help="write the log, the summary and the scenario but no figures (about 2 s less)")
     simulate_parser.set_defaults(run=_cmd_simulate)
     compare_parser = commands.add_parser(
         "compare", help="run Kawasaki variants side by side (default: sensorless against adaptive) "

@@ -249,7 +249,7 @@ def partial_summary(scenario, built, log, wall_time, *, time, signal, reason):
     return finite_or_null(summary)
 
 
-def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr, on_built=None):
+def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr, on_built=None, figures=True):
     """Runs ``scenario``; with ``out_dir``, writes its results there.
 
     A replay is recorded when ``scenario.visualization.record`` is set; a
@@ -259,6 +259,10 @@ def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr, on_bu
         on_built: called with the CooperativeDiagram once it is built and its
             path checked, before the run (the command line announces the run
             there, so that bad input prints nothing but its error).
+        figures: write the controller's figures (``kawasaki.png``, ...) with
+            the results. Drawing them costs about 2 s, as much as a simulated
+            second of the planar experiment: batches that read the log and
+            the summary alone leave them out.
 
     Returns:
         The summary dict (also written as ``summary.json``).
@@ -292,6 +296,7 @@ def simulate(scenario, *, out_dir=None, meshcat=None, progress=sys.stderr, on_bu
         raise
     if out_dir is not None:
         html = meshcat.StaticHtml() if record else None
-        figures = {**built.controller.figures(scenario, built, log), **friction_figures(scenario, built.model, log)}
-        write_results(out_dir, log, summary, scenario=scenario, html=html, figures=figures)
+        drawn = ({**built.controller.figures(scenario, built, log), **friction_figures(scenario, built.model, log)}
+                 if figures else {})
+        write_results(out_dir, log, summary, scenario=scenario, html=html, figures=drawn)
     return summary
