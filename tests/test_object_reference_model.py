@@ -156,3 +156,38 @@ def test_outputs_match_the_pure_function(feedback):
     terms = object_reference(x[3], x[4], x[0], x[1], x[2], np.array([0.04, 1e-5]), rho=100.0,
                              K_o=np.array(K_O), feedback=feedback)
     np.testing.assert_array_equal(system.GetOutputPort("wrench_desired").Eval(context), terms.F_o_desired)
+
+
+def test_a_changed_input_is_seen_on_the_same_context():
+    """The caches (object motion, desired motion, terms) follow each input:
+    after any one input changes on a context that has already computed its
+    outputs, they equal those of a fresh context (a cache keyed on the
+    wrong port would return the old values)."""
+    first = {"r_d": [0.01, 0.12, 0.0], "rd_d": [0.1, 0.0, 0.0], "rdd_d": [0.0, 1.0, 0.0],
+             "r_o": [0.0, 0.121, 0.001], "rd_o": [0.05, 0.01, 0.0]}
+    changes = {"r_d": [0.02, 0.11, 0.01], "rd_d": [0.0, 0.2, 0.1], "rdd_d": [0.5, 0.0, 1.0],
+               "r_o": [0.001, 0.12, 0.0], "rd_o": [0.0, 0.03, 0.2]}
+    system = make_model()
+    outputs = [system.GetOutputPort(name) for name in
+               ("wrench_desired", "residual", "reference_velocity", "reference_acceleration")]
+    for name, value in changes.items():
+        context = system.CreateDefaultContext()
+        fix(system, context, **first)
+        before = [port.Eval(context).copy() for port in outputs]
+        system.EvalUniquePeriodicDiscreteUpdate(context)
+        changed = {**first, name: value}
+        # Only the changed input's port is set again: FixValue invalidates
+        # whatever depends on that port, and only that.
+        port_name, entries = {"r_d": ("desired_state", ("r_d", "rd_d")), "rd_d": ("desired_state", ("r_d", "rd_d")),
+                              "rdd_d": ("desired_acceleration", ("rdd_d",)),
+                              "r_o": ("object.estimated_state", ("r_o", "rd_o")),
+                              "rd_o": ("object.estimated_state", ("r_o", "rd_o"))}[name]
+        system.GetInputPort(port_name).FixValue(context, np.concatenate([changed[k] for k in entries]))
+        fresh = system.CreateDefaultContext()
+        fix(system, fresh, **changed)
+        # The change matters: some output moves (else the check below is empty).
+        assert any(not np.array_equal(port.Eval(fresh), old) for port, old in zip(outputs, before)), name
+        for port in outputs:
+            np.testing.assert_array_equal(port.Eval(context), port.Eval(fresh), err_msg=f"{name}: {port.get_name()}")
+        np.testing.assert_array_equal(system.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).CopyToVector(),
+                                      system.EvalUniquePeriodicDiscreteUpdate(fresh).get_vector(0).CopyToVector())

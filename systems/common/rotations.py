@@ -84,7 +84,8 @@ def rotation_matrix(R):
 def rpy_matrix(rpy):
     """R = R_z(yaw) R_y(pitch) R_x(roll) of (..., 3) angles (float or AutoDiffXd, stacks)."""
     if isinstance(rpy, (tuple, list)) or (isinstance(rpy, np.ndarray) and rpy.shape == (3,) and rpy.dtype != object):
-        r, p, y = (float(v) for v in rpy)
+        # tolist: the control tick's path, a tenth of the cost of float() per entry.
+        r, p, y = rpy.tolist() if isinstance(rpy, np.ndarray) else (float(v) for v in rpy)
         cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
         return np.array([
             [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],

@@ -140,10 +140,16 @@ class ObjectReferenceModel(LeafSystem):
         self._object_motion = self.DeclareCacheEntry(
             "object motion", ValueProducer(allocate=Value[object]().Clone, calc=self._calc_object_motion),
             {self._object_state.ticket()})
+        # The desired motion once per tick: the terms are evaluated twice a
+        # tick, for the update and again for the outputs (docs/drake_notes.md).
+        self._desired_motion = self.DeclareCacheEntry(
+            "desired motion", ValueProducer(allocate=Value[object]().Clone, calc=self._calc_desired_motion),
+            {self._desired_state.ticket()})
         self._terms = self.DeclareCacheEntry(
             "object reference terms",
             ValueProducer(allocate=Value[object]().Clone, calc=self._calc_terms),
-            {self.all_input_ports_ticket(), self.xd_ticket(), self._object_motion.ticket()},
+            {self.all_input_ports_ticket(), self.xd_ticket(), self._object_motion.ticket(),
+             self._desired_motion.ticket()},
         )
         for name, field in (
             ("wrench_desired", "F_o_desired"),
@@ -177,11 +183,14 @@ class ObjectReferenceModel(LeafSystem):
     def _calc_object_motion(self, context, value):
         value.set_value(self._task_space.split_object_state(np.array(self._object_state.Eval(context))))
 
+    def _calc_desired_motion(self, context, value):
+        value.set_value(self._task_space.split_object_state(np.array(self._desired_state.Eval(context))))
+
     def _calc_terms(self, context, value):
         ts, g = self._task_space, self._gains
         value.set_value(object_reference_terms(
             ts, self._object_motion.Eval(context),
-            ts.split_object_state(self._desired_state.Eval(context)), self._desired_acceleration.Eval(context),
+            self._desired_motion.Eval(context), self._desired_acceleration.Eval(context),
             context.get_discrete_state().get_value(self._sigma),
             rho=g.rho, K_o=g.K, gravity=self._gravity, feedback=self._feedback))
 
