@@ -21,8 +21,16 @@ from coopmanip.systems.common.grasp import distribute_wrench, rotate_planar
 from coopmanip.systems.common.linear_algebra import inverse_3x3
 from coopmanip.systems.common.task_space import PLANAR
 from coopmanip.systems.common.task_space_base import TaskSpace
+from coopmanip.systems.kawasaki import law_kernel
 from coopmanip.systems.kawasaki.force_distributor import ObjectFrameDistribution
-from coopmanip.systems.kawasaki.terms import ArmReference, adaptive_law_terms, arm_reference_terms
+from coopmanip.systems.kawasaki.terms import (
+    ArmReference,
+    adaptive_law_terms,
+    arm_jacobians,
+    arm_law,
+    arm_reference_terms,
+    force_terms,
+)
 
 SAMPLES = 50
 
@@ -165,6 +173,62 @@ def test_compiled_adaptive_law(arm, clipped):
         assert (fast.undelivered is not None) == clipped == (plain.undelivered is not None)
         for field in ("s", "tau", "adaptation_rate") + (("undelivered",) if clipped else ()):
             assert_twin(getattr(fast, field), getattr(plain, field))
+
+
+def test_compiled_planar_arm_reference_is_the_python_one_bit_for_bit():
+    """systems/common/planar_reference_kernel.py against the planar
+    ``arm_reference_motion`` on Python floats: the same operations in the
+    same order, so equal bit for bit, the angle error wrapped or not (on ±pi
+    exactly, beyond it by turns, and just inside)."""
+    rng = np.random.default_rng(12)
+    kernel = PLANAR.arm_reference_kernel
+    for i in range(4 * SAMPLES):
+        r_o, rd_o, r_d, rd_d, a_d = rng.normal(size=(5, 3))
+        r_o[2] = rng.uniform(-10.0, 10.0)
+        r_d[2] = r_o[2] + [rng.uniform(-10.0, 10.0), math.pi, -math.pi, 3 * math.pi, -math.pi + 1e-15][i % 5]
+        measured, desired = PLANAR.split_object_state(np.r_[r_o, rd_o]), PLANAR.split_object_state(np.r_[r_d, rd_d])
+        p_O = tuple(rng.uniform(-0.05, 0.05, 2))
+        python = PLANAR.arm_reference_motion(measured, desired, a_d, p_O, 100.0)
+        compiled = kernel(r_o, rd_o, r_d, rd_d, a_d, 100.0, np.array(p_O))
+        for a, b in zip(compiled, python):
+            np.testing.assert_array_equal(a, b)
+
+
+FORCE_MODES = {"none": law_kernel.NO_FORCE_TERMS, "force": law_kernel.FORCE_TERMS,
+               "held": law_kernel.HELD_FORCE_TERMS, "given": law_kernel.GIVEN_FORCE_TERMS}
+
+
+@pytest.mark.parametrize("mode", list(FORCE_MODES))
+def test_one_call_law_is_the_two_function_path_bit_for_bit(arm, mode):
+    """terms.arm_law's compiled call (K 23 and K 25-29 in law_kernel.py
+    ``square_step``) against ``arm_reference_terms`` then the compiled
+    ``adaptive_law_terms``, in each way the force loop enters K 23: equal bit
+    for bit (the same operations in the same order)."""
+    kinematics, regressor, q0 = arm
+    rng = np.random.default_rng(20 + list(FORCE_MODES).index(mode))
+    Omega, Psi = np.array([0.001, 0.001, 0.1]), np.array([1.0, 1.0, 10.0])
+    for q, v, _, F_d, sigma in law_inputs(9, regressor, q0):
+        r_o, rd_o, r_d, rd_d, a_d, dF, dF_rate, eta, term, rate = rng.normal(size=(10, 3))
+        measured, desired = PLANAR.split_object_state(np.r_[r_o, rd_o]), PLANAR.split_object_state(np.r_[r_d, rd_d])
+        p_O = tuple(rng.uniform(-0.05, 0.05, 2))
+        force = {"force_mode": FORCE_MODES[mode], "Omega": Omega, "Psi": Psi, "dF": dF, "dF_rate": dF_rate,
+                 "eta": eta, "given_term": term if mode == "given" else None,
+                 "given_rate": rate if mode == "given" else None}
+        jacobians = arm_jacobians(kinematics, q, v)
+        fast = arm_law(PLANAR, kinematics, regressor, q, v, jacobians, measured, desired, a_d, p_O, rho=100.0,
+                       **force, F_d=F_d, sigma=sigma, K=ARM_GAIN, Gamma=1e-3)
+        force_term, force_term_rate = force_terms(**force)
+        assert (force_term is None) == (mode == "none")
+        reference = arm_reference_terms(PLANAR, measured, desired, a_d, p_O, rho=100.0, force_term=force_term,
+                                        force_term_rate=force_term_rate)
+        two = adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, K=ARM_GAIN, Gamma=1e-3,
+                                 jacobians=jacobians)
+        for field in ("s", "tau", "adaptation_rate"):
+            np.testing.assert_array_equal(getattr(fast, field), getattr(two, field), err_msg=field)
+        # With a torque limit the two-function path runs (the clipping's back-calculation).
+        limited = arm_law(PLANAR, kinematics, regressor, q, v, jacobians, measured, desired, a_d, p_O, rho=100.0,
+                          **force, F_d=F_d, sigma=sigma, K=ARM_GAIN, Gamma=1e-3, torque_limit=np.full(3, np.inf))
+        np.testing.assert_array_equal(limited.tau, two.tau)
 
 
 @pytest.mark.parametrize("k", [2, 3])

@@ -13,6 +13,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from coopmanip.systems.common import grasp
 from coopmanip.systems.common.arrays import element_type, stack_last
 from coopmanip.systems.common.object_model import STANDARD_GRAVITY
+from coopmanip.systems.common.planar_reference_kernel import arm_reference as compiled_arm_reference
 from coopmanip.systems.common.rotations import wrap_angle
 from coopmanip.systems.common.task_space_base import ObjectMotion, TaskSpace
 
@@ -41,6 +42,8 @@ class PlanarTaskSpace(TaskSpace):
     # The scene's object joint (a PlanarJoint whose frames are turned so that
     # its coordinates are (x, z, θ) and (ẋ, ż, θ̇)) in the object-state order.
     object_joint_order = (0, 1, 2)
+    # arm_reference_motion compiled, for the compiled law (law_kernel.square_step).
+    arm_reference_kernel = staticmethod(compiled_arm_reference)
 
     def _motion(self, x):
         return ObjectMotion(pose=x[:3], twist=x[3:], R=float(x[2]), omega=float(x[5]))

@@ -42,6 +42,10 @@ class TaskSpace:
     object_parameter_names = ()
     # S, m x 6: twist = S V_drake (Drake's (ω, v)), J_task = S J_drake.
     _S = np.zeros((0, 6))
+    # A compiled (numba) form of ``arm_reference_motion`` that the compiled
+    # law takes inside its one call (systems/kawasaki/law_kernel.py
+    # ``square_step``), or None.
+    arm_reference_kernel = None
 
     def __repr__(self):
         return f"{self.name.upper()}"

@@ -60,10 +60,17 @@ from coopmanip.systems.hardware.fault_handling import (
     ReturnRamp,
     blended_force_terms,
 )
+from coopmanip.systems.kawasaki.law_kernel import (
+    FORCE_TERMS,
+    GIVEN_FORCE_TERMS,
+    HELD_FORCE_TERMS,
+    NO_FORCE_TERMS,
+)
 from coopmanip.systems.kawasaki.terms import (
-    adaptive_law_terms,
     arm_jacobians,
+    arm_law,
     arm_reference_terms,
+    force_terms,
 )
 
 
@@ -359,44 +366,47 @@ class AdaptiveArmController(LeafSystem):
         state = context.get_discrete_state()
         z = state.get_value(self._filter)
         dF_rate = (dF - z) / g.filter_time_constant
-        force_term = force_term_rate = None
         monitor = None
-        force_terms = self._use_force
+        with_force_terms = self._use_force
         if self._monitor is not None:
             monitor = self._monitor.evaluate(state.get_value(self._monitor_state), F)
-            force_terms = force_terms and (monitor.healthy or self._fallback == NO_FALLBACK)
+            with_force_terms = with_force_terms and (monitor.healthy or self._fallback == NO_FALLBACK)
         # A reading that is not a number is no reading: its tick takes the
         # hold_integral terms (unless the fallback is "sensorless"), and the
         # update keeps it out of the filter, eta_i and sigma_i^
         # (systems/hardware/fault_handling.py).
-        force_terms = force_terms and reading_finite
+        with_force_terms = with_force_terms and reading_finite
         hold = self._fallback == HOLD_INTEGRAL or (
             not reading_finite and (self._monitor is None or self._fallback == NO_FALLBACK))
         progress, beta, beta_rate = (1.0, 1.0, 0.0) if self._ramp is None else self._ramp.step(
-            state.get_value(self._return_progress)[0], force_terms)
-        if force_terms and beta < 1.0:
-            force_term, force_term_rate = blended_force_terms(
-                self._fallback, Omega=g.Omega, Psi=g.Psi, dF=dF, dF_rate=dF_rate, eta=state.get_value(self._eta),
-                beta=beta, beta_rate=beta_rate)
-        elif force_terms:
-            eta = state.get_value(self._eta)
-            force_term = g.Omega * dF + g.Psi * eta
-            force_term_rate = g.Omega * dF_rate + g.Psi * dF
+            state.get_value(self._return_progress)[0], with_force_terms)
+        eta = state.get_value(self._eta)
+        given = (None, None)
+        if with_force_terms and beta < 1.0:
+            force_mode = GIVEN_FORCE_TERMS
+            given = blended_force_terms(self._fallback, Omega=g.Omega, Psi=g.Psi, dF=dF, dF_rate=dF_rate, eta=eta,
+                                        beta=beta, beta_rate=beta_rate)
+        elif with_force_terms:
+            force_mode = FORCE_TERMS
         elif self._use_force and hold:
             # The force correction held at its value (eta_i paused), with
             # no term of the faulty reading: no step in r'_ir at the switch.
-            force_term = g.Psi * state.get_value(self._eta)
-            force_term_rate = np.zeros(self._m)
-        ref = arm_reference_terms(
-            self._task_space, self._object_motion.Eval(context), self._desired_motion.Eval(context),
-            self._desired_acceleration.Eval(context), self._p_object, rho=g.rho, force_term=force_term,
-            force_term_rate=force_term_rate,
-        )
+            force_mode = HELD_FORCE_TERMS
+        else:
+            force_mode = NO_FORCE_TERMS
+        force = {"force_mode": force_mode, "Omega": g.Omega, "Psi": g.Psi, "dF": dF, "dF_rate": dF_rate, "eta": eta,
+                 "given_term": given[0], "given_rate": given[1]}
+        measured, desired = self._object_motion.Eval(context), self._desired_motion.Eval(context)
+        a_d = self._desired_acceleration.Eval(context)
         sigma = state.get_value(self._sigma)
         if self._self_motion is None:
-            law = adaptive_law_terms(self._kin, self._regressor, q, v, ref, F_d, sigma, K=g.K, Gamma=g.Gamma,
-                                     torque_limit=self._limit, jacobians=jacobians)
+            law = arm_law(self._task_space, self._kin, self._regressor, q, v, jacobians, measured, desired, a_d,
+                          self._p_object, rho=g.rho, **force, F_d=F_d, sigma=sigma, K=g.K, Gamma=g.Gamma,
+                          torque_limit=self._limit)
         else:
+            force_term, force_term_rate = force_terms(**force)
+            ref = arm_reference_terms(self._task_space, measured, desired, a_d, self._p_object, rho=g.rho,
+                                      force_term=force_term, force_term_rate=force_term_rate)
             law = self._self_motion.law(self._kin, self._regressor, q, v, ref, F_d, sigma, K=g.K, Gamma=g.Gamma,
                                         torque_limit=self._limit, jacobians=jacobians)
         saturated = law.undelivered is not None
@@ -406,7 +416,7 @@ class AdaptiveArmController(LeafSystem):
         # counted the clip twice).
         value.set_value(ArmControlTerms(s=law.s, dF=dF, dF_rate=dF_rate, tau=law.tau,
                                         adaptation_rate=law.adaptation_rate, monitor=monitor,
-                                        force_terms=force_terms, saturated=saturated,
+                                        force_terms=with_force_terms, saturated=saturated,
                                         reading_finite=reading_finite, s_q=getattr(law, "s_q", None),
                                         return_progress=progress, beta=beta))
 

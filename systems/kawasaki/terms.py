@@ -54,6 +54,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from coopmanip.systems.common.arrays import contiguous
 from coopmanip.systems.common.object_model import STANDARD_GRAVITY
 from coopmanip.systems.kawasaki import law_kernel
 
@@ -145,6 +146,19 @@ def arm_reference_terms(task_space, measured, desired, desired_acceleration, p_o
     return ArmReference(rd_r=rd_r, rdd_r=rdd_r)
 
 
+def force_terms(force_mode, *, Omega, Psi, dF, dF_rate, eta, given_term=None, given_rate=None):
+    """(Ω ΔF + Ψ η, Ω ΔḞ + Ψ ΔF) of K 23 as ``force_mode`` says
+    (law_kernel.FORCE_TERMS; HELD_FORCE_TERMS: Ψ η and 0, the correction
+    held; GIVEN_FORCE_TERMS: the given pair; NO_FORCE_TERMS: (None, None))."""
+    if force_mode == law_kernel.FORCE_TERMS:
+        return Omega * dF + Psi * eta, Omega * dF_rate + Psi * dF
+    if force_mode == law_kernel.HELD_FORCE_TERMS:
+        return Psi * eta, np.zeros(len(eta))
+    if force_mode == law_kernel.GIVEN_FORCE_TERMS:
+        return given_term, given_rate
+    return None, None
+
+
 # --- K 25–29 --------------------------------------------------------------------
 
 
@@ -206,3 +220,35 @@ def adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, *, K,
         rate = -Gamma * (Y_q.T @ (J_inv @ s))
     return AdaptiveLaw(s=s, tau=tau, adaptation_rate=rate)
 
+
+
+def arm_law(task_space, kinematics, regressor, q, v, jacobians, measured, desired, desired_acceleration, p_oc_object,
+            *, rho, force_mode, Omega, Psi, dF, dF_rate, eta, given_term=None, given_rate=None, F_d, sigma, K, Gamma,
+            torque_limit=None, compiled=True):
+    """K 23 and K 25–29 of one square arm at one instant: ``arm_reference_terms``
+    with the force terms of ``force_terms``, then ``adaptive_law_terms``.
+
+    With a compiled regressor, no torque limit and a task space whose
+    reference has a compiled form that law_kernel.py takes inside its call
+    (``arm_reference_kernel``, law_kernel.has_square_step), the whole is one
+    compiled call, the same arithmetic in the same order; otherwise (or
+    ``compiled=False``) the two functions as they are.
+    """
+    kernel = getattr(regressor, "compiled", None) if compiled else None
+    if kernel is not None and torque_limit is None and law_kernel.has_square_step(task_space.arm_reference_kernel):
+        s, tau, rate = law_kernel.square_step(
+            kernel, task_space.arm_reference_kernel, q, v, jacobians or arm_jacobians(kinematics, q, v), measured,
+            desired, desired_acceleration, contiguous(p_oc_object), rho, force_mode, Omega, Psi, dF, dF_rate, eta,
+            _NO_TERM if given_term is None else given_term, _NO_TERM if given_rate is None else given_rate, F_d,
+            sigma, K, Gamma)
+        return AdaptiveLaw(s=s, tau=tau, adaptation_rate=rate)
+    force_term, force_term_rate = force_terms(force_mode, Omega=Omega, Psi=Psi, dF=dF, dF_rate=dF_rate, eta=eta,
+                                              given_term=given_term, given_rate=given_rate)
+    reference = arm_reference_terms(task_space, measured, desired, desired_acceleration, p_oc_object, rho=rho,
+                                    force_term=force_term, force_term_rate=force_term_rate)
+    return adaptive_law_terms(kinematics, regressor, q, v, reference, F_d, sigma, K=K, Gamma=Gamma,
+                              torque_limit=torque_limit, jacobians=jacobians, compiled=compiled)
+
+
+# Placeholder for the kernel's unused given terms (one float64 type for numba).
+_NO_TERM = np.zeros(0)
