@@ -29,6 +29,7 @@ from coopmanip.systems.kawasaki.terms import (
     arm_jacobians,
     arm_law,
     arm_reference_terms,
+    force_mode,
     force_terms,
 )
 
@@ -196,6 +197,17 @@ def test_compiled_planar_arm_reference_is_the_python_one_bit_for_bit():
 
 FORCE_MODES = {"none": law_kernel.NO_FORCE_TERMS, "force": law_kernel.FORCE_TERMS,
                "held": law_kernel.HELD_FORCE_TERMS, "given": law_kernel.GIVEN_FORCE_TERMS}
+
+
+def test_the_force_mode_of_each_case():
+    """terms.force_mode: the return ramp's blend, every term, the correction
+    held (hold_integral on a faulty reading), none (sensorless or no force loop)."""
+    cases = {(True, True, True, False): "given", (True, False, True, True): "force",
+             (False, False, True, True): "held", (False, False, True, False): "none",
+             (False, False, False, True): "none"}
+    for (with_force_terms, blending, use_force, hold), mode in cases.items():
+        assert force_mode(with_force_terms=with_force_terms, blending=blending, use_force=use_force,
+                          hold=hold) == FORCE_MODES[mode]
 
 
 @pytest.mark.parametrize("mode", list(FORCE_MODES))

@@ -60,16 +60,12 @@ from coopmanip.systems.hardware.fault_handling import (
     ReturnRamp,
     blended_force_terms,
 )
-from coopmanip.systems.kawasaki.law_kernel import (
-    FORCE_TERMS,
-    GIVEN_FORCE_TERMS,
-    HELD_FORCE_TERMS,
-    NO_FORCE_TERMS,
-)
+from coopmanip.systems.kawasaki.law_kernel import GIVEN_FORCE_TERMS
 from coopmanip.systems.kawasaki.terms import (
     arm_jacobians,
     arm_law,
     arm_reference_terms,
+    force_mode,
     force_terms,
 )
 
@@ -381,20 +377,11 @@ class AdaptiveArmController(LeafSystem):
         progress, beta, beta_rate = (1.0, 1.0, 0.0) if self._ramp is None else self._ramp.step(
             state.get_value(self._return_progress)[0], with_force_terms)
         eta = state.get_value(self._eta)
-        given = (None, None)
-        if with_force_terms and beta < 1.0:
-            force_mode = GIVEN_FORCE_TERMS
-            given = blended_force_terms(self._fallback, Omega=g.Omega, Psi=g.Psi, dF=dF, dF_rate=dF_rate, eta=eta,
-                                        beta=beta, beta_rate=beta_rate)
-        elif with_force_terms:
-            force_mode = FORCE_TERMS
-        elif self._use_force and hold:
-            # The force correction held at its value (eta_i paused), with
-            # no term of the faulty reading: no step in r'_ir at the switch.
-            force_mode = HELD_FORCE_TERMS
-        else:
-            force_mode = NO_FORCE_TERMS
-        force = {"force_mode": force_mode, "Omega": g.Omega, "Psi": g.Psi, "dF": dF, "dF_rate": dF_rate, "eta": eta,
+        mode = force_mode(with_force_terms=with_force_terms, blending=beta < 1.0, use_force=self._use_force,
+                          hold=hold)
+        given = (blended_force_terms(self._fallback, Omega=g.Omega, Psi=g.Psi, dF=dF, dF_rate=dF_rate, eta=eta,
+                                     beta=beta, beta_rate=beta_rate) if mode == GIVEN_FORCE_TERMS else (None, None))
+        force = {"force_mode": mode, "Omega": g.Omega, "Psi": g.Psi, "dF": dF, "dF_rate": dF_rate, "eta": eta,
                  "given_term": given[0], "given_rate": given[1]}
         measured, desired = self._object_motion.Eval(context), self._desired_motion.Eval(context)
         a_d = self._desired_acceleration.Eval(context)

@@ -146,6 +146,16 @@ def arm_reference_terms(task_space, measured, desired, desired_acceleration, p_o
     return ArmReference(rd_r=rd_r, rdd_r=rdd_r)
 
 
+def force_mode(*, with_force_terms, blending, use_force, hold):
+    """How K 23 takes the force loop this tick (law_kernel's modes): every
+    term (blended in by the return ramp: GIVEN_FORCE_TERMS, formed outside),
+    the correction held (a faulty reading under "hold_integral": eta_i paused
+    and no term of the reading, so no step in r'_ir at the switch), or none."""
+    if with_force_terms:
+        return law_kernel.GIVEN_FORCE_TERMS if blending else law_kernel.FORCE_TERMS
+    return law_kernel.HELD_FORCE_TERMS if use_force and hold else law_kernel.NO_FORCE_TERMS
+
+
 def force_terms(force_mode, *, Omega, Psi, dF, dF_rate, eta, given_term=None, given_rate=None):
     """(Ω ΔF + Ψ η, Ω ΔḞ + Ψ ΔF) of K 23 as ``force_mode`` says
     (law_kernel.FORCE_TERMS; HELD_FORCE_TERMS: Ψ η and 0, the correction
